@@ -1,0 +1,34 @@
+"""Backend-neutral robot model: links, joints, per-joint hardware properties, loaders.
+
+>>> from secact.model import load_robot
+>>> model = load_robot("configs/robots/simon.yaml")   # or a .urdf
+>>> model.dof, model.joint_names[:2]
+(16, ['torso_yaw', 'torso_pitch'])
+"""
+from __future__ import annotations
+
+import os
+
+from .errors import RobotModelError
+from .kinematics import Kinematics
+from .robot import (JOINT_TYPES, Joint, JointHardware, Link, RobotModel, axis_angle_matrix, build_model,
+                    combine_inertial, matrix_to_rpy, rpy_to_matrix)
+from .urdf_robot import load_urdf
+from .yaml_robot import load_yaml_robot
+
+
+def load_robot(path) -> RobotModel:
+    """Load a robot file, dispatching on the extension: ``.yaml``/``.yml`` (secact robot file,
+    possibly referencing a URDF) or ``.urdf``. Raises :class:`RobotModelError` naming the file."""
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".yaml", ".yml"):
+        return load_yaml_robot(path)
+    if ext == ".urdf":
+        return load_urdf(path)
+    raise RobotModelError(f"{path}: unknown robot file type {ext!r} (expected .yaml, .yml or .urdf)")
+
+
+__all__ = ["JOINT_TYPES", "Joint", "JointHardware", "Kinematics", "Link", "RobotModel", "RobotModelError",
+           "axis_angle_matrix", "build_model", "combine_inertial", "load_robot", "load_urdf", "load_yaml_robot",
+           "matrix_to_rpy", "rpy_to_matrix"]

@@ -1,0 +1,143 @@
+"""URDF robot files, parsed with ``yourdfpy`` (a maintained URDF parser).
+
+* Meshes are never loaded or resolved (``load_meshes=False``, no scene graph), so unresolvable
+  ``package://`` paths never stop the load: dynamics only needs ``<inertial>``.
+* Fixed joints are merged into their parent body; links without ``<inertial>`` are massless.
+* ``<mimic>`` joints become dependent joints (``RobotModel.mimic_joints``).
+* ``<dynamics damping friction>`` become viscous / Coulomb friction. URDF has no PD gains or
+  rotor inertia: those are zero here. Give them in a YAML robot file that references the URDF
+  (``urdf: robot.urdf`` plus per-joint ``hardware:`` blocks or ``defaults: {hardware: ...}``).
+* The XML is first parsed strictly with lxml, because yourdfpy silently "recovers" from broken
+  XML; errors name the file, the element and its line.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+
+import numpy as np
+
+from .errors import RobotModelError
+from .robot import JointHardware, Joint, Link, RawJoint, RobotModel, build_model, matrix_to_rpy
+
+
+def _f(v, default):
+    return default if v is None else float(v)
+
+
+def load_urdf(path: str) -> RobotModel:
+    """Load a URDF file into a :class:`RobotModel` (see module docstring)."""
+    path = os.fspath(path)
+    try:
+        from lxml import etree
+    except ImportError:  # pragma: no cover - lxml is a yourdfpy dependency
+        etree = None
+    if not os.path.isfile(path):
+        raise RobotModelError(f"{path}: no such file")
+    lines = {}
+    if etree is not None:
+        try:
+            root = etree.parse(path, etree.XMLParser(remove_blank_text=True)).getroot()
+        except etree.XMLSyntaxError as e:
+            raise RobotModelError(f"{path}:{e.lineno}: XML syntax error: {e.msg}") from None
+        if root.tag != "robot":
+            raise RobotModelError(f"{path}:{root.sourceline}: root element is <{root.tag}>, expected <robot>")
+        for el in root:
+            if el.tag in ("link", "joint"):
+                if el.get("name") is None:
+                    raise RobotModelError(f"{path}:{el.sourceline}: <{el.tag}> without a name attribute")
+                lines[(el.tag, el.get("name"))] = el.sourceline
+            if el.tag == "joint":
+                for req in ("parent", "child"):
+                    sub = el.find(req)
+                    if sub is None or sub.get("link") is None:
+                        raise RobotModelError(f"{path}:{el.sourceline}: joint {el.get('name')!r} has no "
+                                              f"<{req} link=...>")
+                if el.get("type") is None:
+                    raise RobotModelError(f"{path}:{el.sourceline}: joint {el.get('name')!r} has no type")
+
+    def where(tag, name):
+        ln = lines.get((tag, name))
+        return f"{path}:{ln}" if ln else path
+
+    import yourdfpy
+
+    # yourdfpy logs (and continues) on some problems; keep it quiet, we validate ourselves.
+    lg = logging.getLogger("yourdfpy")
+    old = lg.level
+    lg.setLevel(logging.CRITICAL)
+    try:
+        u = yourdfpy.URDF.load(path, load_meshes=False, build_scene_graph=False,
+                               build_collision_scene_graph=False, load_collision_meshes=False)
+    except RobotModelError:
+        raise
+    except Exception as e:
+        raise RobotModelError(f"{path}: cannot parse URDF: {type(e).__name__}: {e}") from None
+    finally:
+        lg.setLevel(old)
+    robot = u.robot
+
+    links = []
+    for l in robot.links:
+        inert = l.inertial
+        if inert is None or inert.mass is None:
+            links.append(Link(l.name))
+            continue
+        m = float(inert.mass)
+        if not (m >= 0 and math.isfinite(m)):
+            raise RobotModelError(f"{where('link', l.name)}: link {l.name!r}: invalid mass {inert.mass!r}")
+        T = np.eye(4) if inert.origin is None else np.asarray(inert.origin, dtype=float)
+        I = np.zeros((3, 3)) if inert.inertia is None else np.asarray(inert.inertia, dtype=float)
+        R = T[:3, :3]
+        Il = R @ I @ R.T  # inertial frame -> link frame
+        ev = np.linalg.eigvalsh(0.5 * (Il + Il.T))
+        if not np.all(np.isfinite(Il)) or ev.min() < -1e-9 * max(1.0, abs(ev).max()):
+            raise RobotModelError(f"{where('link', l.name)}: link {l.name!r}: inertia is not positive "
+                                  f"semi-definite (eigenvalues {ev})")
+        links.append(Link(l.name, m, T[:3, 3], Il))
+
+    raw = []
+    for j in robot.joints:
+        T = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+        R, p = T[:3, :3], T[:3, 3]
+        jt = j.type
+        if jt in ("fixed",):
+            raw.append(RawJoint(None, j.name, j.parent, j.child, R, p))
+            continue
+        if jt not in ("revolute", "continuous", "prismatic"):
+            raise RobotModelError(f"{where('joint', j.name)}: joint {j.name!r}: type {jt!r} is not supported "
+                                  "(revolute, continuous, prismatic, fixed)")
+        lim = j.limit
+        if jt in ("revolute", "prismatic") and (lim is None or lim.lower is None or lim.upper is None):
+            raise RobotModelError(f"{where('joint', j.name)}: joint {j.name!r} ({jt}) needs "
+                                  "<limit lower=... upper=...>")
+        axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, dtype=float)
+        hw = JointHardware()
+        if j.dynamics is not None:
+            hw = JointHardware(viscous_friction=_f(j.dynamics.damping, 0.0),
+                               coulomb_friction=_f(j.dynamics.friction, 0.0))
+        mimic = None
+        if j.mimic is not None:
+            mimic = (j.mimic.joint, _f(j.mimic.multiplier, 1.0), _f(j.mimic.offset, 0.0))
+        eff = _f(lim.effort, math.inf) if lim is not None else math.inf
+        vel = _f(lim.velocity, math.inf) if lim is not None else math.inf
+        try:
+            jj = Joint(j.name, jt, j.parent, j.child, p, matrix_to_rpy(R), axis,
+                       lower=_f(lim.lower, -math.inf) if lim is not None else -math.inf,
+                       upper=_f(lim.upper, math.inf) if lim is not None else math.inf,
+                       velocity_limit=vel if vel > 0 else math.inf,
+                       effort_limit=eff if eff > 0 else math.inf, hardware=hw, mimic=mimic)
+        except RobotModelError as e:
+            raise RobotModelError(f"{where('joint', j.name)}: {e}") from None
+        raw.append(RawJoint(jj, j.name, j.parent, j.child, R, p))
+    try:
+        return build_model(robot.name or os.path.basename(path), links, raw, path)
+    except RobotModelError as e:
+        msg = str(e)
+        # Point at the line of the first joint/link the message names.
+        for (tag, name), ln in lines.items():
+            if f"{tag} {name!r}" in msg:
+                msg = msg.replace(f"{path}: ", f"{path}:{ln}: ", 1)
+                break
+        raise RobotModelError(msg if msg.startswith(path) else f"{path}: {msg}") from None
