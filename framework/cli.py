@@ -1,0 +1,208 @@
+"""The ``secact`` command line.
+
+Exit codes: 0 ok, 2 bad configuration (graph, plugin, robot file), 3 refused by a pre-run check,
+1 runtime fault, 130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+from typing import Sequence
+
+from . import __version__
+from .errors import ConfigError, PluginError
+from .graph import GRAPH_SCHEMA, Graph, load_graph
+from .host import Host
+from .scheduler import RuntimeFault, Runner
+
+EXIT_OK, EXIT_FAULT, EXIT_CONFIG, EXIT_REFUSED = 0, 1, 2, 3
+
+
+def _add_graph_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("graph", help="graph YAML file")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a graph key, e.g. nodes.sil.params.mass_scale=2 (repeatable)")
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="secact", description="Secondary action for robots: run "
+                                 "YAML graphs of plugin nodes over LCM.")
+    ap.add_argument("--version", action="version", version=f"secact {__version__}")
+    ap.add_argument("--disable", action="append", default=[], metavar="PLUGIN",
+                    help="do not load this plugin (repeatable; env SECACT_DISABLE_PLUGINS=a,b)")
+    ap.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="validate, check and run a graph",
+                       description="Validate a graph, run its pre-run checks and run it.")
+    _add_graph_args(p)
+    p.add_argument("--only", nargs="+", metavar="NODE",
+                   help="run only these nodes here; the others run in other processes")
+    p.add_argument("--record", metavar="PATH", help="record to this LCM log (overrides record:)")
+    p.add_argument("--no-record", action="store_true", help="do not record")
+    p.add_argument("--bus", metavar="URL", help="LCM URL (overrides bus:)")
+    p.add_argument("--mode", choices=["lockstep", "realtime"], help="override clock.mode")
+    p.add_argument("--duration", type=float, metavar="S", help="override duration (seconds)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--summary-json", metavar="PATH", help="write the run summary as JSON")
+    p.add_argument("--skip-checks", action="store_true",
+                   help="run even if a pre-run check fails (logged)")
+
+    p = sub.add_parser("check", help="validate a graph without running it",
+                       description="Validate a graph completely and run its pre-run checks.")
+    _add_graph_args(p)
+
+    p = sub.add_parser("replay", help="feed a recorded LCM log back into a graph",
+                       description="Run a graph with some nodes replaced by a recorded log: "
+                       "the replaced nodes' output channels are played from the log by tick.")
+    p.add_argument("log", help="LCM log recorded from this graph")
+    _add_graph_args(p)
+    p.add_argument("--replace", nargs="+", metavar="NODE",
+                   help="nodes whose outputs come from the log (default: the source nodes)")
+    p.add_argument("--record", metavar="PATH", help="record the replayed run to this log")
+    p.add_argument("--no-progress", action="store_true")
+
+    p = sub.add_parser("plugins", help="list loaded plugins, their hooks and node types")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+    sub.add_parser("schema", help="print the JSON schema of graph files")
+    return ap
+
+
+def _load(host: Host, args) -> Graph:
+    graph = load_graph(args.graph, host.registry, args.sets)
+    if graph.robot_path is not None:
+        from .model import load_robot
+        try:
+            load_robot(graph.robot_path)
+        except ValueError as exc:  # RobotModelError names file and element
+            raise ConfigError(str(exc), graph.file, graph.lines.line(("defaults", "robot")),
+                              ("defaults", "robot")) from None
+    return graph
+
+
+def _cmd_plugins(host: Host, args) -> int:
+    reg = host.registry
+    if args.json:
+        out = {"plugins": [p.as_dict() for p in reg.plugins],
+               "node_types": {n: {"plugin": reg.node_type_plugin[n], "kind": t.kind,
+                                  "doc": t.doc, "params_schema": t.params_schema,
+                                  "inputs": {k: v.type_name for k, v in t.inputs.items()},
+                                  "outputs": {k: v.type_name for k, v in t.outputs.items()}}
+                              for n, t in sorted(reg.node_types.items())},
+               "simulator_backends": {n: {"doc": b.doc, "available": b.available()}
+                                      for n, b in sorted(reg.simulator_backends.items())}}
+        print(json.dumps(out, indent=2, default=str))
+        return EXIT_OK
+    for p in reg.plugins:
+        print(f"{p.name}  ({p.distribution} {p.version}, module {p.module})")
+        print(f"    hooks: {', '.join(p.hooks) or '-'}")
+        for n in p.node_types:
+            t = reg.node_types[n]
+            doc = (t.doc or "").strip().splitlines()[0] if t.doc else ""
+            print(f"    node {n} [{t.kind}]: {doc}")
+        for n in p.simulator_backends:
+            b = reg.simulator_backends[n]
+            ok = "" if b.available() else f" (unavailable: {b.why_unavailable})"
+            print(f"    simulator {n}{ok}")
+    return EXIT_OK
+
+
+def _pre_run_checks(graph: Graph, host: Host) -> list[str]:
+    """Failures of the checks that must pass before a graph runs (stability, when present)."""
+    try:
+        from . import precheck
+    except ImportError:
+        return []
+    return precheck.run_checks(graph, host.registry)
+
+
+def _cmd_check(host: Host, args) -> int:
+    graph = _load(host, args)
+    print(f"{graph.file}: valid graph '{graph.name}': {len(graph.nodes)} nodes, "
+          f"{len(graph.writers)} channels, {graph.ticks} ticks at {graph.rate_hz:g} Hz "
+          f"({graph.mode}); order: {' -> '.join(graph.order)}")
+    failures = _pre_run_checks(graph, host)
+    for f in failures:
+        print(f)
+    return EXIT_REFUSED if failures else EXIT_OK
+
+
+def _cmd_run(host: Host, args) -> int:
+    graph = _load(host, args)
+    if args.only:
+        unknown = [n for n in args.only if n not in graph.nodes]
+        if unknown:
+            from .errors import did_you_mean
+            raise ConfigError(f"--only: no node '{unknown[0]}' in the graph"
+                              f"{did_you_mean(unknown[0], graph.nodes)}", graph.file)
+    failures = _pre_run_checks(graph, host)
+    if failures:
+        for f in failures:
+            print(f, file=sys.stderr)
+        if not args.skip_checks:
+            print("secact: refusing to run; fix the graph or pass --skip-checks", file=sys.stderr)
+            return EXIT_REFUSED
+        logging.getLogger("secact").warning("pre-run checks failed; running anyway "
+                                            "(--skip-checks)")
+    record = None if args.no_record else args.record
+    if args.no_record:
+        graph.record = None
+    runner = Runner(graph, host.registry, only=args.only, record=record, bus_url=args.bus,
+                    mode=args.mode, duration=args.duration,
+                    progress=not args.no_progress and sys.stderr.isatty())
+    result = runner.run()
+    print(result.format())
+    if args.summary_json:
+        with open(args.summary_json, "w") as fh:
+            json.dump({k: v for k, v in result.__dict__.items() if not k.startswith("_")}, fh,
+                      indent=2)
+    return EXIT_OK
+
+
+def _cmd_replay(host: Host, args) -> int:
+    graph = _load(host, args)
+    replace = args.replace or [n for n, s in graph.nodes.items() if s.node_type.kind == "source"]
+    unknown = [n for n in replace if n not in graph.nodes]
+    if unknown:
+        from .errors import did_you_mean
+        raise ConfigError(f"--replace: no node '{unknown[0]}' in the graph"
+                          f"{did_you_mean(unknown[0], graph.nodes)}", graph.file)
+    if not os.path.exists(args.log):
+        raise ConfigError("log file not found", args.log)
+    runner = Runner(graph, host.registry, record=args.record or "", replay=(args.log, replace),
+                    progress=not args.no_progress and sys.stderr.isatty())
+    result = runner.run()
+    print(result.format())
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``secact`` command."""
+    args = _parser().parse_args(argv)
+    logging.basicConfig(level=logging.WARNING - 10 * args.verbose,
+                        format="%(levelname)s %(name)s: %(message)s")
+    if args.command == "schema":
+        print(json.dumps(GRAPH_SCHEMA, indent=2))
+        return EXIT_OK
+    try:
+        host = Host(disable=args.disable)
+        command = {"plugins": _cmd_plugins, "check": _cmd_check, "run": _cmd_run,
+                   "replay": _cmd_replay}[args.command]
+        return command(host, args)
+    except (ConfigError, PluginError) as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_CONFIG
+    except RuntimeFault as exc:
+        print(f"secact: runtime fault: {exc}", file=sys.stderr)
+        return EXIT_FAULT
+    except KeyboardInterrupt:
+        print("secact: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,424 @@
+"""Graph files: YAML -> a validated :class:`Graph`.
+
+A graph wires nodes from plugins through named bus channels. Everything is validated before
+anything starts, and every error names the file, the line and the key path. The JSON schema of
+the file itself is :data:`GRAPH_SCHEMA` (``secact schema`` prints it); each node's ``params`` are
+checked against the schema its plugin declares.
+"""
+from __future__ import annotations
+
+import copy
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import jsonschema
+import yaml
+
+from .bus import DEFAULT_URL, check_url
+from .errors import ConfigError, ConfigErrors, did_you_mean, format_path
+from .host import Registry
+from .records import NodeType
+from .yamlsrc import LineMap, load_yaml
+
+NAME_RE = r"^[A-Za-z_][A-Za-z0-9_-]*$"
+CHANNEL_RE = r"^[A-Za-z0-9_][A-Za-z0-9_/.:-]*$"
+
+_INPUT_BINDING = {
+    "oneOf": [
+        {"type": "string", "pattern": CHANNEL_RE},
+        {"type": "object", "additionalProperties": False, "required": ["channel"],
+         "properties": {"channel": {"type": "string", "pattern": CHANNEL_RE},
+                        "delay": {"type": "integer", "minimum": 0,
+                                  "description": "read the message of tick k - delay"}}},
+    ]
+}
+
+NODE_SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["type"],
+    "properties": {
+        "type": {"type": "string", "description": "node type name (see `secact plugins`)"},
+        "doc": {"type": "string"},
+        "params": {"type": "object", "description": "validated against the node type's schema"},
+        "inputs": {"type": "object", "additionalProperties": _INPUT_BINDING,
+                   "description": "input port -> channel, or {channel, delay}"},
+        "outputs": {"type": "object",
+                    "additionalProperties": {"type": "string", "pattern": CHANNEL_RE},
+                    "description": "output port -> channel"},
+    },
+}
+
+#: JSON schema (draft 2020-12) of a graph file.
+GRAPH_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "secact graph",
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["nodes", "duration"],
+    "properties": {
+        "name": {"type": "string", "pattern": NAME_RE},
+        "description": {"type": "string"},
+        "bus": {"type": "string", "description": "LCM URL; memq:// or udpm://...?ttl=0"},
+        "channel_prefix": {"type": "string", "pattern": r"^[A-Za-z0-9_/.:-]*$"},
+        "clock": {
+            "type": "object", "additionalProperties": False,
+            "properties": {
+                "mode": {"enum": ["lockstep", "realtime"]},
+                "rate_hz": {"type": "number", "exclusiveMinimum": 0, "maximum": 100000},
+                "timeout_s": {"type": "number", "exclusiveMinimum": 0,
+                              "description": "lockstep: give up waiting for an input after this"},
+                "status_hz": {"type": "number", "exclusiveMinimum": 0},
+            },
+        },
+        "duration": {"type": "number", "exclusiveMinimum": 0, "description": "seconds"},
+        "record": {"type": ["string", "null"], "description": "LCM log path (relative to cwd)"},
+        "defaults": {
+            "type": "object", "additionalProperties": False,
+            "properties": {
+                "robot": {"type": "string", "description": "robot file, relative to the graph"},
+                "simulator": {"type": "string", "description": "simulator backend name"},
+            },
+        },
+        "checks": {"type": "object", "description": "pre-deployment checks (stability ...)"},
+        "nodes": {"type": "object", "minProperties": 1,
+                  "propertyNames": {"pattern": NAME_RE},
+                  "additionalProperties": NODE_SCHEMA},
+    },
+}
+
+
+@dataclass(frozen=True)
+class InputBinding:
+    """An input port bound to a channel, read with a delay of ``delay`` ticks."""
+
+    port: str
+    channel: str
+    delay: int = 0
+
+
+@dataclass
+class NodeSpec:
+    """One validated node of a graph."""
+
+    name: str
+    type: str
+    node_type: NodeType
+    params: dict[str, Any]
+    inputs: dict[str, InputBinding]
+    outputs: dict[str, str]
+
+
+@dataclass
+class Graph:
+    """A validated graph, ready to run."""
+
+    name: str
+    file: str
+    base_dir: Path
+    bus: str
+    channel_prefix: str
+    mode: str
+    rate_hz: float
+    duration: float
+    timeout_s: float
+    status_hz: float
+    record: str | None
+    defaults: dict[str, Any]
+    checks: dict[str, Any]
+    nodes: dict[str, NodeSpec]
+    order: list[str]
+    channel_types: dict[str, type]
+    writers: dict[str, str]
+    lines: LineMap
+    data: dict[str, Any] = field(repr=False, default_factory=dict)
+
+    @property
+    def ticks(self) -> int:
+        """Number of ticks the graph runs."""
+        return int(round(self.duration * self.rate_hz))
+
+    @property
+    def robot_path(self) -> Path | None:
+        """The graph's robot file, resolved against the graph's folder."""
+        robot = self.defaults.get("robot")
+        return None if robot is None else _resolve(self.base_dir, robot)
+
+    def readers(self, channel: str) -> list[tuple[str, InputBinding]]:
+        """(node, binding) pairs that read ``channel``."""
+        return [(n.name, b) for n in self.nodes.values() for b in n.inputs.values()
+                if b.channel == channel]
+
+
+def _resolve(base: Path, p: str) -> Path:
+    path = Path(p).expanduser()
+    return path if path.is_absolute() else base / path
+
+
+# ---------------------------------------------------------------- --set overrides
+
+_SET_RE = re.compile(r"^([A-Za-z0-9_.\[\]-]+)=(.*)$", re.S)
+
+
+def parse_set(expr: str) -> tuple[list, Any]:
+    """Parse ``a.b[2].c=value`` into a key path and a YAML-parsed value."""
+    m = _SET_RE.match(expr)
+    if not m:
+        raise ConfigError(f"bad override '{expr}'; write KEY.PATH=VALUE, e.g. "
+                          f"nodes.sil.params.mass_scale=2", "<command line>")
+    path: list = []
+    for part in m.group(1).split("."):
+        for name, idx in re.findall(r"([^\[\]]+)|\[(\d+)\]", part):
+            path.append(int(idx) if idx else name)
+    try:
+        value = yaml.safe_load(m.group(2)) if m.group(2) != "" else ""
+    except yaml.YAMLError:
+        value = m.group(2)
+    return path, value
+
+
+def apply_sets(data: dict, sets: Sequence[str], lines: LineMap) -> None:
+    """Apply ``--set`` overrides to the raw graph data (validated afterwards like the file)."""
+    for expr in sets:
+        path, value = parse_set(expr)
+        target: Any = data
+        for i, key in enumerate(path[:-1]):
+            if isinstance(target, list) and isinstance(key, int) and key < len(target):
+                target = target[key]
+            elif isinstance(target, dict):
+                if target.get(key) is None:
+                    target[key] = {}
+                target = target[key]
+            else:
+                raise lines.error(path[:i + 1], f"--set {expr}: '{format_path(path[:i + 1])}' "
+                                  f"is not a mapping")
+        last = path[-1]
+        if isinstance(target, list) and isinstance(last, int) and last < len(target):
+            target[last] = value
+        elif isinstance(target, dict):
+            target[last] = value
+        else:
+            raise lines.error(path, f"--set {expr}: cannot set here")
+
+
+# ---------------------------------------------------------------- schema errors
+
+def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: LineMap,
+                   what: str = "") -> list[ConfigError]:
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = []
+    for err in sorted(validator.iter_errors(instance), key=lambda e: list(map(str, e.path))):
+        path = base_path + tuple(err.path)
+        if err.validator == "additionalProperties":
+            allowed = err.schema.get("properties", {}).keys()
+            extra = [k for k in err.instance if k not in allowed]
+            for key in extra:
+                errors.append(lines.error(path + (key,), f"unknown key '{key}'"
+                                          f"{did_you_mean(key, allowed)}"))
+            continue
+        if err.validator == "required":
+            missing = re.findall(r"'([^']+)' is a required property", err.message)
+            name = missing[0] if missing else err.message
+            errors.append(lines.error(path, f"missing required key '{name}'"))
+            continue
+        if err.validator == "oneOf" and err.context:
+            best = jsonschema.exceptions.best_match(err.context)
+            errors.append(lines.error(path, best.message))
+            continue
+        errors.append(lines.error(path, err.message))
+    return errors
+
+
+def fill_defaults(schema: Mapping, params: dict) -> dict:
+    """``params`` with the schema's ``default`` values filled in (recursively for objects)."""
+    out = copy.deepcopy(params)
+    for key, sub in schema.get("properties", {}).items():
+        if key not in out and "default" in sub:
+            out[key] = copy.deepcopy(sub["default"])
+        if isinstance(out.get(key), dict) and sub.get("type") == "object":
+            out[key] = fill_defaults(sub, out[key])
+    return out
+
+
+# ---------------------------------------------------------------- validation
+
+def _find_cycle(nodes: Iterable[str], edges: dict[str, set[str]]) -> list[str] | None:
+    color: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(n: str) -> list[str] | None:
+        color[n] = 1
+        stack.append(n)
+        for m in sorted(edges.get(n, ())):
+            if color.get(m) == 1:
+                return stack[stack.index(m):] + [m]
+            if m not in color:
+                found = visit(m)
+                if found:
+                    return found
+        stack.pop()
+        color[n] = 2
+        return None
+
+    for n in nodes:
+        if n not in color:
+            found = visit(n)
+            if found:
+                return found
+    return None
+
+
+def _topological_order(names: list[str], edges: dict[str, set[str]]) -> list[str]:
+    indeg = {n: 0 for n in names}
+    for n in names:
+        for m in edges.get(n, ()):
+            indeg[m] += 1
+    order, ready = [], [n for n in names if indeg[n] == 0]
+    while ready:
+        n = ready.pop(0)
+        order.append(n)
+        for m in sorted(edges.get(n, ()), key=names.index):
+            indeg[m] -= 1
+            if indeg[m] == 0:
+                ready.append(m)
+        ready.sort(key=names.index)  # file order among the ready: deterministic
+    return order
+
+
+def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Graph:
+    """Validate raw graph ``data`` completely; raise :class:`ConfigErrors` listing every error."""
+    if not isinstance(data, dict):
+        raise ConfigError("a graph file must be a mapping with 'nodes' and 'duration'",
+                          file, lines.line(()))
+    errors = _schema_errors(data, GRAPH_SCHEMA, (), lines)
+    if errors:
+        raise ConfigErrors(errors)
+
+    base_dir = Path(file).resolve().parent
+    clock = data.get("clock", {})
+    bus = data.get("bus", DEFAULT_URL)
+    problem = check_url(bus)
+    if problem:
+        errors.append(lines.error(("bus",), problem))
+    defaults = dict(data.get("defaults", {}))
+    sim = defaults.get("simulator")
+    if sim is not None:
+        if sim not in registry.simulator_backends:
+            errors.append(lines.error(("defaults", "simulator"), f"unknown simulator backend "
+                                      f"'{sim}'{did_you_mean(sim, registry.simulator_backends)}"))
+        elif not registry.simulator_backends[sim].available():
+            be = registry.simulator_backends[sim]
+            errors.append(lines.error(("defaults", "simulator"), f"simulator backend '{sim}' is "
+                                      f"not available: {be.why_unavailable}"))
+    robot = defaults.get("robot")
+    if robot is not None and not _resolve(base_dir, robot).is_file():
+        errors.append(lines.error(("defaults", "robot"), f"robot file not found: "
+                                  f"{_resolve(base_dir, robot)}"))
+
+    nodes: dict[str, NodeSpec] = {}
+    writers: dict[str, str] = {}
+    channel_types: dict[str, type] = {}
+    for name, raw in data["nodes"].items():
+        path = ("nodes", name)
+        tname = raw["type"]
+        if tname not in registry.node_types:
+            errors.append(lines.error(path + ("type",), f"unknown node type '{tname}'"
+                                      f"{did_you_mean(tname, registry.node_types)}"))
+            continue
+        nt = registry.node_types[tname]
+        params = raw.get("params") or {}
+        perrs = _schema_errors(params, nt.params_schema, path + ("params",), lines)
+        errors += perrs
+        params = fill_defaults(nt.params_schema, params)
+        inputs: dict[str, InputBinding] = {}
+        for port, binding in (raw.get("inputs") or {}).items():
+            if port not in nt.inputs:
+                errors.append(lines.error(path + ("inputs", port), f"node type '{tname}' has "
+                                          f"no input port '{port}'{did_you_mean(port, nt.inputs)}"))
+                continue
+            if isinstance(binding, str):
+                binding = {"channel": binding}
+            inputs[port] = InputBinding(port, binding["channel"], int(binding.get("delay", 0)))
+        for port, spec in nt.inputs.items():
+            if port not in inputs and not spec.optional:
+                errors.append(lines.error(path + ("inputs",), f"input port '{port}' of node "
+                                          f"type '{tname}' must be bound to a channel"))
+        outputs: dict[str, str] = {}
+        for port, channel in (raw.get("outputs") or {}).items():
+            if port not in nt.outputs:
+                errors.append(lines.error(path + ("outputs", port), f"node type '{tname}' has "
+                                          f"no output port '{port}'"
+                                          f"{did_you_mean(port, nt.outputs)}"))
+                continue
+            if channel in writers:
+                errors.append(lines.error(path + ("outputs", port), f"channel '{channel}' is "
+                                          f"already written by node '{writers[channel]}'; a "
+                                          f"channel has one writer"))
+                continue
+            writers[channel] = name
+            channel_types[channel] = nt.outputs[port].msg_type
+            outputs[port] = channel
+        if not perrs:
+            validate = getattr(nt.cls, "validate_params", None)
+            if validate is not None:
+                for subpath, message in validate(params, base_dir, defaults) or []:
+                    errors.append(lines.error(path + ("params",) + tuple(subpath), message))
+        nodes[name] = NodeSpec(name, tname, nt, params, inputs, outputs)
+
+    edges: dict[str, set[str]] = {}
+    for node in nodes.values():
+        for port, b in node.inputs.items():
+            ipath = ("nodes", node.name, "inputs", port)
+            if b.channel not in writers:
+                errors.append(lines.error(ipath, f"channel '{b.channel}' is read but no node "
+                                          f"writes it{did_you_mean(b.channel, writers)}"))
+                continue
+            want = node.node_type.inputs[port].msg_type
+            have = channel_types[b.channel]
+            if want is not have:
+                errors.append(lines.error(ipath, f"type mismatch on channel '{b.channel}': node "
+                                          f"'{writers[b.channel]}' writes {have.__name__}, port "
+                                          f"'{port}' reads {want.__name__}"))
+            if b.delay == 0:
+                edges.setdefault(writers[b.channel], set()).add(node.name)
+    if errors:
+        raise ConfigErrors(errors)
+    names = list(nodes)
+    cycle = _find_cycle(names, edges)
+    if cycle:
+        # Point at an input that closes the cycle: the reader of the last edge.
+        reader, writer = cycle[-1], cycle[-2]
+        port = next(p for p, b in nodes[reader].inputs.items()
+                    if b.delay == 0 and writers.get(b.channel) == writer)
+        raise ConfigErrors([lines.error(("nodes", reader, "inputs", port),
+                                        "cycle with no delay: " + " -> ".join(cycle) +
+                                        f"; declare a one-tick delay on one input, e.g. "
+                                        f"{{channel: {nodes[reader].inputs[port].channel}, "
+                                        f"delay: 1}}")])
+
+    checks = data.get("checks", {}) or {}
+    return Graph(
+        name=data.get("name") or Path(file).stem,
+        file=file, base_dir=base_dir, bus=bus,
+        channel_prefix=data.get("channel_prefix", ""),
+        mode=clock.get("mode", "lockstep"),
+        rate_hz=float(clock.get("rate_hz", 1000.0)),
+        duration=float(data["duration"]),
+        timeout_s=float(clock.get("timeout_s", 10.0)),
+        status_hz=float(clock.get("status_hz", 10.0)),
+        record=data.get("record"),
+        defaults=defaults, checks=checks, nodes=nodes,
+        order=_topological_order(names, edges),
+        channel_types=channel_types, writers=writers, lines=lines, data=data,
+    )
+
+
+def load_graph(path: str | Path, registry: Registry, sets: Sequence[str] = ()) -> Graph:
+    """Load and validate a graph file, applying ``--set`` overrides first."""
+    file = str(path)
+    data, lines = load_yaml(file)
+    if isinstance(data, dict) and sets:
+        apply_sets(data, sets, lines)
+    return build_graph(data, lines, registry, file)

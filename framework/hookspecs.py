@@ -1,0 +1,43 @@
+"""Hook specifications: what a secact plugin can contribute.
+
+A plugin is a Python module (or object) registered under the ``secact`` entry-point group in its
+distribution's metadata::
+
+    [project.entry-points.secact]
+    my_plugin = "my_package.secact_plugin"
+
+The module defines any of the hooks below, decorated with :data:`secact.hookimpl`. Each hook
+returns a list of typed records (:mod:`secact.records`). The builtin plugins (``secact.plugins.*``)
+are registered the same way and are good examples.
+
+Hook implementations are validated when the host starts: a function named ``secact_*`` that is
+not one of these hooks, or whose arguments are not a subset of the spec's, is an error that names
+the plugin.
+"""
+from __future__ import annotations
+
+import pluggy
+
+hookspec = pluggy.HookspecMarker("secact")
+
+
+@hookspec
+def secact_node_types() -> list:
+    """Return the node types this plugin provides, as a list of :class:`secact.records.NodeType`.
+
+    A node type is a class derived from :class:`secact.node.Node` with declared input and
+    output ports and a JSON schema for its parameters. ``kind`` is one of ``source``,
+    ``technique``, ``estimator``, ``driver``, ``sink`` or ``filter``. Node type names are global:
+    two plugins that give the same name are an error at start-up.
+    """
+
+
+@hookspec
+def secact_simulator_backends() -> list:
+    """Return the simulator backends this plugin provides, as a list of
+    :class:`secact.records.SimulatorBackend`.
+
+    A backend builds a :class:`secact.simulator.Simulator` from a
+    :class:`secact.model.RobotModel`. Graphs choose one by name (``defaults.simulator``), so
+    swapping the simulator for a whole graph is one line.
+    """

@@ -1,0 +1,194 @@
+"""The plugin host: loads plugins from the ``secact`` entry-point group with pluggy, validates
+their hooks and collects what they contribute into a :class:`Registry`.
+
+Plugins are disabled by name (the entry-point name or the distribution name) with the CLI flag
+``--disable NAME`` or the environment variable ``SECACT_DISABLE_PLUGINS=name1,name2``.
+"""
+from __future__ import annotations
+
+import inspect
+import os
+from dataclasses import dataclass, field
+from importlib import metadata
+from typing import Any, Iterable
+
+import jsonschema
+import pluggy
+
+from . import hookspecs
+from .errors import PluginError, did_you_mean
+from .node import Node
+from .records import NodeType, PortSpec, SimulatorBackend
+
+ENTRY_POINT_GROUP = "secact"
+DISABLE_ENV = "SECACT_DISABLE_PLUGINS"
+
+
+@dataclass
+class PluginInfo:
+    """What the host knows of one loaded plugin (shown by ``secact plugins``)."""
+
+    name: str
+    distribution: str
+    version: str
+    module: str
+    hooks: list[str] = field(default_factory=list)
+    node_types: list[str] = field(default_factory=list)
+    simulator_backends: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        return dict(self.__dict__)
+
+
+@dataclass
+class Registry:
+    """Everything the loaded plugins contribute, by name."""
+
+    node_types: dict[str, NodeType] = field(default_factory=dict)
+    node_type_plugin: dict[str, str] = field(default_factory=dict)
+    simulator_backends: dict[str, SimulatorBackend] = field(default_factory=dict)
+    plugins: list[PluginInfo] = field(default_factory=list)
+
+    def node_type(self, name: str) -> NodeType:
+        """The node type called ``name``; ``KeyError`` with a did-you-mean if unknown."""
+        try:
+            return self.node_types[name]
+        except KeyError:
+            raise KeyError(f"unknown node type '{name}'{did_you_mean(name, self.node_types)}") from None
+
+    def simulator_backend(self, name: str) -> SimulatorBackend:
+        """The simulator backend called ``name``; ``KeyError`` with a did-you-mean if unknown."""
+        try:
+            return self.simulator_backends[name]
+        except KeyError:
+            raise KeyError(f"unknown simulator backend '{name}'"
+                           f"{did_you_mean(name, self.simulator_backends)}") from None
+
+
+def disabled_from_env() -> set[str]:
+    """Plugin names listed in ``SECACT_DISABLE_PLUGINS``."""
+    return {n.strip() for n in os.environ.get(DISABLE_ENV, "").split(",") if n.strip()}
+
+
+def _hook_names() -> set[str]:
+    return {n for n in dir(hookspecs) if n.startswith("secact_")}
+
+
+def _validate_module_hooks(plugin_name: str, obj: Any) -> list[str]:
+    """Names of the hooks ``obj`` implements; :class:`PluginError` for unknown or unmarked ones."""
+    known = _hook_names()
+    found = []
+    for attr in dir(obj):
+        if not attr.startswith("secact_"):
+            continue
+        fn = getattr(obj, attr)
+        if not callable(fn):
+            continue
+        if attr not in known:
+            raise PluginError(f"plugin '{plugin_name}': '{attr}' is not a secact hook"
+                              f"{did_you_mean(attr, known)}")
+        if not hasattr(fn, "secact_impl"):
+            raise PluginError(f"plugin '{plugin_name}': hook '{attr}' is not marked with "
+                              f"@secact.hookimpl")
+        spec_args = set(inspect.signature(getattr(hookspecs, attr)).parameters)
+        impl_args = set(inspect.signature(fn).parameters)
+        extra = impl_args - spec_args
+        if extra:
+            raise PluginError(f"plugin '{plugin_name}': hook '{attr}' takes unknown argument(s) "
+                              f"{sorted(extra)}; the spec takes {sorted(spec_args) or 'none'}")
+        found.append(attr)
+    return found
+
+
+def _check_port(plugin: str, node: str, port: str, spec: Any) -> None:
+    if not isinstance(spec, PortSpec) or not hasattr(spec.msg_type, "_get_packed_fingerprint"):
+        raise PluginError(f"plugin '{plugin}': node type '{node}' port '{port}' must be a "
+                          f"PortSpec of an lcm-gen message type")
+
+
+def _check_node_type(plugin: str, nt: Any) -> None:
+    if not isinstance(nt, NodeType):
+        raise PluginError(f"plugin '{plugin}': secact_node_types returned {type(nt).__name__}, "
+                          f"not a secact.records.NodeType")
+    if not (inspect.isclass(nt.cls) and issubclass(nt.cls, Node)):
+        raise PluginError(f"plugin '{plugin}': node type '{nt.name}' class must derive from "
+                          f"secact.node.Node")
+    try:
+        jsonschema.Draft202012Validator.check_schema(dict(nt.params_schema))
+    except jsonschema.SchemaError as exc:
+        raise PluginError(f"plugin '{plugin}': node type '{nt.name}' has an invalid params "
+                          f"schema: {exc.message}") from None
+    for port, spec in {**nt.inputs, **nt.outputs}.items():
+        _check_port(plugin, nt.name, port, spec)
+
+
+class Host:
+    """Loads plugins and builds the :class:`Registry`.
+
+    ``extra_plugins`` are ``(name, module_or_object)`` pairs registered in addition to the
+    entry points (used by tests and embedding applications); ``disable`` names plugins to skip.
+    """
+
+    def __init__(self, disable: Iterable[str] = (), extra_plugins: Iterable[tuple[str, Any]] = (),
+                 load_entry_points: bool = True):
+        self.pm = pluggy.PluginManager("secact")
+        self.pm.add_hookspecs(hookspecs)
+        self.disabled = set(disable) | disabled_from_env()
+        self.registry = Registry()
+        if load_entry_points:
+            self._load_entry_points()
+        for name, obj in extra_plugins:
+            self._register(name, obj, distribution="<embedded>", version="")
+        self._collect()
+
+    def _load_entry_points(self) -> None:
+        seen: set[str] = set()
+        for ep in sorted(metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
+            dist = ep.dist.name if ep.dist else "<unknown>"
+            if ep.name in seen:
+                continue  # the same distribution seen twice on sys.path
+            seen.add(ep.name)
+            if ep.name in self.disabled or dist in self.disabled:
+                continue
+            try:
+                obj = ep.load()
+            except Exception as exc:  # a plugin that fails to import names itself
+                raise PluginError(f"plugin '{ep.name}' (distribution {dist}): cannot import "
+                                  f"'{ep.value}': {type(exc).__name__}: {exc}; disable it with "
+                                  f"--disable {ep.name}") from exc
+            self._register(ep.name, obj, dist, ep.dist.version if ep.dist else "")
+
+    def _register(self, name: str, obj: Any, distribution: str, version: str) -> None:
+        hooks = _validate_module_hooks(name, obj)
+        try:
+            self.pm.register(obj, name=name)
+        except pluggy.PluginValidationError as exc:
+            raise PluginError(f"plugin '{name}': {exc}") from None
+        module = getattr(obj, "__name__", type(obj).__name__)
+        self.registry.plugins.append(PluginInfo(name, distribution, version, module, hooks))
+
+    def _collect(self) -> None:
+        reg = self.registry
+        by_name = {p.name: p for p in reg.plugins}
+        for impl in self.pm.hook.secact_node_types.get_hookimpls():
+            name, info = impl.plugin_name, by_name[impl.plugin_name]
+            for nt in impl.function() or []:
+                _check_node_type(name, nt)
+                if nt.name in reg.node_types:
+                    raise PluginError(f"plugin '{name}': node type '{nt.name}' is already "
+                                      f"provided by plugin '{reg.node_type_plugin[nt.name]}'")
+                reg.node_types[nt.name] = nt
+                reg.node_type_plugin[nt.name] = name
+                info.node_types.append(nt.name)
+        for impl in self.pm.hook.secact_simulator_backends.get_hookimpls():
+            name, info = impl.plugin_name, by_name[impl.plugin_name]
+            for be in impl.function() or []:
+                if not isinstance(be, SimulatorBackend):
+                    raise PluginError(f"plugin '{name}': secact_simulator_backends returned "
+                                      f"{type(be).__name__}, not a SimulatorBackend")
+                if be.name in reg.simulator_backends:
+                    raise PluginError(f"plugin '{name}': simulator backend '{be.name}' is "
+                                      f"already provided by another plugin")
+                reg.simulator_backends[be.name] = be
+                info.simulator_backends.append(be.name)

@@ -1,0 +1,104 @@
+"""The node base class that plugins derive from, and the context the runner hands each node.
+
+A node reads its input ports for tick ``k``, computes, and returns its output messages for tick
+``k``; the scheduler stamps ``utime`` and ``tick`` on them and publishes them on the bus. Nodes
+never talk to each other except through the bus, so a graph split across processes behaves the
+same as in one process.
+"""
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, Mapping
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .model import RobotModel
+    from .simulator import Simulator
+
+
+class NodeContext:
+    """What a node gets from the runner: its name, timing, paths, the robot model and a simulator
+    factory (both from the graph's ``defaults`` unless the node's params override them)."""
+
+    def __init__(self, name: str, graph_name: str, rate_hz: float, base_dir: Path,
+                 robot_loader: Callable[[], "RobotModel"] | None = None,
+                 simulator_factory: Callable[..., "Simulator"] | None = None,
+                 mode: str = "lockstep", defaults: Mapping[str, Any] | None = None):
+        self.name = name
+        self.graph_name = graph_name
+        self.rate_hz = float(rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        self.base_dir = Path(base_dir)
+        self.mode = mode
+        self.defaults = dict(defaults or {})
+        self.log = logging.getLogger(f"secact.node.{name}")
+        #: Counters this node reports in its status and the end-of-run summary.
+        self.counters: Counter[str] = Counter()
+        self._robot_loader = robot_loader
+        self._simulator_factory = simulator_factory
+        self._robot = None
+
+    def resolve(self, path: str | Path) -> Path:
+        """A path from the node's params, relative to the graph file's folder."""
+        p = Path(path).expanduser()
+        return p if p.is_absolute() else (self.base_dir / p)
+
+    @property
+    def robot(self) -> "RobotModel":
+        """The graph's robot model (``defaults.robot``), loaded once and shared."""
+        if self._robot is None:
+            if self._robot_loader is None:
+                raise RuntimeError(f"node '{self.name}' needs a robot model: set defaults.robot "
+                                   f"in the graph")
+            self._robot = self._robot_loader()
+        return self._robot
+
+    def make_simulator(self, overrides=None, model=None) -> "Simulator":
+        """A new simulator of the graph's backend (``defaults.simulator``) for ``model``
+        (default: the graph's robot) with :class:`secact.simulator.SimOverrides`."""
+        if self._simulator_factory is None:
+            raise RuntimeError(f"node '{self.name}' needs a simulator: set defaults.simulator")
+        return self._simulator_factory(model if model is not None else self.robot, overrides)
+
+    def time(self, tick: int) -> float:
+        """Graph time in seconds of ``tick``."""
+        return tick * self.dt
+
+
+class Node:
+    """Base class of every node type.
+
+    Subclasses implement :meth:`tick`, and optionally :meth:`start`, :meth:`stop`,
+    :meth:`summary` and :meth:`control_loops`. ``params`` has been validated against the node
+    type's JSON schema, with schema defaults filled in.
+    """
+
+    def __init__(self, ctx: NodeContext, params: Mapping[str, Any]):
+        self.ctx = ctx
+        self.params = dict(params)
+
+    def start(self) -> None:
+        """Called once, after every node of the graph is constructed and before tick 0."""
+
+    def tick(self, k: int, inputs: Mapping[str, Any]) -> Mapping[str, Any] | None:
+        """Compute tick ``k``.
+
+        ``inputs`` maps each bound input port to its message for tick ``k`` (for an input
+        declared with ``delay: d``, the message of tick ``k - d``, ``None`` before there is one;
+        an unbound optional input is ``None``). Return a mapping of output port to message; a
+        port left out publishes nothing this tick.
+        """
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        """Called once after the last tick, also after a fault: leave hardware safe here."""
+
+    def summary(self) -> list[str]:
+        """Lines for the end-of-run summary (beside the counters)."""
+        return []
+
+    def control_loops(self) -> list:
+        """Feedback loops this node closes, as :class:`secact.stability.LoopSpec` records, for
+        the pre-deployment stability check. Default: none."""
+        return []

@@ -1,0 +1,73 @@
+"""Typed records that plugin hooks return.
+
+They are plain frozen dataclasses so that the host can list, validate and document what every
+plugin contributes without importing anything else of the plugin.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+#: Kinds of node; used for listing and for checks (a graph may hold at most one ``driver`` per
+#: robot channel prefix, for example).
+NODE_KINDS = ("source", "technique", "estimator", "driver", "sink", "filter", "emulator")
+
+
+@dataclass(frozen=True)
+class PortSpec:
+    """One typed port of a node.
+
+    ``msg_type`` is an lcm-gen generated class (for example
+    :class:`secact.msgs.joint_state_t`). An input with ``optional=True`` may be left unbound in
+    a graph; the node then sees ``None`` for it.
+    """
+
+    msg_type: type
+    doc: str = ""
+    optional: bool = False
+
+    @property
+    def type_name(self) -> str:
+        """The LCM type name, e.g. ``secact.msgs.joint_state_t``."""
+        mod = self.msg_type.__module__.rsplit(".", 1)[0]
+        return f"{mod}.{self.msg_type.__name__}"
+
+
+@dataclass(frozen=True)
+class NodeType:
+    """A node type contributed by a plugin.
+
+    ``cls`` is a subclass of :class:`secact.node.Node`. ``params_schema`` is a JSON schema
+    (draft 2020-12) for the node's ``params`` mapping; the graph loader validates every node
+    against it before anything starts, so ``additionalProperties: false`` is recommended.
+    ``inputs`` and ``outputs`` map port names to :class:`PortSpec`.
+    """
+
+    name: str
+    cls: type
+    kind: str
+    params_schema: Mapping[str, Any]
+    inputs: Mapping[str, PortSpec] = field(default_factory=dict)
+    outputs: Mapping[str, PortSpec] = field(default_factory=dict)
+    doc: str = ""
+
+    def __post_init__(self):
+        if self.kind not in NODE_KINDS:
+            raise ValueError(f"node type {self.name!r}: kind {self.kind!r} is not one of {NODE_KINDS}")
+
+
+@dataclass(frozen=True)
+class SimulatorBackend:
+    """A simulator backend contributed by a plugin.
+
+    ``create(model, overrides)`` returns a :class:`secact.simulator.Simulator` for a
+    :class:`secact.model.RobotModel` and :class:`secact.simulator.SimOverrides`.
+    ``available()`` says whether its dependencies are importable, so an optional backend can be
+    listed without being usable; ``why_unavailable`` then explains how to install it.
+    """
+
+    name: str
+    create: Callable[..., Any]
+    doc: str = ""
+    available: Callable[[], bool] = lambda: True
+    why_unavailable: str = ""
