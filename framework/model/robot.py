@@ -175,8 +175,13 @@ class RobotModel:
     frames: dict
     mimic_joints: list = field(default_factory=list)
     source: str = ""
+    #: ``{body: [Link in the body frame, ...]}``: the source links folded into each body (the
+    #: body's own link first), so per-link overrides can address merged links by name.
+    parts: Optional[dict] = None
 
     def __post_init__(self):
+        if self.parts is None:
+            self.parts = {n: [l] for n, l in self.links.items()}
         self._index = {j.name: i for i, j in enumerate(self.joints)}
         self._refresh_arrays()
         self._validate()
@@ -356,7 +361,7 @@ class RobotModel:
                     setattr(hw, f, float(v))
             joints.append(replace(j, hardware=hw))
         return RobotModel(self.name, self.base_link, dict(self.links), joints, dict(self.frames),
-                          list(self.mimic_joints), self.source)
+                          list(self.mimic_joints), self.source, self.parts)
 
     def fingerprint(self) -> str:
         """Stable SHA-256 (hex) of everything physical: bodies, frames, joints, limits, hardware.
@@ -428,10 +433,13 @@ def build_model(name: str, links: Sequence[Link], raw_joints: Sequence[RawJoint]
     frames = {}
     movable = []
 
+    parts = {}
+
     def fold(body, R, p, link):
         b = bodies[body]
         c2 = R @ link.com + p
         I2 = R @ link.inertia @ R.T
+        parts[body].append(Link(link.name, link.mass, c2, I2))
         m, c, I = combine_inertial(b.mass, b.com, b.inertia, link.mass, c2, I2)
         bodies[body] = Link(body, m, c, I)
 
@@ -453,10 +461,12 @@ def build_model(name: str, links: Sequence[Link], raw_joints: Sequence[RawJoint]
                 movable.append(j)
                 l = link_by[rj.child]
                 bodies[rj.child] = Link(rj.child, l.mass, l.com, l.inertia)
+                parts[rj.child] = [bodies[rj.child]]
                 walk(rj.child, rj.child, np.eye(3), np.zeros(3), depth + 1)
 
     bl = link_by[base]
     bodies[base] = Link(base, bl.mass, bl.com, bl.inertia)
+    parts[base] = [bodies[base]]
     walk(base, base, np.eye(3), np.zeros(3))
     unreached = [n for n in link_by if n not in frames]
     if unreached:
@@ -466,7 +476,7 @@ def build_model(name: str, links: Sequence[Link], raw_joints: Sequence[RawJoint]
     if joint_order is not None:
         pos = {n: i for i, n in enumerate(joint_order)}
         indep.sort(key=lambda j: pos.get(j.name, len(pos)))
-    return RobotModel(name, base, bodies, indep, frames, mim, source)
+    return RobotModel(name, base, bodies, indep, frames, mim, source, parts)
 
 
 def matrix_to_rpy(R) -> np.ndarray:

@@ -212,7 +212,8 @@ def load_yaml_robot(path: str) -> RobotModel:
         if order:
             pos = {n: i for i, n in enumerate(order)}
             joints.sort(key=lambda j: pos.get(j.name, len(pos)))
-        return RobotModel(name, base.base_link, base.links, joints, base.frames, base.mimic_joints, path)
+        return RobotModel(name, base.base_link, base.links, joints, base.frames, base.mimic_joints, path,
+                          base.parts)
 
     links_doc = doc.get("links")
     joints_doc = doc.get("joints")

@@ -1,0 +1,683 @@
+"""The secact :class:`~secact.simulator.Simulator` on exudyn's ``ObjectKinematicTree``.
+
+How the interface maps to exudyn (see README.md for the reasoning and the timings):
+
+* One ``NodeGenericODE2`` holds all tree coordinates (independent joints and mimic joints), one
+  ``ObjectKinematicTree`` the bodies. Arbitrary joint axes are made exudyn's ``RevoluteZ`` /
+  ``PrismaticZ`` by rotating each exudyn link frame (``R_a``: e_z -> axis); axis-aligned joints
+  use X/Y/Z directly.
+* PD control is folded into the tree's joint law ``F + P (0 - q) + D (0 - qd)`` with
+  ``F = tau_ff + kp q* + kd qd* + tau_ext (+ friction terms)``, ``P = kp``, ``D = kd (+ viscous)``:
+  the PD acts implicitly, so very high hardware gains are stable at 1 kHz.
+* Reflected rotor inertia: an ``ObjectGenericODE2`` with a diagonal mass matrix on the node.
+* External link forces: ``MarkerKinematicTreeRigid`` + ``LoadForceVector``/``LoadTorqueVector``
+  (world frame), created the first time a link gets a force.
+* Generalized-alpha, one step per ``SolveSteps`` call, with the Newton Jacobian supplied as
+  ``cM M + diag(cK kp + cD kd)`` (gravity/Coriolis derivatives omitted; Newton still converges
+  to the tolerance, so only the iteration count depends on it).
+* ``mass_matrix`` / ``inverse_dynamics``: a second, model-only exudyn system (no PD).
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from secact.model import Kinematics, RobotModel, RobotModelError, combine_inertial
+from secact.simulator import Payload, SimOverrides, SimState, SimulationDiverged, Simulator
+
+_exu = None
+
+
+def _exudyn():
+    """Import exudyn once, preferring the fast build (no range checks) and keeping it quiet."""
+    global _exu
+    if _exu is None:
+        import io
+        import contextlib
+        if "exudyn" not in sys.modules:
+            sys.exudynFast = True  # must be set before the first import
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):  # the fast build announces itself on stdout
+            import exudyn
+        _exu = exudyn
+    return _exu
+
+
+def _axis_frame(axis) -> tuple:
+    """(exudyn joint type letter index 0/1/2, R_a) with R_a @ e_k = axis for the chosen k."""
+    a = np.asarray(axis, dtype=float)
+    for k in range(3):
+        if abs(a[k] - 1.0) < 1e-12:
+            return k, np.eye(3)
+    # General axis: rotate e_z onto it (Rodrigues; a = -e_z handled by a half turn about x).
+    ez = np.array([0.0, 0.0, 1.0])
+    v = np.cross(ez, a)
+    s, c = float(np.linalg.norm(v)), float(ez @ a)
+    if s < 1e-12:
+        return 2, np.diag([1.0, -1.0, -1.0])
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    R = np.eye(3) + K + K @ K * ((1 - c) / (s * s))
+    return 2, R
+
+
+@dataclass
+class _Inertial:
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+def _vec(x, n, what):
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    a = a.reshape(-1)
+    if a.shape != (n,):
+        raise ValueError(f"{what}: expected {n} values, got shape {np.shape(x)}")
+    return a.copy()
+
+
+class ExudynSimulator(Simulator):
+    """exudyn backend. Parameters beyond the interface:
+
+    ``dt``: nominal step [s] (``step(dt)`` may use another). ``spectral_radius``: of
+    generalized-alpha (1 = no numerical damping). ``newton_tolerance``: relative Newton
+    tolerance (1e-3 is fast and agrees with the default solver to ~2e-5 rad; use 1e-10 for
+    accuracy tests). ``supplied_jacobian``: use the analytic Newton Jacobian (fast) rather than
+    exudyn's numerical one. ``q0``, ``qd0``: initial state. ``divergence_q`` / ``divergence_qd``:
+    |q| / |qd| above which the state counts as diverged. ``mimic_stiffness``: PD stiffness
+    [Nm/rad] that ties mimic joints to their master (the reaction on the master is neglected).
+    """
+
+    def __init__(self, model: RobotModel, overrides: Optional[SimOverrides] = None, *, dt: float = 1e-3,
+                 spectral_radius: float = 0.9, newton_tolerance: float = 1e-3, supplied_jacobian: bool = True,
+                 q0=None, qd0=None, divergence_q: float = 1e4, divergence_qd: float = 1e4,
+                 mimic_stiffness: float = 1e4):
+        exu = _exudyn()
+        self.model = model
+        self.overrides = overrides if overrides is not None else SimOverrides()
+        self._dt = float(dt)
+        self._rho = float(spectral_radius)
+        self._tol = float(newton_tolerance)
+        self._supplied = bool(supplied_jacobian)
+        self._div_q, self._div_qd = float(divergence_q), float(divergence_qd)
+        self._kin = Kinematics(model)
+        n = model.dof
+        self._tree = model.tree_joints
+        nt = len(self._tree)
+        self._nt = nt
+        self._G, self._c = model.mimic_map()
+        self._ti = np.array([k for k, j in enumerate(self._tree) if not j.mimic], dtype=int)
+        # map model order -> tree index
+        pos = {j.name: k for k, j in enumerate(self._tree)}
+        self._ti = np.array([pos[nm] for nm in model.joint_names], dtype=int)
+        self._mimic = [(k, model.joint_index(j.mimic[0]), j.mimic[1], j.mimic[2])
+                       for k, j in enumerate(self._tree) if j.mimic]
+        # common case: tree order == model order and no mimic joints -> no index shuffling
+        self._identity = nt == n and bool(np.array_equal(self._ti, np.arange(n)))
+
+        # commands (model order)
+        self._kp = model.hw_kp.copy()
+        self._kd = model.hw_kd.copy()
+        self._qt = np.zeros(n)
+        self._qdt = np.zeros(n)
+        self._ff = np.zeros(n)
+        self._gext = np.zeros(n)
+        self._passive = np.zeros(n, dtype=bool)
+        self._forces = {}  # body -> (force, point_body, torque)
+        self._loads = {}  # body -> (marker, force load, torque load)
+        self._tau_motor = np.zeros(n)
+        self._tau_fric = np.zeros(n)
+        self._sat = np.zeros(n, dtype=bool)
+        self._diverged = None
+        self._t = 0.0
+        self._dirty = True
+        self._sat_step = None
+        self._sat_tau_step = None
+
+        ov = self.overrides
+        self._gravity = _vec(ov.gravity, 3, "SimOverrides.gravity")
+        self._inertials = self._body_inertials()
+        self._rotor = model.rotor_inertia.copy() if ov.rotor_inertia else np.zeros(n)
+        self._fc = model.coulomb_friction.copy() if ov.friction else np.zeros(n)
+        self._fv = model.viscous_friction.copy() if ov.friction else np.zeros(n)
+        self._vs = float(ov.coulomb_velocity)
+
+        # generalized-alpha coefficients (same formulas exudyn uses for a given spectral radius)
+        rho = self._rho
+        aM = (2 * rho - 1) / (rho + 1)
+        aF = rho / (rho + 1)
+        gamma = 0.5 + aF - aM
+        self._beta = 0.25 * (gamma + 0.5) ** 2
+        self._gamma = gamma
+        self._cM = (1 - aM) / (1 - aF)
+
+        self._build_model_system()
+        # mimic coupling: stiff PD to master, damping critical for the mimic's own inertia
+        M0 = self._tree_mass(np.zeros(nt))
+        self._mimic_kd = {k: 2.0 * math.sqrt(mimic_stiffness * max(M0[k, k], 1e-9)) for k, _, _, _ in self._mimic}
+        self._mimic_kp = float(mimic_stiffness)
+        self._build_main_system()
+        q0 = np.zeros(n) if q0 is None else _vec(q0, n, "q0")
+        qd0 = np.zeros(n) if qd0 is None else _vec(qd0, n, "qd0")
+        self._reinit(q0, qd0, None, None, 0.0)
+
+    # ================================================================ construction
+    def _body_inertials(self) -> dict:
+        m, ov = self.model, self.overrides
+        names = m.link_names
+        fm = ov.link_factor("mass_scale", names, ov.mass_scale)
+        fi = ov.link_factor("inertia_scale", names, ov.inertia_scale)
+        out = {}
+        for body, parts in m.parts.items():
+            M, c, I = 0.0, np.zeros(3), np.zeros((3, 3))
+            for p in parts:
+                # mass_scale: same shape, other density (inertia scales with mass);
+                # inertia_scale: additionally scales the rotational inertia about the COM.
+                M, c, I = combine_inertial(M, c, I, p.mass * fm[p.name], p.com,
+                                           p.inertia * fm[p.name] * fi[p.name])
+            out[body] = _Inertial(M, c, I)
+        for pl in ov.payloads:
+            if not isinstance(pl, Payload):
+                raise TypeError(f"SimOverrides.payloads: expected Payload, got {type(pl).__name__}")
+            body, Rb, pb = m.resolve_link(pl.link)
+            if body == m.base_link:
+                continue  # a payload on the fixed base changes nothing
+            b = out[body]
+            Ip = np.asarray(pl.inertia, dtype=float).reshape(3, 3)
+            M, c, I = combine_inertial(b.mass, b.com, b.inertia, float(pl.mass),
+                                       Rb @ np.asarray(pl.com, dtype=float) + pb, Rb @ Ip @ Rb.T)
+            out[body] = _Inertial(M, c, I)
+        return out
+
+    def _tree_params(self):
+        """exudyn tree arrays (joint types, parents, frames, inertials) for the overridden model."""
+        exu = _exudyn()
+        types_r = [exu.JointType.RevoluteX, exu.JointType.RevoluteY, exu.JointType.RevoluteZ]
+        types_p = [exu.JointType.PrismaticX, exu.JointType.PrismaticY, exu.JointType.PrismaticZ]
+        idx = {j.child: k for k, j in enumerate(self._tree)}
+        Ra, jtypes, parents, Ts, offs, masses, coms, inertias = [], [], [], [], [], [], [], []
+        for k, j in enumerate(self._tree):
+            ax, R = _axis_frame(j.axis)
+            Ra.append(R)
+            jtypes.append((types_p if j.is_prismatic else types_r)[ax])
+        self._Ra = Ra
+        for k, j in enumerate(self._tree):
+            pk = idx.get(j.parent, -1)
+            parents.append(pk)
+            Rp = Ra[pk] if pk >= 0 else np.eye(3)
+            Ro, po = j.origin_matrix()
+            Ts.append(Rp.T @ Ro @ Ra[k])
+            offs.append(Rp.T @ po)
+            b = self._inertials[j.child]
+            mass, com, I = b.mass, b.com, b.inertia
+            if mass <= 0.0 and not np.any(I):
+                # A massless leaf would make M singular; a tiny body keeps the physics intact.
+                mass, I = 1e-9, np.eye(3) * 1e-12
+            masses.append(float(mass))
+            coms.append(Ra[k].T @ com)
+            inertias.append(Ra[k].T @ I @ Ra[k])
+        return jtypes, parents, Ts, offs, masses, coms, inertias
+
+    def _add_tree(self, mbs, node, params):
+        exu = _exudyn()
+        from exudyn.itemInterface import ObjectKinematicTree
+        jtypes, parents, Ts, offs, masses, coms, inertias = params
+        nt = self._nt
+        z = [0.0] * nt
+        return mbs.AddObject(ObjectKinematicTree(
+            nodeNumber=node, jointTypes=jtypes, linkParents=parents,
+            jointTransformations=exu.Matrix3DList(Ts), jointOffsets=exu.Vector3DList(offs),
+            linkInertiasCOM=exu.Matrix3DList(inertias), linkCOMs=exu.Vector3DList(coms), linkMasses=masses,
+            gravity=list(self._gravity), baseOffset=[0.0, 0.0, 0.0],
+            jointForceVector=z, jointPositionOffsetVector=z, jointVelocityOffsetVector=z,
+            jointPControlVector=z, jointDControlVector=z,
+            visualization={"show": False, "showLinks": False, "showJoints": False, "color": [-1.0] * 4,
+                           "graphicsDataList": []}))
+
+    def _settings(self, tol):
+        exu = _exudyn()
+        ss = exu.SimulationSettings()
+        # Never write anything into the working directory, never print.
+        ss.solution.file.write = False
+        ss.solutionSettings.writeSolutionToFile = False
+        ss.solutionSettings.sensorsWritePeriod = 1e30
+        ss.solutionSettings.writeRestartFile = False
+        ss.timeIntegration.verboseMode = 0
+        ss.timeIntegration.verboseModeFile = 0
+        ss.displayComputationTime = False
+        ss.displayStatistics = False
+        ss.timeIntegration.numberOfSteps = 1
+        ss.timeIntegration.endTime = self._dt
+        ss.timeIntegration.newton.relativeTolerance = tol
+        ss.timeIntegration.generalizedAlpha.spectralRadius = self._rho
+        ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
+        # the default dense solver overwrites the Jacobian with its inverse; EigenDense does not
+        ss.linearSolver.solverType = exu.LinearSolverType.EigenDense
+        return ss
+
+    def _build_main_system(self):
+        exu = _exudyn()
+        from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2
+        nt = self._nt
+        self._SC = exu.SystemContainer()
+        mbs = self._SC.AddSystem()
+        self._mbs = mbs
+        self._node = mbs.AddNode(NodeGenericODE2(referenceCoordinates=[0.0] * nt, initialCoordinates=[0.0] * nt,
+                                                 initialCoordinates_t=[0.0] * nt, numberOfODE2Coordinates=nt))
+        self._obj = self._add_tree(mbs, self._node, self._params)
+        self._rotor_obj = None
+        if np.any(self._rotor > 0):
+            self._rotor_obj = mbs.AddObject(ObjectGenericODE2(nodeNumbers=[self._node],
+                                                              massMatrix=np.diag(self._rotor_tree())))
+        mbs.Assemble()
+        self._ss = self._settings(self._tol)
+        self._solver = exu.MainSolverImplicitSecondOrder()
+        self._P = np.zeros(nt)
+        self._D = np.zeros(nt)
+        self._F = np.zeros(nt)
+
+    def _build_model_system(self):
+        """Model-only system (no PD, no rotor) for M(q) and inverse dynamics."""
+        exu = _exudyn()
+        from exudyn.itemInterface import NodeGenericODE2
+        nt = self._nt
+        self._params = self._tree_params()
+        self._SCm = exu.SystemContainer()
+        mbs = self._SCm.AddSystem()
+        node = mbs.AddNode(NodeGenericODE2(referenceCoordinates=[0.0] * nt, initialCoordinates=[0.0] * nt,
+                                           initialCoordinates_t=[0.0] * nt, numberOfODE2Coordinates=nt))
+        self._add_tree(mbs, node, self._params)
+        mbs.Assemble()
+        self._mbs_m = mbs
+        self._solver_m = exu.MainSolverImplicitSecondOrder()
+        self._solver_m.InitializeSolver(mbs, self._settings(1e-8))
+
+    def _rotor_tree(self) -> np.ndarray:
+        r = np.zeros(self._nt)
+        r[self._ti] = np.where(self._passive, 0.0, self._rotor)
+        return r
+
+    # ================================================================ solver plumbing
+    def _jacobian_uf(self, solver, mbs, ss):
+        h = solver.it.currentStepSize
+        J = solver.GetSystemMassMatrix()
+        J *= self._cM
+        d = np.arange(self._nt)
+        J[d, d] += (self._beta * h * h) * self._P + (self._gamma * h) * self._D
+        solver.SetSystemJacobian(J)
+        return True
+
+    def _reinit(self, q, qd, qdd, a_alg, t):
+        """(Re)initialise the solver at a state. With ``a_alg`` (algorithmic accelerations) and
+        ``qdd`` given, the continuation is bit-identical to never having stopped."""
+        exu = _exudyn()
+        sd = self._mbs.systemData
+        qt = self._G @ q + self._c
+        qdt = self._G @ qd
+        self._update_forces(q, qd)
+        self._push_forces()
+        ss = self._ss
+        sd.SetODE2Coordinates(qt, exu.ConfigurationType.Initial)
+        sd.SetODE2Coordinates_t(qdt, exu.ConfigurationType.Initial)
+        ss.timeIntegration.startTime = t
+        ss.timeIntegration.endTime = t + self._dt
+        if a_alg is not None:
+            sd.SetODE2Coordinates_tt(a_alg, exu.ConfigurationType.Initial)
+            ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = False
+        else:
+            ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
+        self._solver.InitializeSolver(self._mbs, ss)
+        if self._supplied:
+            self._solver.SetUserFunctionComputeNewtonJacobian(self._mbs, self._jacobian_uf)
+        self._solver.it.minStepSize = 1e-12
+        if qdd is not None:
+            sd.SetODE2Coordinates_tt(qdd, exu.ConfigurationType.Current)
+        self._t = float(t)
+        self._last_dt = self._dt
+        self._diverged = None
+        self._after_step()
+
+    def _refresh_effective(self):
+        """Per-joint effective gains/friction (zero on passive joints); recomputed only when
+        gains or the passive mask change, to keep the per-step Python cost small."""
+        act = ~self._passive
+        self._kp_e = np.where(act, self._kp, 0.0)
+        self._kd_e = np.where(act, self._kd, 0.0)
+        self._fv_e = np.where(act, self._fv, 0.0)
+        self._fc_e = np.where(act, self._fc, 0.0)
+        self._any_fc = bool(np.any(self._fc_e))
+        self._D_base = self._kd_e + self._fv_e
+        self._dirty = False
+
+    def _update_forces(self, q, qd):
+        """Joint law arrays P, D, F (tree size) for the coming step, from commands and state."""
+        if self._dirty:
+            self._refresh_effective()
+        kp, kd = self._kp_e, self._kd_e
+        ff = self._ff
+        F_i = ff + kp * self._qt + kd * self._qdt
+        P_i = kp
+        D_i = self._D_base
+        if self.overrides.saturate:
+            # Saturation is decided at the start of the step (explicitly): a joint whose PD + ff
+            # torque would exceed its effort limit is torque-driven at the limit for this step.
+            pred = ff + kp * (self._qt - q) + kd * (self._qdt - qd)
+            lim = self.model.effort_limit
+            sat = (~self._passive) & (np.abs(pred) > lim)
+            self._sat = sat
+            if sat.any():
+                self._sat_tau = np.clip(pred, -lim, lim)
+                F_i = np.where(sat, self._sat_tau, F_i)
+                P_i = np.where(sat, 0.0, P_i)
+                D_i = np.where(sat, self._fv_e, D_i)
+        if self._any_fc:
+            # Smooth Coulomb friction -fc tanh(qd/vs), linearised about the current velocity so
+            # that its (large) slope at rest enters the implicit damping, not an explicit force.
+            th = np.tanh(qd * (1.0 / self._vs))
+            slope = self._fc_e * (1.0 / self._vs) * (1.0 - th * th)
+            F_i = F_i + slope * qd - self._fc_e * th
+            D_i = D_i + slope
+        F_i = F_i + self._gext
+        if self._identity:
+            self._P, self._D, self._F = P_i, D_i, F_i
+            return
+        P, D, F = self._P, self._D, self._F
+        ti = self._ti
+        P[ti], D[ti], F[ti] = P_i, D_i, F_i
+        for k, i, mult, off in self._mimic:
+            kpm, kdm = self._mimic_kp, self._mimic_kd[k]
+            P[k], D[k] = kpm, kdm
+            F[k] = kpm * (mult * q[i] + off) + kdm * mult * qd[i]
+
+    def _push_forces(self):
+        mbs, o = self._mbs, self._obj
+        mbs.SetObjectParameter(o, "jointForceVector", self._F)
+        mbs.SetObjectParameter(o, "jointPControlVector", self._P)
+        mbs.SetObjectParameter(o, "jointDControlVector", self._D)
+
+    def _after_step(self):
+        sd = self._mbs.systemData
+        qt = sd.GetODE2Coordinates()
+        qdt = sd.GetODE2Coordinates_t()
+        # NaN fails every comparison, so "not (max <= limit)" also catches non-finite values.
+        if not (np.abs(qt).max(initial=0.0) <= self._div_q and np.abs(qdt).max(initial=0.0) <= self._div_qd):
+            self._check(qt, qdt)
+        if self._identity:
+            self._q, self._qd = qt, qdt
+            self._qdd_t = None
+        else:
+            self._q, self._qd = qt[self._ti], qdt[self._ti]
+            self._qdd_t = None
+        self._sat_step = self._sat if self.overrides.saturate else None
+        self._sat_tau_step = getattr(self, "_sat_tau", None)
+
+    def _check(self, qt, qdt):
+        bad = ~np.isfinite(qt) | (np.abs(qt) > self._div_q) | ~np.isfinite(qdt) | (np.abs(qdt) > self._div_qd)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            j = self._tree[k]
+            self._diverged = (f"simulation diverged at t = {self._t:.6f} s: joint {j.name!r} has "
+                              f"q = {qt[k]!r}, qd = {qdt[k]!r} (limits |q| <= {self._div_q:g}, "
+                              f"|qd| <= {self._div_qd:g}); check gains, time step and masses")
+            raise SimulationDiverged(self._diverged)
+
+    # ================================================================ interface
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self._t
+
+    def set_gains(self, kp, kd) -> None:
+        """PD gains per joint (scalars broadcast)."""
+        self._kp = _vec(kp, self.dof, "kp")
+        self._kd = _vec(kd, self.dof, "kd")
+        self._dirty = True
+
+    def set_targets(self, q, qd=None) -> None:
+        """Position and velocity targets."""
+        self._qt = _vec(q, self.dof, "q target")
+        self._qdt = np.zeros(self.dof) if qd is None else _vec(qd, self.dof, "qd target")
+
+    def set_feedforward(self, tau) -> None:
+        """Feedforward actuator torque."""
+        self._ff = _vec(tau, self.dof, "feedforward")
+
+    def set_passive(self, mask) -> None:
+        """Passive joints: no PD, no rotor inertia, no friction."""
+        m = np.asarray(mask, dtype=bool).reshape(-1)
+        if m.shape != (self.dof,):
+            raise ValueError(f"passive mask: expected {self.dof} values, got {m.shape}")
+        if np.array_equal(m, self._passive):
+            return
+        self._passive = m.copy()
+        self._dirty = True
+        if self._rotor_obj is not None:
+            exu = _exudyn()
+            self._mbs.SetObjectParameter(self._rotor_obj, "massMatrix", exu.MatrixContainer(np.diag(self._rotor_tree())))
+
+    def set_external_force(self, link, force, point=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0)) -> None:
+        """World-frame force at a point of a link (link frame) plus a world-frame torque."""
+        body, Rb, pb = self.model.resolve_link(link)
+        if body == self.model.base_link:
+            return  # the base is fixed: a force on it moves nothing
+        k = {j.child: k for k, j in enumerate(self._tree)}[body]
+        pe = self._Ra[k].T @ (Rb @ _vec(point, 3, "point") + pb)  # exudyn link frame
+        F = _vec(force, 3, "force")
+        T = _vec(torque, 3, "torque")
+        if body not in self._loads:
+            self._add_loads(body, k)
+        mk, lf, lt = self._loads[body]
+        mbs = self._mbs
+        mbs.SetMarkerParameter(mk, "localPosition", pe)
+        mbs.SetLoadParameter(lf, "loadVector", F)
+        mbs.SetLoadParameter(lt, "loadVector", T)
+        self._forces[body] = (F, pe, T)
+
+    def _add_loads(self, body, k):
+        from exudyn.itemInterface import LoadForceVector, LoadTorqueVector, MarkerKinematicTreeRigid
+        st = self.save_state()
+        mbs = self._mbs
+        mk = mbs.AddMarker(MarkerKinematicTreeRigid(objectNumber=self._obj, linkNumber=k,
+                                                    localPosition=[0.0, 0.0, 0.0]))
+        lf = mbs.AddLoad(LoadForceVector(markerNumber=mk, loadVector=[0.0, 0.0, 0.0], bodyFixed=False))
+        lt = mbs.AddLoad(LoadTorqueVector(markerNumber=mk, loadVector=[0.0, 0.0, 0.0], bodyFixed=False))
+        mbs.Assemble()
+        self._loads[body] = (mk, lf, lt)
+        self.restore_state(st)
+
+    def clear_external_forces(self) -> None:
+        """Zero every external link force (the loads stay allocated, at zero)."""
+        for body, (mk, lf, lt) in self._loads.items():
+            self._mbs.SetLoadParameter(lf, "loadVector", [0.0, 0.0, 0.0])
+            self._mbs.SetLoadParameter(lt, "loadVector", [0.0, 0.0, 0.0])
+        self._forces = {}
+
+    def set_generalized_force(self, tau_ext) -> None:
+        """Extra joint-space torque until changed."""
+        self._gext = _vec(tau_ext, self.dof, "generalized force")
+
+    def step(self, dt: float = None) -> None:
+        """Advance exactly one generalized-alpha step of ``dt`` (default: the nominal dt)."""
+        if self._diverged:
+            raise SimulationDiverged(self._diverged + " (call set_state or restore_state first)")
+        dt = self._dt if dt is None else float(dt)
+        if not dt > 0:
+            raise ValueError(f"step: dt must be > 0, got {dt}")
+        self._update_forces(self._q, self._qd)
+        self._push_forces()
+        t1 = self._t + dt
+        self._ss.timeIntegration.endTime = t1
+        it = self._solver.it
+        it.endTime = t1
+        if dt != self._last_dt:
+            # exudyn steps by maxStepSize: setting it to dt makes one call exactly one step.
+            it.maxStepSize = dt
+            it.initialStepSize = dt
+            self._last_dt = dt
+        try:
+            ok = self._solver.SolveSteps(self._mbs, self._ss)
+        except Exception as e:  # exudyn raises on e.g. a singular Jacobian
+            ok = False
+            err = f"{type(e).__name__}: {e}"
+        else:
+            err = "Newton did not converge"
+        self._t = t1
+        if not ok:
+            qt = self._mbs.systemData.GetODE2Coordinates()
+            k = int(np.argmax(np.abs(np.nan_to_num(qt, nan=np.inf))))
+            self._diverged = (f"simulation diverged at t = {t1:.6f} s ({err}); largest joint "
+                              f"{self._tree[k].name!r} at q = {qt[k]!r}")
+            raise SimulationDiverged(self._diverged)
+        self._after_step()
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint positions (copy)."""
+        return self._q.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Joint velocities (copy)."""
+        return self._qd.copy()
+
+    @property
+    def qdd(self) -> np.ndarray:
+        """Joint accelerations at the end of the last step (copy)."""
+        return np.asarray(self._mbs.systemData.GetODE2Coordinates_tt())[self._ti]
+
+    @property
+    def tau_motor(self) -> np.ndarray:
+        """PD + feedforward (saturated if enabled) at the end-of-step state (copy)."""
+        if self._dirty:
+            self._refresh_effective()
+        q, qd = self._q, self._qd
+        tm = self._ff + self._kp_e * (self._qt - q) + self._kd_e * (self._qdt - qd)
+        if self._sat_step is not None and self._sat_step.any():
+            tm = np.where(self._sat_step, self._sat_tau_step, tm)
+        return tm
+
+    @property
+    def tau_friction(self) -> np.ndarray:
+        """Joint friction torque at the end-of-step velocity (copy; zero for passive joints)."""
+        if self._dirty:
+            self._refresh_effective()
+        qd = self._qd
+        return -self._fc_e * np.tanh(qd / self._vs) - self._fv_e * qd
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """``tau_motor + tau_friction`` (copy)."""
+        return self.tau_motor + self.tau_friction
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Joints whose actuator torque was clipped at the effort limit in the last step."""
+        return self._sat.copy()
+
+    def set_state(self, q, qd=None) -> None:
+        """Set q and qd; accelerations are recomputed consistently; time is kept."""
+        q = _vec(q, self.dof, "q")
+        qd = np.zeros(self.dof) if qd is None else _vec(qd, self.dof, "qd")
+        self._reinit(q, qd, None, None, self._t)
+
+    def save_state(self) -> SimState:
+        """Full state (time, q, qd, accelerations, integrator history, commands)."""
+        sd = self._mbs.systemData
+        data = dict(qdd=sd.GetODE2Coordinates_tt().copy(), a_alg=self._solver.GetAAlgorithmic().copy(),
+                    kp=self._kp.copy(), kd=self._kd.copy(), qt=self._qt.copy(), qdt=self._qdt.copy(),
+                    ff=self._ff.copy(), gext=self._gext.copy(), passive=self._passive.copy(),
+                    forces={b: tuple(np.copy(x) for x in v) for b, v in self._forces.items()},
+                    q_tree=sd.GetODE2Coordinates().copy(), qd_tree=sd.GetODE2Coordinates_t().copy())
+        return SimState(self._t, self._q.copy(), self._qd.copy(), data)
+
+    def restore_state(self, state: SimState) -> None:
+        """Restore a :meth:`save_state` result; the continuation is bit-identical."""
+        d = state.data
+        if not isinstance(d, dict) or "a_alg" not in d:
+            raise ValueError("restore_state: not a state saved by the exudyn backend")
+        self._kp, self._kd, self._qt, self._qdt = d["kp"].copy(), d["kd"].copy(), d["qt"].copy(), d["qdt"].copy()
+        self._ff, self._gext = d["ff"].copy(), d["gext"].copy()
+        self.set_passive(d["passive"])
+        self.clear_external_forces()
+        for body, (F, pe, T) in d["forces"].items():
+            mk, lf, lt = self._loads[body]
+            self._mbs.SetMarkerParameter(mk, "localPosition", pe)
+            self._mbs.SetLoadParameter(lf, "loadVector", F)
+            self._mbs.SetLoadParameter(lt, "loadVector", T)
+            self._forces[body] = (F, pe, T)
+        exu = _exudyn()
+        sd = self._mbs.systemData
+        q, qd = state.q, state.qd
+        self._update_forces(q, qd)
+        self._push_forces()
+        sd.SetODE2Coordinates(d["q_tree"], exu.ConfigurationType.Initial)
+        sd.SetODE2Coordinates_t(d["qd_tree"], exu.ConfigurationType.Initial)
+        sd.SetODE2Coordinates_tt(d["a_alg"], exu.ConfigurationType.Initial)
+        ss = self._ss
+        ss.timeIntegration.startTime = state.time
+        ss.timeIntegration.endTime = state.time + self._dt
+        ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = False
+        self._solver.InitializeSolver(self._mbs, ss)
+        if self._supplied:
+            self._solver.SetUserFunctionComputeNewtonJacobian(self._mbs, self._jacobian_uf)
+        self._solver.it.minStepSize = 1e-12
+        sd.SetODE2Coordinates_tt(d["qdd"], exu.ConfigurationType.Current)
+        self._t = float(state.time)
+        self._last_dt = self._dt
+        self._diverged = None
+        self._after_step()
+
+    # ---------------------------------------------------------------- kinematics / dynamics
+    def _poses_q(self):
+        return self._q
+
+    def link_pose(self, link: str) -> tuple:
+        """World (R, p) of a link at the current state."""
+        return self._kin.link_pose(link, self._q)
+
+    def link_jacobian(self, link: str, point=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """World-frame (6, dof) Jacobian of a point of a link."""
+        return self._kin.jacobian(link, self._q, point)
+
+    def _tree_mass(self, qt) -> np.ndarray:
+        exu = _exudyn()
+        sd = self._mbs_m.systemData
+        sd.SetODE2Coordinates(qt, exu.ConfigurationType.Current)
+        self._solver_m.ComputeMassMatrix(self._mbs_m)
+        return np.array(self._solver_m.GetSystemMassMatrix())
+
+    def mass_matrix(self, q=None) -> np.ndarray:
+        """M(q) of the simulated model, rotor inertia of non-passive joints included."""
+        q = self._q if q is None else _vec(q, self.dof, "q")
+        Mt = self._tree_mass(self._G @ q + self._c)
+        M = self._G.T @ Mt @ self._G
+        M[np.diag_indices(self.dof)] += np.where(self._passive, 0.0, self._rotor)
+        return 0.5 * (M + M.T)
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """tau = M(q) qdd + h(q, qd) of the simulated model (no PD, friction, external forces)."""
+        exu = _exudyn()
+        q = _vec(q, self.dof, "q")
+        qd = _vec(qd, self.dof, "qd")
+        qdd = _vec(qdd, self.dof, "qdd")
+        G = self._G
+        sd = self._mbs_m.systemData
+        sd.SetODE2Coordinates(G @ q + self._c, exu.ConfigurationType.Current)
+        sd.SetODE2Coordinates_t(G @ qd, exu.ConfigurationType.Current)
+        s = self._solver_m
+        s.ComputeMassMatrix(self._mbs_m)
+        Mt = s.GetSystemMassMatrix()
+        s.ComputeODE2RHS(self._mbs_m)
+        h = -np.asarray(s.GetSystemResidual())[: self._nt]
+        tau = G.T @ (Mt @ (G @ qdd) + h)
+        return tau + np.where(self._passive, 0.0, self._rotor) * qdd
+
+
+def create_simulator(model: RobotModel, overrides: Optional[SimOverrides] = None, **options) -> ExudynSimulator:
+    """Factory registered as the ``exudyn`` backend; ``options`` go to :class:`ExudynSimulator`."""
+    return ExudynSimulator(model, overrides, **options)
