@@ -56,14 +56,21 @@ def check_url(url: str) -> str | None:
     return None
 
 
+def warn_if_leaves_host(url: str) -> bool:
+    """Warn (and return True) when a ``udpm://`` URL has ``ttl`` > 0: traffic leaves the host."""
+    if url.startswith("udpm") and url_ttl(url) > 0:
+        warnings.warn(f"{url}: ttl > 0, bus traffic leaves this host", stacklevel=3)
+        log.warning("%s: ttl > 0, bus traffic leaves this host", url)
+        return True
+    return False
+
+
 def open_lcm(url: str) -> lcm.LCM:
     """The ``lcm.LCM`` instance for ``url``; memq instances are shared within the process."""
     problem = check_url(url)
     if problem:
         raise BusError(problem)
-    if url.startswith("udpm") and url_ttl(url) > 0:
-        warnings.warn(f"{url}: ttl > 0, bus traffic leaves this host", stacklevel=3)
-        log.warning("%s: ttl > 0, bus traffic leaves this host", url)
+    warn_if_leaves_host(url)
     if not url.startswith("memq"):
         try:
             return lcm.LCM(url)

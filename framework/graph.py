@@ -224,8 +224,13 @@ def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: Line
             errors.append(lines.error(path, f"missing required key '{name}'"))
             continue
         if err.validator == "oneOf" and err.context:
-            best = jsonschema.exceptions.best_match(err.context)
-            errors.append(lines.error(path, best.message))
+            # Report the branch meant for this kind of value (a mapping binding's own error,
+            # not "is not of type 'string'").
+            kind = "object" if isinstance(err.instance, dict) else "string"
+            branch = [e for e in err.context
+                      if err.schema["oneOf"][e.relative_schema_path[0]].get("type") == kind]
+            best = jsonschema.exceptions.best_match(branch or err.context)
+            errors.append(lines.error(path + tuple(best.path), best.message))
             continue
         errors.append(lines.error(path, err.message))
     return errors
@@ -341,8 +346,9 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
             if isinstance(binding, str):
                 binding = {"channel": binding}
             inputs[port] = InputBinding(port, binding["channel"], int(binding.get("delay", 0)))
+        bad_ports = any(p not in nt.inputs for p in (raw.get("inputs") or {}))
         for port, spec in nt.inputs.items():
-            if port not in inputs and not spec.optional:
+            if port not in inputs and not spec.optional and not bad_ports:
                 errors.append(lines.error(path + ("inputs",), f"input port '{port}' of node "
                                           f"type '{tname}' must be bound to a channel"))
         outputs: dict[str, str] = {}

@@ -1,0 +1,5 @@
+duration: 0.1
+nodes:
+  source:
+    type: sine
+    params: {joints: [a]

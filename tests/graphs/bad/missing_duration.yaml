@@ -1,0 +1,4 @@
+nodes:
+  source:
+    type: sine
+    params: {joints: [a]}

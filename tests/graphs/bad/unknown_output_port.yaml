@@ -1,0 +1,6 @@
+duration: 0.1
+nodes:
+  source:
+    type: sine
+    params: {joints: [a]}
+    outputs: {sample: PRIMARY}

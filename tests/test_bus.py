@@ -1,0 +1,58 @@
+"""The bus: shared memq instances, channel prefixes, decode errors counted, ttl warnings."""
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+from secact import msgtools
+from secact.bus import Bus, BusError, open_lcm, warn_if_leaves_host
+from secact.msgs import joint_state_t
+
+from conftest import UDPM_URL
+
+
+def test_memq_instances_are_shared_in_a_process():
+    assert open_lcm("memq://") is open_lcm("memq://")
+
+
+def test_publish_subscribe_with_prefix_and_decode_error_counting():
+    a, b = Bus("memq://", prefix="robotA/"), Bus("memq://", prefix="robotB/")
+    got_a, got_b = [], []
+    a.subscribe("STATE", joint_state_t, got_a.append)
+    b.subscribe("STATE", joint_state_t, got_b.append)
+    a.publish("STATE", msgtools.joint_state(["j"], [0.5]))
+    a.publish_raw("STATE", b"\x00garbage")  # malformed: counted, not fatal
+    a.handle(0.01)
+    assert [m.q[0] for m in got_a] == [0.5]
+    assert got_b == []
+    assert a.decode_errors["STATE"] == 1
+    a.close()
+    b.close()
+
+
+def test_udpm_round_trip_on_this_host():
+    bus = Bus(UDPM_URL, prefix="test_bus/")
+    got = []
+    bus.subscribe("X", joint_state_t, got.append)
+    bus.publish("X", msgtools.joint_state(["j"], [2.0]))
+    for _ in range(50):
+        bus.handle(0.01)
+        if got:
+            break
+    assert got and got[0].q[0] == 2.0
+    bus.close()
+
+
+def test_ttl_above_zero_is_warned():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        # Checked without opening the socket: nothing may leave this machine in tests.
+        assert warn_if_leaves_host("udpm://239.255.76.67:7669?ttl=1")
+        assert not warn_if_leaves_host(UDPM_URL)
+    assert any("leaves this host" in str(w.message) for w in caught)
+
+
+def test_bad_url_is_a_clear_error():
+    with pytest.raises(BusError, match="unsupported LCM URL"):
+        Bus("http://example")

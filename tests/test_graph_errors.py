@@ -1,0 +1,95 @@
+"""Malformed graphs: each gives one line naming file, line and key path, exit code 2, and no
+traceback."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from conftest import run_cli, run_cli_process
+
+BAD = Path(__file__).parent / "graphs" / "bad"
+
+# file -> (line, key path or None, words the message must contain)
+EXPECTED = {
+    "bad_bus_url.yaml": (2, "bus", "unsupported LCM URL"),
+    "bad_clock_mode.yaml": (2, "clock.mode", "'fast' is not one of"),
+    "bad_delay.yaml": (9, "nodes.filter.inputs.motion.delay", "minimum of 0"),
+    "bad_node_name.yaml": (2, "nodes", "does not match"),
+    "channel_never_written.yaml": (9, "nodes.filter.inputs.motion", "did you mean 'PRIMARY'"),
+    "cycle_without_delay.yaml": (5, "nodes.f1.inputs.motion", "cycle with no delay"),
+    "duplicate_key.yaml": (6, "nodes.source", "duplicate key 'source'"),
+    "hold_pose_unknown_joint.yaml": (7, "nodes.source.params.pose.c", "not in 'joints'"),
+    "invalid_yaml.yaml": (6, None, "invalid YAML"),
+    "missing_duration.yaml": (1, None, "missing required key 'duration'"),
+    "missing_robot_file.yaml": (3, "defaults.robot", "robot file not found"),
+    "negative_duration.yaml": (1, "duration", "minimum of 0"),
+    "param_wrong_type.yaml": (7, "nodes.source.params.frequency_hz", "not of type 'number'"),
+    "two_writers.yaml": (10, "nodes.b.outputs.motion", "already written by node 'a'"),
+    "type_mismatch.yaml": (10, "nodes.sink.inputs.state", "type mismatch"),
+    "unbound_required_input.yaml": (3, "nodes.filter.inputs", "must be bound"),
+    "unknown_input_port.yaml": (9, "nodes.filter.inputs.motoin", "did you mean 'motion'"),
+    "unknown_node_type.yaml": (4, "nodes.source.type", "did you mean 'sine'"),
+    "unknown_output_port.yaml": (6, "nodes.source.outputs.sample", "no output port"),
+    "unknown_param.yaml": (5, "nodes.source.params.amplitud", "did you mean 'amplitude'"),
+    "unknown_simulator.yaml": (3, "defaults.simulator", "unknown simulator backend 'exudin'"),
+    "unknown_top_key.yaml": (2, "clok", "did you mean 'clock'"),
+}
+
+
+def test_there_are_at_least_15_distinct_bad_graphs():
+    files = sorted(p.name for p in BAD.glob("*.yaml"))
+    assert len(files) >= 15
+    assert set(files) == set(EXPECTED), "every bad graph needs an expectation"
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_bad_graph_gives_one_located_line(name):
+    line, key, words = EXPECTED[name]
+    path = BAD / name
+    res = run_cli("check", str(path))
+    assert res.code == 2, res.out + res.err
+    lines = res.err.strip().splitlines()
+    assert len(lines) == 1, res.err
+    msg = lines[0]
+    prefix = f"{path}:{line}:"
+    assert msg.startswith(prefix), msg
+    if key is not None:
+        assert msg.startswith(f"{prefix} {key}:"), msg
+    assert words in msg
+    assert "Traceback" not in res.err
+
+
+def test_bad_graph_in_a_new_process_has_no_traceback():
+    proc = run_cli_process("run", str(BAD / "unknown_param.yaml"))
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip().count("\n") == 0
+
+
+def test_set_override_is_validated_like_the_file(tmp_path):
+    graph = Path(__file__).parent.parent / "configs" / "demo_pipeline.yaml"
+    res = run_cli("check", str(graph), "--set", "nodes.filter.params.cutoff_hz=-3")
+    assert res.code == 2
+    assert "nodes.filter.params.cutoff_hz" in res.err and "minimum" in res.err
+    res = run_cli("check", str(graph), "--set", "nodes.filter.params.cutof_hz=3")
+    assert res.code == 2 and "did you mean 'cutoff_hz'" in res.err
+    res = run_cli("check", str(graph), "--set", "nodes.filter.params.cutoff_hz=7")
+    assert res.code == 0, res.err
+
+
+def test_malformed_set_expression():
+    graph = Path(__file__).parent.parent / "configs" / "demo_pipeline.yaml"
+    res = run_cli("check", str(graph), "--set", "no equals sign")
+    assert res.code == 2 and "KEY.PATH=VALUE" in res.err
+
+
+def test_missing_graph_file(tmp_path):
+    res = run_cli("check", str(tmp_path / "nope.yaml"))
+    assert res.code == 2 and "nope.yaml" in res.err and "file not found" in res.err
+
+
+def test_only_names_unknown_node():
+    graph = Path(__file__).parent.parent / "configs" / "demo_pipeline.yaml"
+    res = run_cli("run", str(graph), "--only", "filtr", "--no-record")
+    assert res.code == 2 and "did you mean 'filter'" in res.err

@@ -1,0 +1,121 @@
+"""The plugin host: entry points, validation of hooks, disabling, listing."""
+from __future__ import annotations
+
+import json
+import types
+
+import pytest
+
+from secact import hookimpl
+from secact.errors import PluginError
+from secact.host import Host
+from secact.msgs import motion_sample_t
+from secact.node import Node
+from secact.records import NodeType, PortSpec
+
+from conftest import run_cli
+
+
+def _module(name: str, **attrs) -> types.ModuleType:
+    mod = types.ModuleType(name)
+    for k, v in attrs.items():
+        setattr(mod, k, v)
+    return mod
+
+
+class _Dummy(Node):
+    """A dummy node."""
+
+    def tick(self, k, inputs):
+        return None
+
+
+def _node_types_hook(name="dummy", schema=None, cls=_Dummy):
+    @hookimpl
+    def secact_node_types():
+        return [NodeType(name, cls, "sink", schema or {"type": "object"},
+                         inputs={"motion": PortSpec(motion_sample_t)})]
+    return secact_node_types
+
+
+def test_builtin_plugins_register_through_entry_points(registry):
+    names = {p.name for p in registry.plugins}
+    assert {"basic", "sources"} <= names
+    for p in registry.plugins:
+        if p.name in ("basic", "sources"):
+            assert p.distribution == "secact" and p.version
+    assert registry.node_type_plugin["sine"] == "sources"
+
+
+def test_extra_plugin_contributes_a_node_type():
+    host = Host(extra_plugins=[("mine", _module("mine", secact_node_types=_node_types_hook()))])
+    assert "dummy" in host.registry.node_types
+
+
+def test_unknown_hook_names_the_plugin():
+    @hookimpl
+    def secact_node_typs():
+        return []
+    with pytest.raises(PluginError, match=r"plugin 'typo'.*did you mean 'secact_node_types'"):
+        Host(extra_plugins=[("typo", _module("typo", secact_node_typs=secact_node_typs))])
+
+
+def test_unmarked_hook_is_an_error():
+    def secact_node_types():
+        return []
+    with pytest.raises(PluginError, match=r"plugin 'plain'.*not marked with @secact.hookimpl"):
+        Host(extra_plugins=[("plain", _module("plain", secact_node_types=secact_node_types))])
+
+
+def test_bad_signature_names_the_plugin():
+    @hookimpl
+    def secact_node_types(robot):
+        return []
+    with pytest.raises(PluginError, match=r"plugin 'sig'.*unknown argument"):
+        Host(extra_plugins=[("sig", _module("sig", secact_node_types=secact_node_types))])
+
+
+def test_duplicate_node_type_names_both_plugins():
+    with pytest.raises(PluginError, match=r"'sine' is already provided by plugin 'sources'"):
+        Host(extra_plugins=[("dup", _module("dup", secact_node_types=_node_types_hook("sine")))])
+
+
+def test_invalid_params_schema_is_an_error():
+    hook = _node_types_hook(schema={"type": "objekt"})
+    with pytest.raises(PluginError, match=r"plugin 'bad'.*invalid params schema"):
+        Host(extra_plugins=[("bad", _module("bad", secact_node_types=hook))])
+
+
+def test_node_class_must_derive_from_node():
+    hook = _node_types_hook(cls=object)
+    with pytest.raises(PluginError, match=r"must derive from secact.node.Node"):
+        Host(extra_plugins=[("cls", _module("cls", secact_node_types=hook))])
+
+
+def test_disable_by_name_and_by_environment(monkeypatch):
+    assert "sine" not in Host(disable=["sources"]).registry.node_types
+    monkeypatch.setenv("SECACT_DISABLE_PLUGINS", "basic, sources")
+    reg = Host().registry
+    assert "sine" not in reg.node_types and "lowpass" not in reg.node_types
+
+
+def test_disabled_plugin_makes_its_node_types_unknown(tmp_path):
+    from pathlib import Path
+    graph = Path(__file__).parent.parent / "configs" / "demo_pipeline.yaml"
+    res = run_cli("--disable", "sources", "check", str(graph))
+    assert res.code == 2 and "unknown node type 'sine'" in res.err
+
+
+def test_plugins_listing_json():
+    res = run_cli("plugins", "--json")
+    assert res.code == 0
+    data = json.loads(res.out)
+    by_name = {p["name"]: p for p in data["plugins"]}
+    assert "secact_node_types" in by_name["sources"]["hooks"]
+    assert data["node_types"]["lowpass"]["inputs"] == {"motion": "secact.msgs.motion_sample_t"}
+    assert data["node_types"]["sine"]["plugin"] == "sources"
+
+
+def test_plugins_listing_text():
+    res = run_cli("plugins")
+    assert res.code == 0 and "node sine [source]" in res.out

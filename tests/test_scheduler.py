@@ -1,0 +1,169 @@
+"""The schedulers: lockstep determinism, realtime lateness, a graph split over processes."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import lcm
+import numpy as np
+
+import types
+
+from secact import hookimpl, msgtools
+from secact.graph import load_graph
+from secact.host import Host
+from secact.msgs import motion_sample_t
+from secact.node import Node
+from secact.records import NodeType, PortSpec
+from secact.scheduler import Runner, RuntimeFault
+
+from conftest import CONFIGS, UDPM_URL, run_cli, run_cli_process
+
+DEMO = CONFIGS / "demo_pipeline.yaml"
+GRAPHS = Path(__file__).parent / "graphs"
+
+
+def _events(path):
+    return [(e.timestamp, e.channel, e.data) for e in lcm.EventLog(str(path), "r")]
+
+
+def test_lockstep_twice_gives_byte_identical_logs(tmp_path):
+    for name in ("a", "b"):
+        res = run_cli("run", str(DEMO), "--record", str(tmp_path / f"{name}.lcmlog"),
+                      "--set", f"nodes.sink.params.path={tmp_path / name}.npz", "--no-progress")
+        assert res.code == 0, res.err
+    a, b = (tmp_path / "a.lcmlog").read_bytes(), (tmp_path / "b.lcmlog").read_bytes()
+    assert len(a) > 10_000 and a == b
+    channels = {c for _, c, _ in _events(tmp_path / "a.lcmlog")}
+    assert {"PRIMARY", "FILTERED", "SECACT_STATUS"} <= channels
+
+
+def test_log_plays_with_lcm_logplayer_format(tmp_path):
+    """The recording is a standard LCM log: lcm.EventLog reads it back event by event, with
+    graph time as utime."""
+    res = run_cli("run", str(DEMO), "--record", str(tmp_path / "x.lcmlog"),
+                  "--set", f"nodes.sink.params.path={tmp_path}/x.npz", "--no-progress")
+    assert res.code == 0
+    ev = [e for e in _events(tmp_path / "x.lcmlog") if e[1] == "PRIMARY"]
+    assert len(ev) == 2000 and ev[0][0] == 0 and ev[1][0] == 1000
+
+
+def test_realtime_counts_late_ticks(tmp_path):
+    proc = run_cli_process("run", str(DEMO), "--mode", "realtime", "--duration", "2",
+                           "--no-record", "--set", f"nodes.sink.params.path={tmp_path}/rt.npz",
+                           cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "(realtime)" in proc.stdout and "late ticks:" in proc.stdout
+    wall = float(proc.stdout.split(" in ")[1].split(" s wall")[0])
+    assert 1.9 < wall < 4.0
+    data = np.load(tmp_path / "rt.npz")
+    assert len(data["motion_tick"]) == 2000
+
+
+def test_split_over_udpm_matches_one_process(tmp_path):
+    one = run_cli("run", str(DEMO), "--record", str(tmp_path / "one.lcmlog"),
+                  "--set", f"nodes.sink.params.path={tmp_path}/one.npz", "--no-progress")
+    assert one.code == 0
+    common = ["--bus", UDPM_URL, "--set", "channel_prefix=test_split/", "--no-progress"]
+    src = subprocess.Popen([sys.executable, "-m", "secact", "run", str(DEMO), "--only", "source",
+                            "--record", str(tmp_path / "p1.lcmlog"), *common],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rest = run_cli_process("run", str(DEMO), "--only", "filter", "sink", "--record",
+                           str(tmp_path / "p2.lcmlog"), "--set",
+                           f"nodes.sink.params.path={tmp_path}/two.npz", *common)
+    out, err = src.communicate(timeout=60)
+    assert src.returncode == 0, err
+    assert rest.returncode == 0, rest.stderr
+    a, b = np.load(tmp_path / "one.npz"), np.load(tmp_path / "two.npz")
+    for key in a.files:
+        assert np.array_equal(a[key], b[key]), key
+    # The split processes' logs hold exactly the single process's data messages.
+    single = {(c, d) for _, c, d in _events(tmp_path / "one.lcmlog") if c != "SECACT_STATUS"}
+    split = {(c.removeprefix("test_split/"), d) for log in ("p1", "p2")
+             for _, c, d in _events(tmp_path / f"{log}.lcmlog") if not c.endswith("STATUS")}
+    assert single == split
+
+
+def test_missing_remote_process_times_out_with_a_hint(tmp_path):
+    res = run_cli("run", str(DEMO), "--only", "filter", "sink", "--no-record", "--bus",
+                  UDPM_URL, "--set", "clock.timeout_s=0.3", "--set",
+                  "channel_prefix=test_timeout/", "--set",
+                  f"nodes.sink.params.path={tmp_path}/x.npz", "--no-progress")
+    assert res.code == 1
+    assert "runtime fault" in res.err and "source" in res.err
+
+
+class _Mix(Node):
+    """Adds half of the previous tick's feedback to the motion (test-only node)."""
+
+    def tick(self, k, inputs):
+        q = np.asarray(inputs["motion"].q)
+        if inputs["feedback"] is not None:
+            assert inputs["feedback"].tick == k - 1
+            q = q + 0.5 * np.asarray(inputs["feedback"].q)
+        return {"motion": msgtools.motion_sample(inputs["motion"].names, q)}
+
+
+def _registry_with(name, cls, inputs):
+    @hookimpl
+    def secact_node_types():
+        return [NodeType(name, cls, "filter", {"type": "object"}, inputs=inputs,
+                         outputs={"motion": PortSpec(motion_sample_t)})]
+    mod = types.ModuleType(f"test_{name}")
+    mod.secact_node_types = secact_node_types
+    return Host(extra_plugins=[(f"test_{name}", mod)]).registry
+
+
+def test_cycle_with_declared_delay_runs():
+    registry = _registry_with("mix", _Mix, {"motion": PortSpec(motion_sample_t),
+                                            "feedback": PortSpec(motion_sample_t)})
+    graph = load_graph(GRAPHS / "loop_with_delay.yaml", registry)
+    assert graph.order == ["source", "mix", "filter"]
+    result = Runner(graph, registry, record="").run()
+    assert result.ticks == 200 and result.late_inputs["mix"] == 0
+
+
+def test_replay_feeds_a_log_back(tmp_path):
+    log = tmp_path / "rec.lcmlog"
+    res = run_cli("run", str(DEMO), "--record", str(log), "--set",
+                  f"nodes.sink.params.path={tmp_path}/orig.npz", "--no-progress")
+    assert res.code == 0
+    # Replace the source by the log, and change the filter: the replayed run must see the
+    # recorded primary motion and recompute the rest.
+    res = run_cli("replay", str(log), str(DEMO), "--set",
+                  f"nodes.sink.params.path={tmp_path}/replayed.npz", "--no-progress")
+    assert res.code == 0, res.err
+    a, b = np.load(tmp_path / "orig.npz"), np.load(tmp_path / "replayed.npz")
+    np.testing.assert_array_equal(a["motion_q"], b["motion_q"])
+    res = run_cli("replay", str(log), str(DEMO), "--replace", "filter", "--set",
+                  f"nodes.sink.params.path={tmp_path}/r2.npz", "--no-progress")
+    assert res.code == 0, res.err
+    np.testing.assert_array_equal(a["motion_q"], np.load(tmp_path / "r2.npz")["motion_q"])
+
+
+class _Fails(Node):
+    """Raises at tick 5."""
+
+    def tick(self, k, inputs):
+        if k == 5:
+            raise ValueError("boom")
+        return None
+
+
+def test_node_fault_is_reported_with_node_and_tick(tmp_path):
+    @hookimpl
+    def secact_node_types():
+        return [NodeType("fails", _Fails, "sink", {"type": "object"},
+                         inputs={"motion": PortSpec(motion_sample_t)})]
+    mod = types.ModuleType("failing")
+    mod.secact_node_types = secact_node_types
+    registry = Host(extra_plugins=[("failing", mod)]).registry
+    graph = load_graph(DEMO, registry, sets=["nodes.sink.type=fails", "nodes.sink.params={}"])
+    try:
+        Runner(graph, registry, record="").run()
+    except RuntimeFault as exc:
+        assert "node 'sink' failed at tick 5" in str(exc) and "boom" in str(exc)
+    else:
+        raise AssertionError("no fault raised")
