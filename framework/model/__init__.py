@@ -11,7 +11,7 @@ import os
 
 from .errors import RobotModelError
 from .kinematics import Kinematics
-from .robot import (JOINT_TYPES, Joint, JointHardware, Link, RobotModel, axis_angle_matrix, build_model,
+from .robot import (JOINT_TYPES, Joint, JointHardware, Link, RawJoint, RobotModel, axis_angle_matrix, build_model,
                     combine_inertial, matrix_to_rpy, rpy_to_matrix)
 from .urdf_robot import load_urdf
 from .yaml_robot import load_yaml_robot
@@ -29,6 +29,6 @@ def load_robot(path) -> RobotModel:
     raise RobotModelError(f"{path}: unknown robot file type {ext!r} (expected .yaml, .yml or .urdf)")
 
 
-__all__ = ["JOINT_TYPES", "Joint", "JointHardware", "Kinematics", "Link", "RobotModel", "RobotModelError",
+__all__ = ["JOINT_TYPES", "Joint", "JointHardware", "Kinematics", "Link", "RawJoint", "RobotModel", "RobotModelError",
            "axis_angle_matrix", "build_model", "combine_inertial", "load_robot", "load_urdf", "load_yaml_robot",
            "matrix_to_rpy", "rpy_to_matrix"]
