@@ -12,7 +12,7 @@ import os
 import sys
 from typing import Sequence
 
-from . import __version__
+from . import __version__, precheck
 from .errors import ConfigError, PluginError
 from .graph import GRAPH_SCHEMA, Graph, load_graph
 from .host import Host
@@ -51,8 +51,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--skip-checks", action="store_true",
                    help="run even if a pre-run check fails (logged)")
 
-    p = sub.add_parser("check", help="validate a graph without running it",
-                       description="Validate a graph completely and run its pre-run checks.")
+    p = sub.add_parser("check", help="validate a graph and check its loops' stability",
+                       description="Validate a graph completely and check the stability of "
+                       "every feedback loop its nodes close (python-control), without running.")
+    _add_graph_args(p)
+    p.add_argument("--json", metavar="PATH", help="also write the stability report as JSON")
+
+    p = sub.add_parser("tune", help="lowest feedback gains that pass the stability check",
+                       description="Per joint, the lowest feedback gains (most secondary motion) "
+                       "that meet the graph's thresholds at every sampled pose, as YAML to paste.")
     _add_graph_args(p)
 
     p = sub.add_parser("replay", help="feed a recorded LCM log back into a graph",
@@ -111,24 +118,31 @@ def _cmd_plugins(host: Host, args) -> int:
     return EXIT_OK
 
 
-def _pre_run_checks(graph: Graph, host: Host) -> list[str]:
-    """Failures of the checks that must pass before a graph runs (stability, when present)."""
-    try:
-        from . import precheck
-    except ImportError:
-        return []
-    return precheck.run_checks(graph, host.registry)
-
-
 def _cmd_check(host: Host, args) -> int:
     graph = _load(host, args)
     print(f"{graph.file}: valid graph '{graph.name}': {len(graph.nodes)} nodes, "
           f"{len(graph.writers)} channels, {graph.ticks} ticks at {graph.rate_hz:g} Hz "
           f"({graph.mode}); order: {' -> '.join(graph.order)}")
-    failures = _pre_run_checks(graph, host)
-    for f in failures:
-        print(f)
-    return EXIT_REFUSED if failures else EXIT_OK
+    check = precheck.stability_check(graph, host.registry)
+    if check.report is None:
+        print("stability check: no feedback loops declared (or checks.stability.enabled: false)")
+    else:
+        print(check.report.format_table())
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(check.report.as_dict() if check.report else {"ok": True}, fh, indent=2)
+    return EXIT_OK if check.ok else EXIT_REFUSED
+
+
+def _cmd_tune(host: Host, args) -> int:
+    graph = _load(host, args)
+    result = precheck.tune(graph, host.registry)
+    if result is None:
+        print("# secact tune: the graph declares no feedback loops")
+        return EXIT_OK
+    print(result.as_yaml(), end="")
+    print("# " + result.report.verdict(), file=sys.stderr)
+    return EXIT_OK if result.ok else EXIT_REFUSED
 
 
 def _cmd_run(host: Host, args) -> int:
@@ -139,15 +153,18 @@ def _cmd_run(host: Host, args) -> int:
             from .errors import did_you_mean
             raise ConfigError(f"--only: no node '{unknown[0]}' in the graph"
                               f"{did_you_mean(unknown[0], graph.nodes)}", graph.file)
-    failures = _pre_run_checks(graph, host)
-    if failures:
-        for f in failures:
+    check = precheck.stability_check(graph, host.registry)
+    if not check.ok:
+        for f in check.failures():
             print(f, file=sys.stderr)
         if not args.skip_checks:
-            print("secact: refusing to run; fix the graph or pass --skip-checks", file=sys.stderr)
+            print(f"secact: refusing to run {graph.file}; see `secact check {graph.file}` for the "
+                  f"table, `secact tune {graph.file}` for passing gains, or pass --skip-checks",
+                  file=sys.stderr)
             return EXIT_REFUSED
-        logging.getLogger("secact").warning("pre-run checks failed; running anyway "
-                                            "(--skip-checks)")
+        logging.getLogger("secact").warning("stability check failed (%s); running anyway "
+                                            "because of --skip-checks",
+                                            check.report.verdict())
     record = None if args.no_record else args.record
     if args.no_record:
         graph.record = None
@@ -191,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         host = Host(disable=args.disable)
         command = {"plugins": _cmd_plugins, "check": _cmd_check, "run": _cmd_run,
-                   "replay": _cmd_replay}[args.command]
+                   "replay": _cmd_replay, "tune": _cmd_tune}[args.command]
         return command(host, args)
     except (ConfigError, PluginError) as exc:
         print(str(exc), file=sys.stderr)

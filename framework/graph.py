@@ -20,6 +20,7 @@ from .bus import DEFAULT_URL, check_url
 from .errors import ConfigError, ConfigErrors, did_you_mean, format_path
 from .host import Registry
 from .records import NodeType
+from .stability.loops import THRESHOLDS_SCHEMA
 from .yamlsrc import LineMap, load_yaml
 
 NAME_RE = r"^[A-Za-z_][A-Za-z0-9_-]*$"
@@ -82,7 +83,10 @@ GRAPH_SCHEMA = {
                 "simulator": {"type": "string", "description": "simulator backend name"},
             },
         },
-        "checks": {"type": "object", "description": "pre-deployment checks (stability ...)"},
+        "checks": {"type": "object", "additionalProperties": False,
+                   "description": "pre-deployment checks",
+                   "properties": {"stability": {k: v for k, v in THRESHOLDS_SCHEMA.items()
+                                                if k != "$schema"}}},
         "nodes": {"type": "object", "minProperties": 1,
                   "propertyNames": {"pattern": NAME_RE},
                   "additionalProperties": NODE_SCHEMA},

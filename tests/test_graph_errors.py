@@ -15,6 +15,8 @@ EXPECTED = {
     "bad_bus_url.yaml": (2, "bus", "unsupported LCM URL"),
     "bad_clock_mode.yaml": (2, "clock.mode", "'fast' is not one of"),
     "bad_delay.yaml": (9, "nodes.filter.inputs.motion.delay", "minimum of 0"),
+    "bad_stability_threshold.yaml": (4, "checks.stability.min_phase_margn_deg",
+                                     "did you mean 'min_phase_margin_deg'"),
     "bad_node_name.yaml": (2, "nodes", "does not match"),
     "channel_never_written.yaml": (9, "nodes.filter.inputs.motion", "did you mean 'PRIMARY'"),
     "cycle_without_delay.yaml": (5, "nodes.f1.inputs.motion", "cycle with no delay"),

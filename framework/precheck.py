@@ -1,0 +1,64 @@
+"""Checks that run before a graph starts: the loop-stability check of every feedback loop the
+graph's nodes declare (:meth:`secact.node.Node.control_loops`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .errors import ConfigError
+from .graph import Graph
+from .host import Registry
+from .scheduler import Runner
+from .stability import CheckReport, Thresholds, check_loops, tune_loops
+
+
+@dataclass
+class PreCheck:
+    """The outcome of the pre-run checks of a graph."""
+
+    report: CheckReport | None
+
+    @property
+    def ok(self) -> bool:
+        """True when every check passed (or there was nothing to check)."""
+        return self.report is None or self.report.ok
+
+    def failures(self) -> list[str]:
+        """One line per failed check (empty when all passed)."""
+        if self.ok:
+            return []
+        return [self.report.verdict()]
+
+
+def thresholds(graph: Graph) -> Thresholds:
+    """The graph's ``checks.stability`` thresholds (validated when the graph loaded)."""
+    try:
+        return Thresholds.from_dict(graph.checks.get("stability"))
+    except ValueError as exc:
+        raise ConfigError(str(exc), graph.file, graph.lines.line(("checks", "stability")),
+                          ("checks", "stability")) from None
+
+
+def collect_loops(graph: Graph, registry: Registry) -> tuple[list, Runner]:
+    """The loops every node of the graph declares, and the runner that built the nodes (its
+    simulator factory is the graph's backend)."""
+    runner = Runner(graph, registry, record="")
+    nodes = runner.build_nodes()
+    loops = [loop for node in nodes.values() for loop in node.control_loops()]
+    return loops, runner
+
+
+def stability_check(graph: Graph, registry: Registry) -> PreCheck:
+    """Run the stability check of the graph's loops (skipped when ``enabled: false``)."""
+    th = thresholds(graph)
+    if not th.enabled:
+        return PreCheck(None)
+    loops, runner = collect_loops(graph, registry)
+    if not loops:
+        return PreCheck(None)
+    return PreCheck(check_loops(loops, th, runner._make_simulator))
+
+
+def tune(graph: Graph, registry: Registry):
+    """The lowest gains meeting the graph's thresholds, per loop (:class:`TuneResult`)."""
+    loops, runner = collect_loops(graph, registry)
+    return tune_loops(loops, thresholds(graph), runner._make_simulator) if loops else None
