@@ -244,13 +244,13 @@ class ExudynSimulator(Simulator):
         ss = exu.SimulationSettings()
         # Never write anything into the working directory, never print.
         ss.solution.file.write = False
-        ss.solutionSettings.writeSolutionToFile = False
-        ss.solutionSettings.sensorsWritePeriod = 1e30
-        ss.solutionSettings.writeRestartFile = False
+        ss.solution.sensors.active = False
+        ss.solution.restart.write = False
+        ss.solution.solverInformationFileName = ""
         ss.timeIntegration.verboseMode = 0
         ss.timeIntegration.verboseModeFile = 0
-        ss.displayComputationTime = False
-        ss.displayStatistics = False
+        ss.show.computationTime = False
+        ss.show.statistics = False
         ss.timeIntegration.numberOfSteps = 1
         ss.timeIntegration.endTime = self._dt
         ss.timeIntegration.newton.relativeTolerance = tol
