@@ -1,0 +1,67 @@
+"""The SIMON robot protocol: channels, types and the checks both ends apply.
+
+The full description for a lab writing the bridge on SIMON's real-time PC is the plugin's
+``README.md``; this module holds the constants and the validation code shared by the driver and
+the emulator, so that both ends of the protocol check messages the same way.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from secact.msgs import joint_command_t, joint_state_t, node_status_t
+
+#: Default channel names (graph-local; a graph's ``channel_prefix`` is prepended on the wire).
+COMMAND_CHANNEL = "SIMON_COMMAND"   #: joint_command_t, driver -> robot, every tick
+STATE_CHANNEL = "SIMON_STATE"       #: joint_state_t, robot -> driver, every tick
+ESTOP_CHANNEL = "SIMON_ESTOP"       #: node_status_t, e-stop button/bridge -> driver
+TRUTH_CHANNEL = "SIMON_PUSH_TRUTH"  #: external_force_t, emulator only (ground truth)
+
+#: ``node_status_t.state`` values that mean "e-stop engaged" on the e-stop channel.
+ESTOP_ENGAGED = (node_status_t.HELD, node_status_t.FAULT)
+
+
+def estop_engaged(msg: node_status_t | None) -> bool:
+    """True if an e-stop message says engaged (``state`` HELD or FAULT)."""
+    return msg is not None and int(msg.state) in ESTOP_ENGAGED
+
+
+def check_names(msg, names: Sequence[str]) -> str | None:
+    """Why ``msg`` (a joint message) does not match the robot's joints, or ``None`` if it does.
+
+    The protocol is strict: ``n`` equals the robot's DOF and ``names`` equal the robot model's
+    joint names in model order (no subsets, no reordering), so a mis-wired bridge is caught at
+    the first message instead of driving the wrong joint.
+    """
+    n = len(names)
+    if int(msg.n) != n:
+        return f"has {msg.n} joints, robot has {n}"
+    arrays = {"names": msg.names}
+    for f in ("q", "qd", "tau", "tau_ff"):
+        if hasattr(msg, f):
+            arrays[f] = getattr(msg, f)
+    for f, a in arrays.items():
+        if len(a) != n:
+            return f"field {f} has {len(a)} entries, n = {n}"
+    if list(msg.names) != list(names):
+        bad = next(i for i, (a, b) in enumerate(zip(msg.names, names)) if a != b)
+        return f"joint {bad} is {msg.names[bad]!r}, expected {names[bad]!r} (model order)"
+    return None
+
+
+def finite(*arrays) -> bool:
+    """True if every value of every array is finite."""
+    return all(bool(np.all(np.isfinite(np.asarray(a, dtype=float)))) for a in arrays)
+
+
+def hold_command() -> joint_command_t:
+    """The empty command (``n = 0``): "no target, hold where you are" (robot side)."""
+    m = joint_command_t()
+    m.n, m.names, m.q, m.qd, m.tau_ff = 0, [], [], [], []
+    m.n_gains, m.kp, m.kd = 0, [], []
+    return m
+
+
+__all__ = ["COMMAND_CHANNEL", "ESTOP_CHANNEL", "ESTOP_ENGAGED", "STATE_CHANNEL", "TRUTH_CHANNEL",
+           "check_names", "estop_engaged", "finite", "hold_command", "joint_state_t"]
