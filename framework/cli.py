@@ -175,8 +175,7 @@ def _cmd_run(host: Host, args) -> int:
     print(result.format())
     if args.summary_json:
         with open(args.summary_json, "w") as fh:
-            json.dump({k: v for k, v in result.__dict__.items() if not k.startswith("_")}, fh,
-                      indent=2)
+            json.dump(dict(result.__dict__, realtime_factor=result.realtime_factor), fh, indent=2)
     return EXIT_OK
 
 

@@ -57,13 +57,12 @@ class RunResult:
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
     summaries: dict[str, list[str]] = field(default_factory=dict)
     record: str | None = None
+    rate_hz: float = 1000.0
 
     @property
     def realtime_factor(self) -> float:
         """Graph time over wall time (> 1 is faster than real time)."""
-        return (self.ticks / self._rate) / self.wall_s if self.wall_s > 0 else float("inf")
-
-    _rate: float = 1000.0
+        return (self.ticks / self.rate_hz) / self.wall_s if self.wall_s > 0 else float("inf")
 
     def format(self) -> str:
         """A one-screen summary."""
@@ -236,8 +235,7 @@ class Runner:
                            counters={n: dict(nodes[n].ctx.counters) for n in nodes},
                            summaries={n: nodes[n].summary() for n in nodes
                                       if nodes[n].summary()},
-                           record=self.record)
-        result._rate = g.rate_hz
+                           record=self.record, rate_hz=g.rate_hz)
         return result
 
     def _subscribe(self, bus: Bus) -> None:

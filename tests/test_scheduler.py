@@ -40,14 +40,27 @@ def test_lockstep_twice_gives_byte_identical_logs(tmp_path):
     assert {"PRIMARY", "FILTERED", "SECACT_STATUS"} <= channels
 
 
-def test_log_plays_with_lcm_logplayer_format(tmp_path):
-    """The recording is a standard LCM log: lcm.EventLog reads it back event by event, with
-    graph time as utime."""
-    res = run_cli("run", str(DEMO), "--record", str(tmp_path / "x.lcmlog"),
+def test_log_plays_with_lcm_logplayer(tmp_path):
+    """The recording is a standard LCM log with graph time as utime, and lcm-logplayer plays it
+    onto a bus where the messages decode."""
+    import shutil
+    import time as _time
+    res = run_cli("run", str(DEMO), "--record", str(tmp_path / "x.lcmlog"), "--duration", "0.2",
                   "--set", f"nodes.sink.params.path={tmp_path}/x.npz", "--no-progress")
     assert res.code == 0
     ev = [e for e in _events(tmp_path / "x.lcmlog") if e[1] == "PRIMARY"]
-    assert len(ev) == 2000 and ev[0][0] == 0 and ev[1][0] == 1000
+    assert len(ev) == 200 and ev[0][0] == 0 and ev[1][0] == 1000
+    player = shutil.which("lcm-logplayer")
+    assert player, "lcm-logplayer ships with the lcm wheel"
+    lc = lcm.LCM(UDPM_URL)
+    got = []
+    lc.subscribe("PRIMARY", lambda ch, data: got.append(motion_sample_t.decode(data)))
+    proc = subprocess.Popen([player, "-s", "10", "-l", UDPM_URL, str(tmp_path / "x.lcmlog")])
+    deadline = _time.time() + 20
+    while len(got) < 200 and _time.time() < deadline:
+        lc.handle_timeout(50)
+    proc.wait(timeout=20)
+    assert [m.tick for m in got] == list(range(200))
 
 
 def test_realtime_counts_late_ticks(tmp_path):
@@ -167,3 +180,25 @@ def test_node_fault_is_reported_with_node_and_tick(tmp_path):
         assert "node 'sink' failed at tick 5" in str(exc) and "boom" in str(exc)
     else:
         raise AssertionError("no fault raised")
+
+
+def test_malformed_packets_in_a_running_graph_are_counted_not_fatal(tmp_path):
+    """Garbage on a channel a node reads is counted per channel; the run completes."""
+    import lcm as _lcm
+    prefix = "test_garbage/"
+    proc = subprocess.Popen([sys.executable, "-m", "secact", "run", str(DEMO), "--bus", UDPM_URL,
+                             "--no-record", "--no-progress", "--duration", "10", "--set",
+                             f"channel_prefix={prefix}", "--set",
+                             f"nodes.sink.params.path={tmp_path}/g.npz"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lc = _lcm.LCM(UDPM_URL)
+    import time as _time
+    while proc.poll() is None:
+        lc.publish(prefix + "PRIMARY", b"not a motion_sample_t")
+        _time.sleep(0.002)
+    out, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert "decode errors: PRIMARY=" in out
+    assert "not a valid motion_sample_t" in err  # logged with its channel
+    data = np.load(tmp_path / "g.npz")
+    assert len(data["motion_tick"]) == 10000
