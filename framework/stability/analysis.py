@@ -89,68 +89,86 @@ def continuous_damping(s: np.ndarray) -> np.ndarray:
 
 
 class _Evaluator:
-    """T_a(w) for one pose: from residues, or by direct solves when V is ill-conditioned."""
+    """T_a(w) of every pose and joint: from the modal residues, or by direct solves for poses
+    whose eigenvector matrix is ill-conditioned (defective or nearly defective poles make the
+    residues meaningless; the modal form is verified against direct solves per pose)."""
 
-    def __init__(self, A, E, C, lam, V, discrete, dt):
+    def __init__(self, A, E, C, lam, V, discrete, dt, keep=None):
         self.discrete, self.dt = discrete, dt
-        self.lam = lam
-        self.A, self.E, self.C = A, E, C
-        self.R = None
+        self.A, self.E, self.C, self.lam = A, E, C, lam
+        P, ns, na = E.shape
+        self.R = np.zeros((P, na, ns), dtype=complex)
+        self.modal = np.zeros(P, dtype=bool)
         try:
-            VinvE = np.linalg.solve(V, E.astype(complex))           # (Ns, na)
-            CV = C @ V                                               # (na, Ns)
-            R = CV * VinvE.T                                         # R[a, k]
-            # Verify the modal form against a direct solve at a few frequencies: defective or
-            # nearly defective poles make V ill-conditioned and the residues meaningless.
-            wt = np.array([0.0, 0.37, 1.3, 2.9]) / dt if discrete else np.array([0.0, 1.0, 10.0, 100.0])
-            self.R = R
-            err = np.abs(self._modal(np.arange(C.shape[0])[:, None], wt[None, :]) - self._direct_grid(wt))
-            ref = np.abs(self._direct_grid(wt))
-            if not np.all(err <= 1e-6 * (1.0 + ref)):
-                self.R = None
+            VinvE = np.linalg.solve(V, E.astype(complex))                  # (P, Ns, na)
+            self.R = (C @ V) * np.swapaxes(VinvE, 1, 2)                     # R[p, a, k]
+            self.modal[:] = np.all(np.isfinite(self.R), axis=(1, 2))
         except np.linalg.LinAlgError:
-            self.R = None
+            pass
+        # Test frequencies off w = 0, where a marginal (rho = 1) loop has a pole.
+        wt = np.array([0.011, 0.37, 1.3, 2.9]) / dt if discrete else np.array([0.011, 1.0, 10.0, 100.0])
+        xt = self.x(wt)
+        try:
+            Y = np.linalg.solve(xt[None, :, None, None] * np.eye(ns) - A[:, None],
+                                np.broadcast_to(E[:, None], (P, xt.size, ns, na)))  # (P, F, Ns, na)
+        except np.linalg.LinAlgError:  # a pole exactly at a test frequency: trust the finite residues
+            Y = None
+        if Y is None:
+            if keep is not None:
+                self.R = self.R * keep[:, None, :]
+            return
+        ref = np.einsum("pas,pfsa->paf", C, Y)
+        mod = self.R @ (1.0 / (xt[None, None, :] - lam[:, :, None]))
+        close = np.abs(mod - ref) <= 1e-6 * (1.0 + np.abs(ref))
+        self.modal &= np.all(close, axis=(1, 2))
+        if keep is not None:
+            # Modal truncation (after the verification, which needs every mode).
+            self.R = self.R * keep[:, None, :]
 
     def x(self, w):
         """Complex frequency variable at angular frequency ``w`` [rad/s]."""
         return np.exp(1j * w * self.dt) if self.discrete else 1j * w
 
-    def _modal(self, a, w):
-        # a, w broadcast together; T = sum_k R[a,k] / (x - lam_k)
-        xv = self.x(np.asarray(w, dtype=float))
-        d = xv[..., None] - self.lam
-        return np.sum(self.R[a] / d, axis=-1)
-
-    def _direct_grid(self, w):
-        """(na, F) by solving (x I - A) Y = E per frequency."""
+    def _direct(self, p, w):
+        """(na, F) for pose p by solving (x I - A) Y = E per frequency."""
         w = np.asarray(w, dtype=float)
-        ns = self.A.shape[0]
-        out = np.empty((self.C.shape[0], w.size), dtype=complex)
+        A, E, C = self.A[p], self.E[p], self.C[p]
+        ns = A.shape[0]
+        out = np.empty((C.shape[0], w.size), dtype=complex)
         for s0 in range(0, w.size, 256):
             xv = self.x(w[s0:s0 + 256])
-            Mx = xv[:, None, None] * np.eye(ns) - self.A
-            Y = np.linalg.solve(Mx, np.broadcast_to(self.E, (xv.size,) + self.E.shape))
-            out[:, s0:s0 + 256] = np.einsum("as,fsa->af", self.C, Y)
+            try:
+                Y = np.linalg.solve(xv[:, None, None] * np.eye(ns) - A, np.broadcast_to(E, (xv.size,) + E.shape))
+                out[:, s0:s0 + 256] = np.einsum("as,fsa->af", C, Y)
+            except np.linalg.LinAlgError:  # a pole on the grid (marginal loop): NaN there only
+                for i, xi in enumerate(xv):
+                    try:
+                        out[:, s0 + i] = np.einsum("as,sa->a", C, np.linalg.solve(xi * np.eye(ns) - A, E))
+                    except np.linalg.LinAlgError:
+                        out[:, s0 + i] = np.nan
         return out
 
-    def grid(self, w):
-        """T for all joints on frequency grid ``w``: (na, F)."""
-        if self.R is not None:
-            xv = self.x(np.asarray(w, dtype=float))
-            return self.R @ (1.0 / (xv[None, :] - self.lam[:, None]))
-        return self._direct_grid(w)
+    def grid(self, p, w):
+        """T of every joint of pose ``p`` on frequency grid ``w``: (na, F)."""
+        if self.modal[p]:
+            return self.R[p] @ (1.0 / (self.x(np.asarray(w, dtype=float))[None, :] - self.lam[p][:, None]))
+        return self._direct(p, w)
 
-    def at(self, a, w):
-        """T of joint(s) ``a`` at frequencies ``w`` (1-D arrays of equal length)."""
-        a = np.asarray(a, dtype=int)
-        w = np.asarray(w, dtype=float)
-        if self.R is not None:
-            return self._modal(a, w)
-        out = np.empty(a.size, dtype=complex)
-        ns = self.A.shape[0]
-        for i, (ai, wi) in enumerate(zip(a, w)):
-            y = np.linalg.solve(self.x(wi) * np.eye(ns) - self.A, self.E[:, ai])
-            out[i] = self.C[ai] @ y
+    def at(self, p, a, w):
+        """T at (pose, joint, frequency) triples (1-D arrays of equal length)."""
+        p, a, w = (np.asarray(v) for v in (p, a, w))
+        out = np.empty(p.size, dtype=complex)
+        m = self.modal[p]
+        if m.any():
+            d = self.x(w[m])[:, None] - self.lam[p[m]]
+            out[m] = np.sum(self.R[p[m], a[m]] / d, axis=1)
+        for i in np.nonzero(~m)[0]:
+            A = self.A[p[i]]
+            try:
+                y = np.linalg.solve(self.x(w[i]) * np.eye(A.shape[0]) - A, self.E[p[i]][:, a[i]])
+                out[i] = self.C[p[i]][a[i]] @ y
+            except np.linalg.LinAlgError:
+                out[i] = np.nan
         return out
 
 
@@ -169,86 +187,100 @@ def _frequency_grid(s_poles, w_hi, n_base=600):
     return np.unique(w)
 
 
-def _bisect(ev, a, lo, hi, f, iters=48):
-    """Refine sign changes of ``f(T)`` for joints ``a`` in brackets [lo, hi] (vectorized)."""
-    flo = f(ev.at(a, lo))
+def _bisect(ev, p, a, lo, hi, f, iters=30):
+    """Refine sign changes of ``f(T)`` at (pose, joint) pairs in brackets [lo, hi], all at once;
+    bisection, then one secant step inside the final bracket."""
+    flo = f(ev.at(p, a, lo))
+    fhi = f(ev.at(p, a, hi))
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
-        fm = f(ev.at(a, mid))
+        fm = f(ev.at(p, a, mid))
         left = np.sign(fm) == np.sign(flo)
-        lo = np.where(left, mid, lo)
-        flo = np.where(left, fm, flo)
-        hi = np.where(left, hi, mid)
-    w = 0.5 * (lo + hi)
-    return w, ev.at(a, w)
+        lo, flo = np.where(left, mid, lo), np.where(left, fm, flo)
+        hi, fhi = np.where(left, hi, mid), np.where(left, fhi, fm)
+    den = flo - fhi
+    frac = np.where(den != 0, flo / np.where(den != 0, den, 1.0), 0.5)
+    w = lo + np.clip(frac, 0.0, 1.0) * (hi - lo)
+    return w, ev.at(p, a, w)
 
 
-def _pose_margins(ev, na, w_hi):
-    """Gain margin [dB], its direction, phase margin [deg] and bandwidth [Hz] per joint."""
-    s_poles = np.log(ev.lam + 0j) / ev.dt if ev.discrete else ev.lam
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = _frequency_grid(s_poles, w_hi)
-        T = ev.grid(w)                                                  # (na, F)
-    gm = np.full(na, np.inf)
-    gdir = np.zeros(na, dtype=int)
-    pm = np.full(na, np.inf)
-    bw = np.full(na, np.nan)
+def _bandwidth(w, T):
+    """First frequency [Hz] where |T| falls 3 dB below its value at w = 0 (Nyquist/top of grid
+    if it never does; NaN for a joint without a loop)."""
+    mag = np.abs(T)
+    dc = mag[:, 0]
+    target = dc / np.sqrt(2)
+    below = mag < target[:, None]
+    bw = np.full(T.shape[0], np.nan)
+    live = dc > 1e-12
+    has = below.any(axis=1) & live
+    bw[live & ~has] = w[-1] / (2 * np.pi)
+    i = np.argmax(below, axis=1)
+    for a in np.nonzero(has)[0]:
+        k = i[a]
+        if k == 0:
+            bw[a] = 0.0
+            continue
+        m0, m1 = mag[a, k - 1], mag[a, k]
+        frac = (m0 - target[a]) / (m0 - m1) if m0 != m1 else 0.0
+        bw[a] = (w[k - 1] + frac * (w[k] - w[k - 1])) / (2 * np.pi)
+    return bw
 
-    # Phase crossovers (L real negative <=> T real, outside [0, 1]): interior sign changes of
-    # Im T, refined; plus both ends of the band, where T is real by symmetry.
-    im = T.imag[:, 1:-1]
-    ja, jf = np.nonzero(im[:, :-1] * im[:, 1:] < 0)
-    cand_a = [np.arange(na), np.arange(na)]
-    cand_t = [T[:, 0].real, T[:, -1].real] if ev.discrete else [T[:, 0].real]
-    if not ev.discrete:
-        cand_a = cand_a[:1]
-    if ja.size:
-        _, Tc = _bisect(ev, ja, w[1:-1][jf], w[1:-1][jf + 1], lambda t: t.imag)
-        cand_a.append(ja)
-        cand_t.append(Tc.real)
-    ca = np.concatenate(cand_a)
-    ct = np.concatenate(cand_t)
+
+def _margins(ev, na, w_hi):
+    """Gain margin [dB], its direction, phase margin [deg] and bandwidth [Hz]: (P, na) each."""
+    P = ev.lam.shape[0]
+    bw = np.full((P, na), np.nan)
+    ph_p, ph_a, ph_lo, ph_hi = [], [], [], []       # brackets of Im T = 0 (phase crossovers)
+    g_p, g_a, g_lo, g_hi = [], [], [], []           # brackets of Re T = 1/2 (gain crossovers)
+    end_p, end_a, end_t = [], [], []                # T at w = 0 (and Nyquist): real by symmetry
+    for p in range(P):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s_poles = np.log(ev.lam[p] + 0j) / ev.dt if ev.discrete else ev.lam[p]
+            w = _frequency_grid(s_poles, w_hi[p])
+            T = ev.grid(p, w)                                           # (na, F)
+        bw[p] = _bandwidth(w, T)
+        im = T.imag[:, 1:-1]
+        wi = w[1:-1]
+        ja, jf = np.nonzero(im[:, :-1] * im[:, 1:] < 0)
+        ph_p.append(np.full(ja.size, p)); ph_a.append(ja); ph_lo.append(wi[jf]); ph_hi.append(wi[jf + 1])
+        g = T.real - 0.5
+        ja, jf = np.nonzero(g[:, :-1] * g[:, 1:] < 0)
+        g_p.append(np.full(ja.size, p)); g_a.append(ja); g_lo.append(w[jf]); g_hi.append(w[jf + 1])
+        ends = [0, -1] if ev.discrete else [0]
+        for e in ends:
+            end_p.append(np.full(na, p)); end_a.append(np.arange(na)); end_t.append(T[:, e].real)
+    cat = np.concatenate
+    # Phase crossovers: L = T / (1 - T) is real negative where T is real outside [0, 1]; the
+    # closed loop with gain k in this joint's loop loses stability exactly at k = 1 / |L| there.
+    cp, ca, ct = cat(end_p), cat(end_a), cat(end_t)
+    bp = cat(ph_p).astype(int)
+    if bp.size:
+        _, Tc = _bisect(ev, bp, cat(ph_a), cat(ph_lo), cat(ph_hi), lambda t: t.imag)
+        cp, ca, ct = cat([cp, bp]), cat([ca, cat(ph_a)]), cat([ct, Tc.real])
     crit = (ct < 0) | (ct > 1)
-    ca, ct = ca[crit], ct[crit]
+    cp, ca, ct = cp[crit], ca[crit], ct[crit]
+    flat = cp * na + ca
     with np.errstate(divide="ignore"):
-        k = np.abs(1 - ct) / np.abs(ct)                 # critical gain multiplier 1/|L|
-    k_hi = np.full(na, np.inf)
-    k_lo = np.zeros(na)
+        k = np.abs(1 - ct) / np.abs(ct)
+    k_hi = np.full(P * na, np.inf)
+    k_lo = np.zeros(P * na)
     up = k >= 1
-    np.minimum.at(k_hi, ca[up], k[up])
-    np.maximum.at(k_lo, ca[~up], k[~up])
+    np.minimum.at(k_hi, flat[up], k[up])
+    np.maximum.at(k_lo, flat[~up], k[~up])
     with np.errstate(divide="ignore"):
         gm_up = 20 * np.log10(k_hi)
         gm_dn = -20 * np.log10(k_lo)
     gm = np.minimum(gm_up, gm_dn)
     gdir = np.where(np.isinf(gm), 0, np.where(gm_up <= gm_dn, 1, -1))
-
-    # Gain crossovers (|L| = 1 <=> Re T = 1/2), refined; phase margin = 180 - |angle L|.
-    g = T.real - 0.5
-    ja, jf = np.nonzero(g[:, :-1] * g[:, 1:] < 0)
-    if ja.size:
-        _, Tc = _bisect(ev, ja, w[jf], w[jf + 1], lambda t: t.real - 0.5)
+    # Gain crossovers (|L| = 1 <=> Re T = 1/2): phase margin = 180 - |angle L|.
+    pm = np.full(P * na, np.inf)
+    bp = cat(g_p).astype(int)
+    if bp.size:
+        _, Tc = _bisect(ev, bp, cat(g_a), cat(g_lo), cat(g_hi), lambda t: t.real - 0.5)
         L = Tc / (1 - Tc)
-        pmc = 180.0 - np.abs(np.degrees(np.angle(L)))
-        np.minimum.at(pm, ja, pmc)
-
-    # Bandwidth: first frequency where |T| falls 3 dB below its value at w = 0.
-    mag = np.abs(T)
-    dc = mag[:, :1]
-    below = mag < dc / np.sqrt(2)
-    has = below.any(axis=1) & (dc[:, 0] > 1e-12)
-    first = np.argmax(below, axis=1)
-    for a in np.nonzero(has)[0]:
-        i = first[a]
-        if i == 0:
-            bw[a] = 0.0
-            continue
-        m0, m1 = mag[a, i - 1], mag[a, i]
-        target = dc[a, 0] / np.sqrt(2)
-        frac = (m0 - target) / (m0 - m1) if m0 != m1 else 0.0
-        bw[a] = (w[i - 1] + frac * (w[i] - w[i - 1])) / (2 * np.pi)
-    bw[~has & (dc[:, 0] > 1e-12)] = w_hi / (2 * np.pi)
-    return gm, gdir, pm, bw
+        np.minimum.at(pm, bp * na + cat(g_a), 180.0 - np.abs(np.degrees(np.angle(L))))
+    return gm.reshape(P, na), gdir.reshape(P, na), pm.reshape(P, na), bw
 
 
 def analyze(cl: ClosedLoop) -> LoopMetrics:
@@ -260,55 +292,52 @@ def analyze(cl: ClosedLoop) -> LoopMetrics:
     na = active.size
     lam, V = np.linalg.eig(A)                                            # (P, Ns), (P, Ns, Ns)
     if cl.discrete:
-        zpoles = lam
         zeta = discrete_damping(lam, cl.dt)
-        w_hi = np.pi / cl.dt
+        mag = np.abs(lam)
+        w_hi = np.full(P, np.pi / cl.dt)
     else:
-        zpoles = np.exp(lam * cl.dt)
         zeta = continuous_damping(lam)
-        w_hi = None
-    mag = np.abs(zpoles)
+        mag = np.exp(lam.real * cl.dt)
+        # The continuous loop has no Nyquist limit: go well past its fastest pole.
+        w_hi = 10.0 * np.maximum(np.abs(lam).max(axis=1), 1.0)
     rho = mag.max(axis=1)
     # Participation of each joint in each mode, from the position part of the eigenvector.
     pos = np.abs(V[:, :n, :])                                            # (P, n, Ns)
     pmax = pos.max(axis=1, keepdims=True)
     part = pos / np.where(pmax > 0, pmax, 1.0)
     dom = pos.argmax(axis=1)                                             # (P, Ns)
-    idx = np.argmax(mag, axis=1)
-    rho_joint = dom[np.arange(P), idx]
+    rows = np.arange(P)
+    rho_joint = dom[rows, np.argmax(mag, axis=1)]
 
     is_active = np.zeros(n, dtype=bool)
     is_active[active] = True
     valid = np.isfinite(zeta)
     zeta_act = np.where(valid & is_active[dom], zeta, np.inf)
     kmin = np.argmin(zeta_act, axis=1)
-    min_damping = zeta_act[np.arange(P), kmin]
-    min_damping_joint = dom[np.arange(P), kmin]
+    min_damping = zeta_act[rows, kmin]
+    min_damping_joint = dom[rows, kmin]
     min_damping = np.where(np.isinf(min_damping), np.nan, min_damping)
+    zj = np.where(valid[:, None, :] & (part[:, active, :] >= PARTICIPATION), zeta[:, None, :], np.inf).min(axis=2)
+    damping = np.where(np.isinf(zj), np.nan, zj)
 
-    damping = np.full((P, na), np.nan)
-    gm = np.full((P, na), np.nan)
-    gdir = np.zeros((P, na), dtype=int)
-    pm = np.full((P, na), np.nan)
-    bw = np.full((P, na), np.nan)
-    for p in range(P):
-        zp = np.where(valid[p][None, :] & (part[p][active] >= PARTICIPATION), zeta[p][None, :], np.inf)
-        dp = zp.min(axis=1)
-        damping[p] = np.where(np.isinf(dp), np.nan, dp)
-        if na == 0:
-            continue
-        ev = _Evaluator(A[p], cl.E[p], cl.C[p], lam[p], V[p], cl.discrete, cl.dt)
-        if cl.discrete:
-            whi = w_hi
-        else:
-            whi = 10.0 * max(float(np.abs(lam[p]).max()), 1.0)
-        g, d, m, b = _pose_margins(ev, na, whi)
-        if rho[p] >= 1.0:
-            # Margins describe how far a *stable* loop is from instability; here it is unstable.
-            g[:] = np.nan
-            m[:] = np.nan
-            d[:] = 0
-        gm[p], gdir[p], pm[p], bw[p] = g, d, m, b
+    if na:
+        # Margins are those of the actuated loops: modes dominated by a passive joint are left
+        # out of T (modal truncation). They need no damping (a frictionless passive link is
+        # the point of SIL) and the spectral radius already judges their stability; kept in,
+        # an undamped passive mode would put T's resonance on the unit circle and every
+        # neighbouring joint's margins at zero, although a simulation has no unmodelled phase
+        # lag that could act on it. (Poses on the direct-solve fallback keep every mode.)
+        keep = is_active[dom]
+        ev = _Evaluator(A, cl.E, cl.C, lam, V, cl.discrete, cl.dt, keep=None if keep.all() else keep)
+        gm, gdir, pm, bw = _margins(ev, na, w_hi)
+    else:
+        gm = pm = bw = np.full((P, 0), np.nan)
+        gdir = np.zeros((P, 0), dtype=int)
+    # Margins say how far a *stable* loop is from instability; at an unstable pose they are void.
+    unstable = rho >= 1.0
+    gm[unstable] = np.nan
+    pm[unstable] = np.nan
+    gdir[unstable] = 0
     return LoopMetrics(active=active, rho=rho, rho_joint=rho_joint, min_damping=min_damping,
                        min_damping_joint=min_damping_joint, damping=damping, gm_db=gm,
                        gm_direction=gdir, pm_deg=pm, bandwidth_hz=bw)

@@ -116,7 +116,7 @@ def _round_up(x: np.ndarray, digits: int = 3) -> np.ndarray:
 
 
 def tune_loops(loops: Sequence[LoopSpec], thresholds: Optional[Thresholds] = None,
-               make_simulator: Optional[Callable] = None, *, min_fraction: float = 1e-4,
+               make_simulator: Optional[Callable] = None, *, min_fraction: float = 1e-3,
                global_iters: int = 12, joint_iters: int = 8, joint_pass: bool = True,
                linearizer: Optional[Linearizer] = None) -> TuneResult:
     """Per joint, the lowest gains (fraction of each loop's declared gains, Kd by the square
