@@ -1,6 +1,7 @@
 """The bus: shared memq instances, channel prefixes, decode errors counted, ttl warnings."""
 from __future__ import annotations
 
+import os
 import warnings
 
 import pytest
@@ -32,7 +33,7 @@ def test_publish_subscribe_with_prefix_and_decode_error_counting():
 
 
 def test_udpm_round_trip_on_this_host():
-    bus = Bus(UDPM_URL, prefix="test_bus/")
+    bus = Bus(UDPM_URL, prefix=f"test_bus_{os.getpid()}/")
     got = []
     bus.subscribe("X", joint_state_t, got.append)
     bus.publish("X", msgtools.joint_state(["j"], [2.0]))

@@ -45,16 +45,18 @@ def test_log_plays_with_lcm_logplayer(tmp_path):
     onto a bus where the messages decode."""
     import shutil
     import time as _time
+    prefix = f"test_logplayer_{os.getpid()}/"  # apart from any other udpm traffic on this host
     res = run_cli("run", str(DEMO), "--record", str(tmp_path / "x.lcmlog"), "--duration", "0.2",
-                  "--set", f"nodes.sink.params.path={tmp_path}/x.npz", "--no-progress")
+                  "--set", f"nodes.sink.params.path={tmp_path}/x.npz", "--set",
+                  f"channel_prefix={prefix}", "--no-progress")
     assert res.code == 0
-    ev = [e for e in _events(tmp_path / "x.lcmlog") if e[1] == "PRIMARY"]
+    ev = [e for e in _events(tmp_path / "x.lcmlog") if e[1] == prefix + "PRIMARY"]
     assert len(ev) == 200 and ev[0][0] == 0 and ev[1][0] == 1000
     player = shutil.which("lcm-logplayer")
     assert player, "lcm-logplayer ships with the lcm wheel"
     lc = lcm.LCM(UDPM_URL)
     got = []
-    lc.subscribe("PRIMARY", lambda ch, data: got.append(motion_sample_t.decode(data)))
+    lc.subscribe(prefix + "PRIMARY", lambda ch, data: got.append(motion_sample_t.decode(data)))
     proc = subprocess.Popen([player, "-s", "10", "-l", UDPM_URL, str(tmp_path / "x.lcmlog")])
     deadline = _time.time() + 20
     while len(got) < 200 and _time.time() < deadline:
@@ -79,7 +81,8 @@ def test_split_over_udpm_matches_one_process(tmp_path):
     one = run_cli("run", str(DEMO), "--record", str(tmp_path / "one.lcmlog"),
                   "--set", f"nodes.sink.params.path={tmp_path}/one.npz", "--no-progress")
     assert one.code == 0
-    common = ["--bus", UDPM_URL, "--set", "channel_prefix=test_split/", "--no-progress"]
+    prefix = f"test_split_{os.getpid()}/"
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress"]
     src = subprocess.Popen([sys.executable, "-m", "secact", "run", str(DEMO), "--only", "source",
                             "--record", str(tmp_path / "p1.lcmlog"), *common],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -94,7 +97,7 @@ def test_split_over_udpm_matches_one_process(tmp_path):
         assert np.array_equal(a[key], b[key]), key
     # The split processes' logs hold exactly the single process's data messages.
     single = {(c, d) for _, c, d in _events(tmp_path / "one.lcmlog") if c != "SECACT_STATUS"}
-    split = {(c.removeprefix("test_split/"), d) for log in ("p1", "p2")
+    split = {(c.removeprefix(prefix), d) for log in ("p1", "p2")
              for _, c, d in _events(tmp_path / f"{log}.lcmlog") if not c.endswith("STATUS")}
     assert single == split
 
@@ -102,7 +105,7 @@ def test_split_over_udpm_matches_one_process(tmp_path):
 def test_missing_remote_process_times_out_with_a_hint(tmp_path):
     res = run_cli("run", str(DEMO), "--only", "filter", "sink", "--no-record", "--bus",
                   UDPM_URL, "--set", "clock.timeout_s=0.3", "--set",
-                  "channel_prefix=test_timeout/", "--set",
+                  f"channel_prefix=test_timeout_{os.getpid()}/", "--set",
                   f"nodes.sink.params.path={tmp_path}/x.npz", "--no-progress")
     assert res.code == 1
     assert "runtime fault" in res.err and "source" in res.err
@@ -185,7 +188,7 @@ def test_node_fault_is_reported_with_node_and_tick(tmp_path):
 def test_malformed_packets_in_a_running_graph_are_counted_not_fatal(tmp_path):
     """Garbage on a channel a node reads is counted per channel; the run completes."""
     import lcm as _lcm
-    prefix = "test_garbage/"
+    prefix = f"test_garbage_{os.getpid()}/"
     proc = subprocess.Popen([sys.executable, "-m", "secact", "run", str(DEMO), "--bus", UDPM_URL,
                              "--no-record", "--no-progress", "--duration", "10", "--set",
                              f"channel_prefix={prefix}", "--set",
