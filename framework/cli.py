@@ -27,7 +27,7 @@ def _add_graph_args(p: argparse.ArgumentParser) -> None:
                    help="override a graph key, e.g. nodes.sil.params.mass_scale=2 (repeatable)")
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(extra_commands=None) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="secact", description="Secondary action for robots: run "
                                  "YAML graphs of plugin nodes over LCM.")
     ap.add_argument("--version", action="version", version=f"secact {__version__}")
@@ -76,6 +76,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
     sub.add_parser("schema", help="print the JSON schema of graph files")
+    for cmd in (extra_commands or {}).values():
+        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.description or cmd.help)
+        cmd.add_arguments(p)
     return ap
 
 
@@ -101,7 +104,8 @@ def _cmd_plugins(host: Host, args) -> int:
                                   "outputs": {k: v.type_name for k, v in t.outputs.items()}}
                               for n, t in sorted(reg.node_types.items())},
                "simulator_backends": {n: {"doc": b.doc, "available": b.available()}
-                                      for n, b in sorted(reg.simulator_backends.items())}}
+                                      for n, b in sorted(reg.simulator_backends.items())},
+               "cli_commands": {n: {"help": c.help} for n, c in sorted(reg.cli_commands.items())}}
         print(json.dumps(out, indent=2, default=str))
         return EXIT_OK
     for p in reg.plugins:
@@ -115,6 +119,8 @@ def _cmd_plugins(host: Host, args) -> int:
             b = reg.simulator_backends[n]
             ok = "" if b.available() else f" (unavailable: {b.why_unavailable})"
             print(f"    simulator {n}{ok}")
+        for n in p.cli_commands:
+            print(f"    command secact {n}: {reg.cli_commands[n].help}")
     return EXIT_OK
 
 
@@ -198,17 +204,29 @@ def _cmd_replay(host: Host, args) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``secact`` command."""
-    args = _parser().parse_args(argv)
-    logging.basicConfig(level=logging.WARNING - 10 * args.verbose,
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # Plugins contribute sub-commands, so load them (honouring --disable) before parsing.
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--disable", action="append", default=[])
+    pre.add_argument("-v", "--verbose", action="count", default=0)
+    known, _ = pre.parse_known_args(argv)
+    logging.basicConfig(level=logging.WARNING - 10 * known.verbose,
                         format="%(levelname)s %(name)s: %(message)s")
+    try:
+        host = Host(disable=known.disable)
+    except PluginError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_CONFIG
+    args = _parser(host.registry.cli_commands).parse_args(argv)
     if args.command == "schema":
         print(json.dumps(GRAPH_SCHEMA, indent=2))
         return EXIT_OK
+    builtin = {"plugins": _cmd_plugins, "check": _cmd_check, "run": _cmd_run,
+               "replay": _cmd_replay, "tune": _cmd_tune}
     try:
-        host = Host(disable=args.disable)
-        command = {"plugins": _cmd_plugins, "check": _cmd_check, "run": _cmd_run,
-                   "replay": _cmd_replay, "tune": _cmd_tune}[args.command]
-        return command(host, args)
+        if args.command in builtin:
+            return builtin[args.command](host, args)
+        return host.registry.cli_commands[args.command].run(args, host.registry)
     except (ConfigError, PluginError) as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_CONFIG

@@ -41,3 +41,15 @@ def secact_simulator_backends() -> list:
     :class:`secact.model.RobotModel`. Graphs choose one by name (``defaults.simulator``), so
     swapping the simulator for a whole graph is one line.
     """
+
+
+@hookspec
+def secact_cli_commands() -> list:
+    """Return extra ``secact`` sub-commands, as a list of :class:`secact.records.CliCommand`.
+
+    Each adds its arguments to its own ``argparse`` sub-parser and runs with the parsed
+    arguments and the plugin :class:`secact.host.Registry`; it returns the exit code (0 ok, 2 bad
+    input, 1 fault) and may raise :class:`secact.errors.ConfigError` for bad input, which the CLI
+    prints on one line with exit code 2. Command names must not clash with the builtin ones
+    (``run``, ``check``, ``tune``, ``replay``, ``plugins``, ``schema``).
+    """

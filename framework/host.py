@@ -18,7 +18,10 @@ import pluggy
 from . import hookspecs
 from .errors import PluginError, did_you_mean
 from .node import Node
-from .records import NodeType, PortSpec, SimulatorBackend
+from .records import CliCommand, NodeType, PortSpec, SimulatorBackend
+
+#: Sub-commands of the CLI itself; a plugin's command may not take these names.
+BUILTIN_COMMANDS = ("run", "check", "tune", "replay", "plugins", "schema")
 
 ENTRY_POINT_GROUP = "secact"
 DISABLE_ENV = "SECACT_DISABLE_PLUGINS"
@@ -35,6 +38,7 @@ class PluginInfo:
     hooks: list[str] = field(default_factory=list)
     node_types: list[str] = field(default_factory=list)
     simulator_backends: list[str] = field(default_factory=list)
+    cli_commands: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""
@@ -48,6 +52,7 @@ class Registry:
     node_types: dict[str, NodeType] = field(default_factory=dict)
     node_type_plugin: dict[str, str] = field(default_factory=dict)
     simulator_backends: dict[str, SimulatorBackend] = field(default_factory=dict)
+    cli_commands: dict[str, CliCommand] = field(default_factory=dict)
     plugins: list[PluginInfo] = field(default_factory=list)
 
     def node_type(self, name: str) -> NodeType:
@@ -192,3 +197,13 @@ class Host:
                                       f"already provided by another plugin")
                 reg.simulator_backends[be.name] = be
                 info.simulator_backends.append(be.name)
+        for impl in self.pm.hook.secact_cli_commands.get_hookimpls():
+            name, info = impl.plugin_name, by_name[impl.plugin_name]
+            for cmd in impl.function() or []:
+                if not isinstance(cmd, CliCommand):
+                    raise PluginError(f"plugin '{name}': secact_cli_commands returned "
+                                      f"{type(cmd).__name__}, not a CliCommand")
+                if cmd.name in BUILTIN_COMMANDS or cmd.name in reg.cli_commands:
+                    raise PluginError(f"plugin '{name}': command '{cmd.name}' is already taken")
+                reg.cli_commands[cmd.name] = cmd
+                info.cli_commands.append(cmd.name)

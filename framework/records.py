@@ -71,3 +71,18 @@ class SimulatorBackend:
     doc: str = ""
     available: Callable[[], bool] = lambda: True
     why_unavailable: str = ""
+
+
+@dataclass(frozen=True)
+class CliCommand:
+    """A ``secact`` sub-command contributed by a plugin.
+
+    ``add_arguments(parser)`` fills an ``argparse.ArgumentParser``; ``run(args, registry)``
+    performs the command and returns its exit code.
+    """
+
+    name: str
+    help: str
+    add_arguments: Callable[[Any], None]
+    run: Callable[[Any, Any], int]
+    description: str = ""

@@ -119,3 +119,41 @@ def test_plugins_listing_json():
 def test_plugins_listing_text():
     res = run_cli("plugins")
     assert res.code == 0 and "node sine [source]" in res.out
+
+
+def test_plugin_contributes_a_cli_command(capsys):
+    from secact.cli import main
+    from secact.records import CliCommand
+
+    def add(p):
+        p.add_argument("--times", type=int, default=1)
+
+    def run(args, registry):
+        print("hello " * args.times + str(len(registry.node_types)))
+        return 0
+
+    @hookimpl
+    def secact_cli_commands():
+        return [CliCommand("hello", "say hello", add, run)]
+
+    mod = _module("hello_plugin", secact_cli_commands=secact_cli_commands)
+    host = Host(extra_plugins=[("hello", mod)])
+    assert "hello" in host.registry.cli_commands
+    import secact.cli as cli_mod
+    orig = cli_mod.Host
+    cli_mod.Host = lambda disable=(): Host(disable=disable, extra_plugins=[("hello", mod)])
+    try:
+        assert main(["hello", "--times", "2"]) == 0
+    finally:
+        cli_mod.Host = orig
+    assert capsys.readouterr().out.startswith("hello hello ")
+
+
+def test_cli_command_may_not_shadow_a_builtin():
+    from secact.records import CliCommand
+
+    @hookimpl
+    def secact_cli_commands():
+        return [CliCommand("run", "x", lambda p: None, lambda a, r: 0)]
+    with pytest.raises(PluginError, match="command 'run' is already taken"):
+        Host(extra_plugins=[("shadow", _module("shadow", secact_cli_commands=secact_cli_commands))])
