@@ -1,9 +1,15 @@
 """Lowest feedback gains that still pass the check: :func:`tune_loops`.
 
 Lower gains give more secondary motion, so the tuner searches down from the loop's declared
-gains (the reference), keeping the hardware loop's damping ratio by the square-root rule:
-``Kp = f Kp_ref``, ``Kd = sqrt(f) Kd_ref`` (a damping ratio ``Kd / (2 sqrt(Kp m))`` is then
-independent of f; scaling Kd by f itself leaves a low-gain loop badly underdamped).
+gains (the reference), ``Kp = f Kp_ref``, with Kd by one of two rules (``kd_rule``):
+
+- ``"sqrt"``: ``Kd = sqrt(f) Kd_ref``, which keeps the reference's damping ratio
+  ``Kd / (2 sqrt(Kp m))`` (scaling Kd by f itself leaves a low-gain loop badly underdamped);
+- ``"damping"``: ``Kd = 2 zeta sqrt(Kp m_eff)`` with ``m_eff = 1 / (M^-1)_ii`` (smallest over
+  the poses) and ``zeta = damping_target``. Needed where the reference's Kd came from a robot
+  with rotor inertia and the loop has a delay but none: there Kd must stay below about
+  ``m_eff / h``, which the square-root rule from stiff hardware gains overshoots;
+- ``"auto"`` (default): ``"sqrt"``, or ``"damping"`` if no uniform fraction passes with it.
 
 1. a uniform fraction f for every joint, by bisection on log f;
 2. a joint-wise pass: each joint's own fraction lowered by bisection with the others fixed.
@@ -89,6 +95,8 @@ class TuneResult:
             fr = t.fractions[np.isfinite(t.fractions)]
             lines.append(f"# node '{t.tuned.node}', loop '{t.tuned.name}': paste under nodes.{t.tuned.node}.params"
                          f" (Kp fractions of the reference {fr.min():.3g} .. {fr.max():.3g})")
+            if t.note:
+                lines.append(f"# note: {t.note}")
             for key in ("kp", "kd"):
                 items = ", ".join(f"{k}: {_fmt(v)}" for k, v in g[key].items())
                 lines.append(f"{key}: {{{items}}}")
@@ -118,13 +126,16 @@ def _round_up(x: np.ndarray, digits: int = 3) -> np.ndarray:
 def tune_loops(loops: Sequence[LoopSpec], thresholds: Optional[Thresholds] = None,
                make_simulator: Optional[Callable] = None, *, min_fraction: float = 1e-3,
                global_iters: int = 12, joint_iters: int = 8, joint_pass: bool = True,
+               kd_rule: str = "auto", damping_target: float = 0.7,
                linearizer: Optional[Linearizer] = None) -> TuneResult:
-    """Per joint, the lowest gains (fraction of each loop's declared gains, Kd by the square
-    root of it) that still meet ``thresholds`` at every sampled pose.
+    """Per joint, the lowest gains (fraction f of each loop's declared Kp; Kd by ``kd_rule``,
+    see the module docstring) that still meet ``thresholds`` at every sampled pose.
 
-    ``min_fraction`` bounds the search (a joint with no gravity load stays stable down to zero
-    gain; the bound stops it there). ``global_iters`` / ``joint_iters`` are bisection steps on
-    log f for the uniform fraction and for each joint's own fraction."""
+    ``min_fraction`` bounds the search (a joint with no gravity load, or a hanging link, stays
+    stable down to zero gain; the bound stops it there). ``global_iters`` / ``joint_iters`` are
+    bisection steps on log f for the uniform fraction and for each joint's own fraction."""
+    if kd_rule not in ("auto", "sqrt", "damping"):
+        raise ValueError(f"kd_rule must be 'auto', 'sqrt' or 'damping', got {kd_rule!r}")
     t0 = time.perf_counter()
     th = thresholds or Thresholds()
     lin_of = linearizer or Linearizer(make_simulator, th.n_poses)
@@ -140,31 +151,46 @@ def tune_loops(loops: Sequence[LoopSpec], thresholds: Optional[Thresholds] = Non
         kd0 = np.where(spec.passive, 0.0, np.maximum(spec.kd, 0.0))
         act = np.nonzero(~spec.passive & ((kp0 > 0) | (kd0 > 0)))[0]
 
+        m_eff = (1.0 / np.diagonal(np.linalg.inv(lin.M), axis1=1, axis2=2)).min(axis=0)
+        rule = "sqrt" if kd_rule == "auto" else kd_rule
+
+        def kd_of(f):
+            if rule == "sqrt":
+                return kd0 * np.sqrt(f)
+            return np.where(kd0 > 0, 2.0 * damping_target * np.sqrt(kp0 * f * m_eff), 0.0)
+
         def with_f(f):
-            return spec.with_gains(kp=kp0 * f, kd=kd0 * np.sqrt(f))
+            return spec.with_gains(kp=kp0 * f, kd=kd_of(f))
 
         def feasible(f):
             nonlocal evals
             evals += 1
             return evaluate_loop(with_f(f), lin, th).ok
 
+        def first_feasible():
+            """log f of the highest passing uniform fraction on a coarse grid, or None."""
+            for lg in np.linspace(0.0, math.log(min_fraction), 15):
+                if feasible(np.full(spec.model.dof, math.exp(lg))):
+                    return lg
+            return None
+
         f = np.ones(spec.model.dof)
         note = ""
-        lo_log, hi_log = math.log(min_fraction), 0.0
-        if not feasible(f):
-            # The reference itself fails (e.g. a Kd too high for the delay): look downwards.
-            found = False
-            for lg in np.linspace(0.0, lo_log, 15)[1:]:
-                if feasible(np.full_like(f, math.exp(lg))):
-                    hi_log, found = lg, True
-                    break
-            if not found:
-                r = evaluate_loop(spec, lin, th)
-                tuned.append(TunedLoop(spec, spec, np.full(spec.model.dof, np.nan), r, False,
-                                       "no uniform fraction of the declared gains in "
-                                       f"[{min_fraction:g}, 1] passes; worst: "
-                                       f"{min(r.failures, key=lambda x: x.severity()).message}"))
-                continue
+        lo_log = math.log(min_fraction)
+        # The reference itself may fail (e.g. a Kd too high for the delay): look downwards.
+        hi_log = first_feasible()
+        if hi_log is None and kd_rule == "auto":
+            rule = "damping"
+            hi_log = first_feasible()
+            note = (f"Kd by damping ratio {damping_target:g} (no uniform fraction passes with "
+                    f"Kd = sqrt(f) Kd_ref)")
+        if hi_log is None:
+            r = evaluate_loop(spec, lin, th)
+            tuned.append(TunedLoop(spec, spec, np.full(spec.model.dof, np.nan), r, False,
+                                   "no uniform fraction of the declared gains in "
+                                   f"[{min_fraction:g}, 1] passes; worst: "
+                                   f"{min(r.failures, key=lambda x: x.severity()).message}"))
+            continue
         if feasible(np.full_like(f, math.exp(lo_log))):
             hi_log = lo_log
         else:
@@ -191,13 +217,13 @@ def tune_loops(loops: Sequence[LoopSpec], thresholds: Optional[Thresholds] = Non
                     else:
                         lo = mid
                 f[j] = math.exp(hi)
-        cand = spec.with_gains(kp=_round_up(kp0 * f), kd=_round_up(kd0 * np.sqrt(f)))
+        cand = spec.with_gains(kp=_round_up(kp0 * f), kd=_round_up(kd_of(f)))
         r = evaluate_loop(cand, lin, th)
         evals += 1
         if not r.ok:  # rounding crossed a boundary (not expected: rounding is upwards)
             cand = with_f(f)
             r = evaluate_loop(cand, lin, th)
-            note = "rounding to 3 digits failed the check; unrounded gains given"
+            note = "; ".join(x for x in (note, "rounding to 3 digits failed the check; unrounded gains given") if x)
         fr = np.where(spec.passive, np.nan, f)
         tuned.append(TunedLoop(spec, cand, fr, r, True, note))
     results = [t.result for t in tuned]
