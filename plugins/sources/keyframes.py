@@ -1,0 +1,37 @@
+"""Keyframe source: joint values at key times, interpolated C2-continuously."""
+from __future__ import annotations
+
+from secact.msgtools import motion_sample
+from secact.node import Node
+
+from .motion import MOTION_PARAMS, load_for_node
+
+
+class FileMotionSource(Node):
+    """Shared by the file sources: load the whole trajectory at start, emit tick k's sample."""
+
+    def start(self):
+        self.traj = load_for_node(self)
+        self.ctx.counters["samples"] = len(self.traj.t)
+
+    def tick(self, k, inputs):
+        q, qd, qdd = self.traj.sample(k)
+        return {"motion": motion_sample(self.traj.names, q, qd, qdd)}
+
+    def summary(self):
+        return [f"{self.traj.source}: {len(self.traj.names)} joints, "
+                f"{self.traj.t[-1]:.3f} s at {self.traj.rate_hz:g} Hz"]
+
+
+class KeyframesSource(FileMotionSource):
+    """Primary motion from a keyframes YAML file (``joints``, ``times``, ``frames``; optional
+    ``units: deg``), interpolated by a clamped cubic spline: continuous in q, qd and qdd, at rest
+    at the first and last keyframe. Joints are matched to the robot by name; after the last
+    keyframe the final pose is held."""
+
+    SCHEMA = {
+        "type": "object", "additionalProperties": False, "required": ["path"],
+        "properties": {"path": {"type": "string", "description": "keyframes .yaml, relative to "
+                                                                 "the graph file"},
+                       **{k: v for k, v in MOTION_PARAMS.items() if k != "frame_rate"}},
+    }

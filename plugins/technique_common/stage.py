@@ -1,0 +1,263 @@
+"""The simulated-robot stage: the part every secondary-action technique shares.
+
+A technique node receives the primary motion each tick, drives a simulation of the robot with
+reduced actuation (which joints, which gains and which feedforward is what a technique decides in
+:meth:`SimulatedRobotStage.control`), steps it one tick and sends the simulated positions and
+velocities to the driver as a joint_command_t. The simulated robot may be scaled (mass, inertia,
+gravity) to amplify the secondary motion, and an external generalized force (external_force_t,
+e.g. an estimated push) is applied in the simulation.
+"""
+from __future__ import annotations
+
+import fnmatch
+import math
+from typing import Mapping
+
+import numpy as np
+
+from secact.msgs import external_force_t, joint_command_t, joint_state_t, motion_sample_t
+from secact.msgtools import joint_command, joint_state
+from secact.node import Node
+from secact.records import PortSpec
+from secact.simulator import SimOverrides
+from secact.plugins.sources.motion import MOTION_PARAMS, load_for_node
+
+_SCALE = {"oneOf": [{"type": "number", "exclusiveMinimum": 0},
+                    {"type": "object", "additionalProperties": {"type": "number",
+                                                                "exclusiveMinimum": 0}}],
+          "default": 1.0}
+
+#: Params every technique accepts (merged into each technique's JSON schema).
+COMMON_PARAMS = {
+    "mass_scale": {**_SCALE, "description": "simulated link masses x factor (or {link pattern: "
+                                            "factor}); amplifies secondary motion"},
+    "inertia_scale": {**_SCALE, "description": "simulated link inertias x factor (or mapping)"},
+    "gravity_scale": {"type": "number", "minimum": 0, "default": 1.0,
+                      "description": "simulated gravity x factor"},
+    "rotor_inertia": {"type": "boolean",
+                      "description": "model reflected rotor inertia in the simulation"},
+    "friction": {"type": "boolean", "default": False,
+                 "description": "model joint friction in the simulation"},
+    "external_scale": {"type": "number", "default": 1.0,
+                       "description": "gain on the external generalized force input"},
+    "command_gains": {"type": "boolean", "default": False,
+                      "description": "also send the hardware gains in the command"},
+    "loop_poses": {"type": "integer", "minimum": 1, "default": 8,
+                   "description": "poses along the trajectory for the stability check"},
+    "motion": {"type": "string", "description": "the primary motion's file (the source's path, "
+                                                "relative to the graph): whole trajectory for "
+                                                "preparation and stability poses"},
+    **{k: v for k, v in MOTION_PARAMS.items()},
+}
+
+
+def technique_ports(extra_inputs: Mapping[str, PortSpec] | None = None):
+    """(inputs, outputs) port specs of a technique node."""
+    inputs = {
+        "motion": PortSpec(motion_sample_t, "primary motion (q, qd, qdd)"),
+        "external": PortSpec(external_force_t, "external generalized force applied in the "
+                             "simulation (e.g. an estimated push)", optional=True),
+        **(extra_inputs or {}),
+    }
+    outputs = {
+        "command": PortSpec(joint_command_t, "simulated trajectory, to the driver"),
+        "sim_state": PortSpec(joint_state_t, "simulated joint state (q, qd, applied torque)"),
+    }
+    return inputs, outputs
+
+
+def match_joints(names, patterns, what: str) -> np.ndarray:
+    """Boolean mask of ``names`` matching any fnmatch pattern; a pattern matching nothing is a
+    ValueError naming ``what``."""
+    mask = np.zeros(len(names), dtype=bool)
+    for pat in patterns or ():
+        hit = np.array([fnmatch.fnmatchcase(n, pat) for n in names], dtype=bool)
+        if not hit.any():
+            from secact.errors import did_you_mean
+            raise ValueError(f"{what}: '{pat}' matches no joint{did_you_mean(pat, names)}")
+        mask |= hit
+    return mask
+
+
+def low_gains(model, fraction: float, kd_rule: str = "sqrt", kd_fraction: float | None = None,
+              overrides: Mapping[str, float] | None = None):
+    """(kp, kd): hardware gains scaled by ``fraction``; per-joint ``overrides`` {name or pattern:
+    fraction} win (later entries over earlier). Kd is scaled by sqrt(fraction) (``"sqrt"``: keeps
+    the hardware loop's damping ratio, since zeta ~ kd / sqrt(kp m)), by the same fraction
+    (``"same"``: badly underdamped at 0.5 %), or by ``kd_fraction`` when given."""
+    names = model.joint_names
+    frac = np.full(model.dof, float(fraction))
+    for pat, f in (overrides or {}).items():
+        frac[match_joints(names, [pat], "gain override")] = float(f)
+    kp = np.asarray(model.hw_kp, dtype=float) * frac
+    if kd_fraction is not None:
+        kdf = np.full(model.dof, float(kd_fraction))
+    elif kd_rule == "sqrt":
+        kdf = np.sqrt(frac)
+    elif kd_rule == "same":
+        kdf = frac
+    else:
+        raise ValueError(f"kd_rule must be 'sqrt' or 'same', got {kd_rule!r}")
+    kd = np.asarray(model.hw_kd, dtype=float) * kdf
+    return kp, kd
+
+
+class SimulatedRobotStage(Node):
+    """Base class of the technique nodes: one scaled simulated robot stepped per tick.
+
+    Subclasses set :attr:`ROTOR_INERTIA_DEFAULT` and implement :meth:`configure` (gains, passive
+    mask, once at start) and :meth:`control` (targets and feedforward per tick). The command sent
+    to the driver is the simulated state after the step.
+    """
+
+    #: Default of the ``rotor_inertia`` param. Low-gain techniques leave it off: the reflected
+    #: rotor inertia of a geared joint dwarfs its link inertia and would smother the motion.
+    ROTOR_INERTIA_DEFAULT = False
+    #: gravity_compensation kind reported in the LoopSpec.
+    LOOP_GRAVITY = "none"
+
+    # ------------------------------------------------------------------ set-up
+    def __init__(self, ctx, params):
+        super().__init__(ctx, params)
+        self.model = ctx.robot
+        self.names = list(self.model.joint_names)
+        self.n = self.model.dof
+        self.passive = np.zeros(self.n, dtype=bool)
+        self.kp = np.zeros(self.n)
+        self.kd = np.zeros(self.n)
+        self.configure()
+
+    def sim_overrides(self) -> SimOverrides:
+        """The simulated robot's overrides from the params."""
+        p = self.params
+        g = float(p.get("gravity_scale", 1.0))
+        ri = p.get("rotor_inertia")
+        return SimOverrides(mass_scale=p.get("mass_scale", 1.0),
+                            inertia_scale=p.get("inertia_scale", 1.0),
+                            gravity=(0.0, 0.0, -9.81 * g),
+                            rotor_inertia=self.ROTOR_INERTIA_DEFAULT if ri is None else bool(ri),
+                            friction=bool(p.get("friction", False)))
+
+    def nominal_overrides(self) -> SimOverrides:
+        """The nominal robot (no scaling) with the same rotor-inertia/friction switches: what the
+        feedforward of F&F and eigen is computed on."""
+        o = self.sim_overrides()
+        return SimOverrides(rotor_inertia=o.rotor_inertia, friction=False)
+
+    def configure(self) -> None:
+        """Set ``self.kp``, ``self.kd`` and ``self.passive`` (called from ``__init__``)."""
+
+    def prepare(self) -> None:
+        """Work before tick 0 (e.g. eigen's projection); called from :meth:`start`."""
+
+    def start(self):
+        self.overrides = self.sim_overrides()
+        self.sim = self.ctx.make_simulator(self.overrides)
+        self.sim.set_passive(self.passive)
+        self.sim.set_gains(self.kp, self.kd)
+        self.tau_ext = np.zeros(self.n)
+        self.started = False
+        self.prepare()
+
+    # ------------------------------------------------------------------ per tick
+    def motion_arrays(self, msg):
+        """(q, qd, qdd) of a motion sample in model order; joints it lacks are 0."""
+        q, qd, qdd = np.zeros(self.n), np.zeros(self.n), np.zeros(self.n)
+        if msg is None:
+            return q, qd, qdd
+        idx = {nm: i for i, nm in enumerate(self.names)}
+        for j, nm in enumerate(msg.names):
+            i = idx.get(nm)
+            if i is None:
+                self.ctx.counters["unknown_joint"] += 1
+                continue
+            q[i], qd[i], qdd[i] = msg.q[j], msg.qd[j], msg.qdd[j]
+        return q, qd, qdd
+
+    def initial_state(self, q, qd):
+        """State the simulation starts from at the first sample (default: the primary pose)."""
+        return q, qd
+
+    def control(self, k, q, qd, qdd, inputs):
+        """Return (q_target, qd_target, tau_ff) for tick ``k``."""
+        raise NotImplementedError
+
+    def tick(self, k, inputs):
+        q, qd, qdd = self.motion_arrays(inputs.get("motion"))
+        if not self.started:
+            q0, qd0 = self.initial_state(q, qd)
+            self.sim.set_state(q0, qd0)
+            self.started = True
+        ext = inputs.get("external")
+        if ext is not None:
+            self.tau_ext = np.zeros(self.n)
+            idx = {nm: i for i, nm in enumerate(self.names)}
+            for j, nm in enumerate(ext.names):
+                if nm in idx:
+                    self.tau_ext[idx[nm]] = ext.tau_ext[j] * self.params.get("external_scale", 1.0)
+            self.ctx.counters["external_samples"] += 1
+        self.sim.set_generalized_force(self.tau_ext)
+        qt, qdt, tau_ff = self.control(k, q, qd, qdd, inputs)
+        self.sim.set_targets(qt, qdt)
+        self.sim.set_feedforward(tau_ff)
+        self.sim.step(self.ctx.dt)
+        sq, sqd = self.sim.q, self.sim.qd
+        gains = {}
+        if self.params.get("command_gains"):
+            gains = {"kp": self.model.hw_kp, "kd": self.model.hw_kd}
+        return {"command": joint_command(self.names, sq, sqd, **gains),
+                "sim_state": joint_state(self.names, sq, sqd, self.sim.tau_applied)}
+
+    # ------------------------------------------------------------------ checks
+    def trajectory(self):
+        """The whole primary trajectory from the ``motion`` param (loaded once), or None."""
+        if not self.params.get("motion"):
+            return None
+        if getattr(self, "_traj", None) is None:
+            self._traj = load_for_node(self, "motion")
+        return self._traj
+
+    def loop_poses(self):
+        """Poses sampled along the primary trajectory (``motion`` param) for the stability
+        check; None (zero pose) without it."""
+        traj = self.trajectory()
+        if traj is None:
+            return None
+        m = int(self.params.get("loop_poses", 8))
+        return traj.q[np.linspace(0, len(traj.t) - 1, m).round().astype(int)]
+
+    def control_loops(self):
+        """The technique's simulated low-gain loop (PD inside the integrator: continuous)."""
+        from secact.stability import LoopSpec
+        o = self.sim_overrides()
+        ri = np.asarray(self.model.rotor_inertia, dtype=float) if o.rotor_inertia else None
+        return [LoopSpec(name=f"{self.ctx.name}.sim", node=self.ctx.name, kind="simulation",
+                         model=self.model, overrides=o, kp=self.kp, kd=self.kd,
+                         rotor_inertia=ri, passive=self.passive, delay_ticks=0,
+                         gravity_compensation=self.LOOP_GRAVITY, poses=self.loop_poses(),
+                         rate_hz=self.ctx.rate_hz, sampling="continuous")]
+
+    def summary(self):
+        o = self.overrides if hasattr(self, "overrides") else self.sim_overrides()
+        return [f"simulated robot: mass x {o.mass_scale}, inertia x {o.inertia_scale}, "
+                f"gravity {o.gravity[2]:.3g} m/s^2, rotor inertia {o.rotor_inertia}, "
+                f"friction {o.friction}"]
+
+
+def gain_params(default_fraction: float = 0.005):
+    """Schema entries of the low-gain feedback params (F&F and eigen)."""
+    return {
+        "gain_fraction": {"type": "number", "exclusiveMinimum": 0, "maximum": 1,
+                          "default": default_fraction,
+                          "description": "simulated Kp = fraction x hardware Kp"},
+        "kd_rule": {"enum": ["sqrt", "same"], "default": "sqrt",
+                    "description": "Kd fraction = sqrt(Kp fraction) (keeps the damping ratio) or "
+                                   "the same fraction"},
+        "kd_fraction": {"type": "number", "exclusiveMinimum": 0,
+                        "description": "explicit Kd fraction (overrides kd_rule)"},
+        "gain_overrides": {"type": "object", "additionalProperties": {"type": "number",
+                                                                      "exclusiveMinimum": 0},
+                           "default": {},
+                           "description": "{joint name or pattern: Kp fraction}; e.g. torso "
+                                          "pitch needs more than 0.5 % to hold the upper body"},
+    }
