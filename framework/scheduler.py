@@ -22,16 +22,19 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import lcm
+import yaml
 
 from .bus import Bus
 from .graph import Graph
 from .host import Registry
-from .msgs import node_status_t
+from .msgs import graph_info_t, node_status_t
 from .node import Node, NodeContext
 
 log = logging.getLogger("secact.scheduler")
 
 STATUS_CHANNEL = "SECACT_STATUS"
+#: First event of every recording: the graph it was recorded from (graph_info_t).
+GRAPH_CHANNEL = "SECACT_GRAPH"
 SYNC_CHANNEL = "SECACT_SYNC"
 #: How many ticks a lockstep process may run ahead of the slowest remote process.
 SYNC_WINDOW = 32
@@ -202,6 +205,7 @@ class Runner:
         if self.record:
             Path(self.record).parent.mkdir(parents=True, exist_ok=True)
             writer = lcm.EventLog(self.record, "w", overwrite=True)
+            writer.write_event(0, bus.wire_name(GRAPH_CHANNEL), self._graph_info().encode())
             bus.add_publish_tap(lambda ch, data: writer.write_event(self._now_us, ch, data))
         nodes: dict[str, Node] = {}
         self._late_inputs: Counter[str] = Counter()
@@ -237,6 +241,15 @@ class Runner:
                                       if nodes[n].summary()},
                            record=self.record, rate_hz=g.rate_hz)
         return result
+
+    def _graph_info(self) -> graph_info_t:
+        g = self.graph
+        info = graph_info_t()
+        info.name, info.file, info.base_dir = g.name, str(g.file), str(g.base_dir)
+        info.robot = str(g.robot_path.resolve()) if g.robot_path else ""
+        info.yaml = yaml.safe_dump(g.data, sort_keys=False)
+        info.only = ",".join(self.local) if (self.remote or self.replaced) else ""
+        return info
 
     def _subscribe(self, bus: Bus) -> None:
         g = self.graph

@@ -14,7 +14,9 @@ import types
 from secact import hookimpl, msgtools
 from secact.graph import load_graph
 from secact.host import Host
-from secact.msgs import motion_sample_t
+import yaml
+
+from secact.msgs import graph_info_t, motion_sample_t
 from secact.node import Node
 from secact.records import NodeType, PortSpec
 from secact.scheduler import Runner, RuntimeFault
@@ -32,12 +34,16 @@ def _events(path):
 def test_lockstep_twice_gives_byte_identical_logs(tmp_path):
     for name in ("a", "b"):
         res = run_cli("run", str(DEMO), "--record", str(tmp_path / f"{name}.lcmlog"),
-                      "--set", f"nodes.sink.params.path={tmp_path / name}.npz", "--no-progress")
+                      "--set", f"nodes.sink.params.path={tmp_path}/out.npz", "--no-progress")
         assert res.code == 0, res.err
     a, b = (tmp_path / "a.lcmlog").read_bytes(), (tmp_path / "b.lcmlog").read_bytes()
     assert len(a) > 10_000 and a == b
-    channels = {c for _, c, _ in _events(tmp_path / "a.lcmlog")}
-    assert {"PRIMARY", "FILTERED", "SECACT_STATUS"} <= channels
+    events = _events(tmp_path / "a.lcmlog")
+    channels = {c for _, c, _ in events}
+    assert {"PRIMARY", "FILTERED", "SECACT_STATUS", "SECACT_GRAPH"} <= channels
+    info = graph_info_t.decode(events[0][2])
+    assert events[0][1] == "SECACT_GRAPH" and info.name == "demo_pipeline"
+    assert yaml.safe_load(info.yaml)["nodes"]["sink"]["params"]["path"] == f"{tmp_path}/out.npz"
 
 
 def test_log_plays_with_lcm_logplayer(tmp_path):
@@ -96,9 +102,11 @@ def test_split_over_udpm_matches_one_process(tmp_path):
     for key in a.files:
         assert np.array_equal(a[key], b[key]), key
     # The split processes' logs hold exactly the single process's data messages.
-    single = {(c, d) for _, c, d in _events(tmp_path / "one.lcmlog") if c != "SECACT_STATUS"}
+    control = ("SECACT_STATUS", "SECACT_GRAPH")
+    single = {(c, d) for _, c, d in _events(tmp_path / "one.lcmlog") if c not in control}
     split = {(c.removeprefix(prefix), d) for log in ("p1", "p2")
-             for _, c, d in _events(tmp_path / f"{log}.lcmlog") if not c.endswith("STATUS")}
+             for _, c, d in _events(tmp_path / f"{log}.lcmlog")
+             if c.removeprefix(prefix) not in control}
     assert single == split
 
 

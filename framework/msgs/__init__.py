@@ -10,6 +10,7 @@ the scheduler stamps both on every message a node publishes.
 - :class:`external_force_t`: external force as generalized torque and located wrenches.
 - :class:`wrench_t`: one force and torque at a point of a link.
 - :class:`node_status_t`: a node's heartbeat with its counters.
+- :class:`graph_info_t`: the graph a recording was made from (first event of every log).
 """
 from .wrench_t import wrench_t as wrench_t
 from .joint_state_t import joint_state_t as joint_state_t
@@ -17,11 +18,13 @@ from .joint_command_t import joint_command_t as joint_command_t
 from .motion_sample_t import motion_sample_t as motion_sample_t
 from .external_force_t import external_force_t as external_force_t
 from .node_status_t import node_status_t as node_status_t
+from .graph_info_t import graph_info_t as graph_info_t
 
 #: Every message type, by its LCM type name (``secact.msgs.joint_state_t`` ...).
 MESSAGE_TYPES = {
     f"secact.msgs.{cls.__name__}": cls
-    for cls in (wrench_t, joint_state_t, joint_command_t, motion_sample_t, external_force_t, node_status_t)
+    for cls in (wrench_t, joint_state_t, joint_command_t, motion_sample_t, external_force_t, node_status_t,
+                graph_info_t)
 }
 
 __all__ = [name.rsplit(".", 1)[1] for name in MESSAGE_TYPES] + ["MESSAGE_TYPES"]
