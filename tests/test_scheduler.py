@@ -63,12 +63,13 @@ def test_log_plays_with_lcm_logplayer(tmp_path):
     lc = lcm.LCM(UDPM_URL)
     got = []
     lc.subscribe(prefix + "PRIMARY", lambda ch, data: got.append(motion_sample_t.decode(data)))
-    proc = subprocess.Popen([player, "-s", "10", "-l", UDPM_URL, str(tmp_path / "x.lcmlog")])
+    proc = subprocess.Popen([player, "-s", "1", "-l", UDPM_URL, str(tmp_path / "x.lcmlog")])
     deadline = _time.time() + 20
     while len(got) < 200 and _time.time() < deadline:
         lc.handle_timeout(50)
     proc.wait(timeout=20)
-    assert [m.tick for m in got] == list(range(200))
+    ticks = [m.tick for m in got]
+    assert ticks == list(range(200)), f"missing {sorted(set(range(200)) - set(ticks))[:10]}"
 
 
 def test_realtime_counts_late_ticks(tmp_path):
