@@ -98,8 +98,10 @@ class SimonDriver(Node):
         self.realtime = self.ctx.mode == "realtime"
         self.mode = INIT
         self.hold_reason = ""
-        self.started_ramp = False   # True while ramping from the robot's pose to the command
-        self.ramp_done = False
+        # Per joint: has it reached its command since start-up (or since the last hold)? Until
+        # then it moves at start-up speed; a joint whose target is unreachable (too fast)
+        # must not keep the others slow.
+        self.ramp_done = np.zeros(self.n, dtype=bool)
         self.q_meas = None
         self.last_state_tick = None
         self.last_state_time = None
@@ -115,6 +117,8 @@ class SimonDriver(Node):
         self.watchdog_tripped = False
         self.state_stale = False
         self.ticks_by_mode = {INIT: 0, WAIT: 0, TRACK: 0, HOLD: 0}
+        self.watchdog_latency: list[float] = []   # s from the last valid command to the hold
+        self.fresh = False
         self.max_speed_ratio = 0.0
         self.max_track_error = 0.0
 
@@ -203,6 +207,7 @@ class SimonDriver(Node):
         self.target = (q, qd, tau)
         self.last_cmd_time = now
         self.reject_hold = False
+        self.fresh = True
 
     # ------------------------------------------------------------------ tick
     def tick(self, k, inputs):
@@ -212,6 +217,7 @@ class SimonDriver(Node):
         c = self.ctx.counters
         self._read_state(inputs.get("robot_state"), now)
         self._read_estop(inputs.get("estop"), now)
+        self.fresh = False
         self._read_command(inputs, now)
         out: dict[str, Any] = {}
         if self.q_meas is None:
@@ -234,6 +240,7 @@ class SimonDriver(Node):
                 c["holds"] += 1
             self.mode, self.hold_reason = HOLD, reason
             self.limiter.hold()
+            self.ramp_done[:] = False   # resuming later ramps at start-up speed again
             q_out, qd_out = self.limiter.q.copy(), np.zeros(self.n)
             c["held_ticks"] += 1
         elif self.target is None:
@@ -245,17 +252,18 @@ class SimonDriver(Node):
                 c["resumed"] += 1
             self.mode, self.hold_reason = TRACK, ""
             q_t, qd_t, tau_t = self.target
-            if not self.ramp_done and not self.started_ramp:
-                self.started_ramp = True
-            speed = self.params["startup_speed"] if not self.ramp_done else 1.0
+            if not self.fresh:
+                # No new command this tick: the target stands still (a stale target velocity
+                # would be extrapolated); the output brakes onto the last commanded pose.
+                qd_t = np.zeros(self.n)
+            speed = np.where(self.ramp_done, 1.0, self.params["startup_speed"])
             rep = LimitReport()
             q_out, qd_out = self.limiter.step(q_t, qd_t, speed, rep)
             if rep.rate:
                 c["rate_limited"] += 1
-                if not self.ramp_done:
+                if not np.all(self.ramp_done):
                     c["startup_ramp"] += 1
-            elif not self.ramp_done:
-                self.ramp_done = True   # reached the command once: full speed from now on
+            self.ramp_done |= np.abs(q_out - q_t) <= 1e-9   # reached: full speed from now on
             self.tau_ff = tau_t
             self.max_speed_ratio = max(self.max_speed_ratio,
                                        float(np.max(np.abs(qd_out) / self.vmax)))
@@ -273,16 +281,19 @@ class SimonDriver(Node):
             return f"e-stop ({self.estop_reason})"
         if self.reject_hold:
             return "rejected command (NaN or out of range)"
-        if self.last_state_time is not None and now - self.last_state_time > p["state_timeout_s"] + 1e-9:
+        if (self.last_state_time is not None
+                and now - self.last_state_time > p["state_timeout_s"] + 1e-9):
             if not self.state_stale:
                 self.state_stale = True
                 self.ctx.counters["state_timeout"] += 1
             return "robot state stale"
         self.state_stale = False
-        if self.last_cmd_time is not None and now - self.last_cmd_time > p["watchdog_s"] + 1e-9:
+        if (self.last_cmd_time is not None
+                and now - self.last_cmd_time > p["watchdog_s"] + 1e-9):
             if not self.watchdog_tripped:
                 self.watchdog_tripped = True
                 self.ctx.counters["watchdog_hold"] += 1
+                self.watchdog_latency.append(now - self.last_cmd_time)
                 self.ctx.log.warning("watchdog: no valid command for %.1f ms; holding",
                                      1e3 * (now - self.last_cmd_time))
             return "watchdog (commands stopped)"
@@ -317,6 +328,9 @@ class SimonDriver(Node):
                  f"command, {t[INIT]} before the robot's pose was known",
                  f"largest commanded speed {100 * self.max_speed_ratio:.0f} % of the velocity "
                  f"limit; largest |q_cmd - q_meas| {np.degrees(self.max_track_error):.2f} deg"]
+        for lat in self.watchdog_latency:
+            lines.append(f"watchdog held the robot {1e3 * lat:.1f} ms after the last valid "
+                         f"command (watchdog {1e3 * self.params['watchdog_s']:.0f} ms)")
         if self.mode == HOLD:
             lines.append(f"ended holding: {self.hold_reason}")
         return lines

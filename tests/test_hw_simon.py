@@ -1,0 +1,454 @@
+"""SIMON driver and emulator: limits, watchdog, e-stop, start-up ramp, malformed packets, the
+hold + push baseline. Real LCM (memq), real exudyn simulation, lockstep unless the test is
+about wall time."""
+from __future__ import annotations
+
+import re
+import types
+from pathlib import Path
+
+import lcm
+import numpy as np
+import pytest
+import yaml
+
+from secact import hookimpl
+from secact.graph import load_graph
+from secact.host import Host
+from secact.model import load_robot
+from secact.msgs import external_force_t, joint_command_t, joint_state_t
+from secact.node import Node
+from secact.records import NodeType
+from secact.scheduler import Runner
+
+REPO = Path(__file__).resolve().parent.parent
+ROBOT = REPO / "configs" / "robots" / "simon.yaml"
+HOLD_PUSH = REPO / "configs" / "hold_push.yaml"
+MODEL = load_robot(ROBOT)
+NAMES = MODEL.joint_names
+J = {n: i for i, n in enumerate(NAMES)}
+DT = 1e-3
+
+
+def simon_graph(command_params=None, driver_params=None, emulator_params=None, duration=0.5,
+                extra_nodes=None, estop=None, mode="lockstep", source="script"):
+    """A driver + emulator graph fed by ``simon_command_script`` (or ``hold``)."""
+    nodes = {}
+    if source == "script":
+        nodes["source"] = {"type": "simon_command_script", "params": command_params or {},
+                           "outputs": {"command": "CMD"}}
+        driver_inputs = {"command": "CMD"}
+    else:
+        nodes["source"] = {"type": "hold", "outputs": {"motion": "CMD"}}
+        driver_inputs = {"motion": "CMD"}
+    if estop is not None:
+        nodes["estop"] = {"type": "simon_estop_switch", "params": estop,
+                          "outputs": {"estop": "ESTOP"}}
+        driver_inputs["estop"] = "ESTOP"
+    driver_inputs["robot_state"] = "SIMON_STATE"
+    nodes["driver"] = {"type": "simon_driver", "params": driver_params or {},
+                       "inputs": driver_inputs,
+                       "outputs": {"robot_command": "SIMON_COMMAND", "state": "MEASURED"}}
+    nodes["emulator"] = {"type": "simon_emulator", "params": emulator_params or {},
+                         "inputs": {"command": {"channel": "SIMON_COMMAND", "delay": 1}},
+                         "outputs": {"state": "SIMON_STATE", "truth": "SIMON_PUSH_TRUTH"}}
+    nodes.update(extra_nodes or {})
+    return {"name": "simon_test", "duration": duration,
+            "clock": {"mode": mode, "rate_hz": 1000, "timeout_s": 5},
+            "defaults": {"robot": str(ROBOT), "simulator": "exudyn"}, "nodes": nodes}
+
+
+def run(tmp_path, data, registry=None, name="run"):
+    """Write ``data`` as a graph, run it recording to tmp_path; return (result, log)."""
+    registry = registry or Host().registry
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    graph = load_graph(path, registry)
+    log = tmp_path / f"{name}.lcmlog"
+    result = Runner(graph, registry, record=str(log)).run()
+    return result, log
+
+
+TYPES = {"SIMON_COMMAND": joint_command_t, "CMD": joint_command_t, "SIMON_STATE": joint_state_t,
+         "MEASURED": joint_state_t, "SIMON_PUSH_TRUTH": external_force_t}
+
+
+def messages(log, channel, prefix=""):
+    """Decoded messages of one channel of a log, in order."""
+    out = []
+    for ev in lcm.EventLog(str(log), "r"):
+        if ev.channel == prefix + channel:
+            out.append(TYPES[channel].decode(ev.data))
+    return out
+
+
+def commands(log):
+    """(ticks, q, qd) arrays of what reached the robot (non-empty commands)."""
+    msgs = [m for m in messages(log, "SIMON_COMMAND") if m.n]
+    return (np.array([m.tick for m in msgs]), np.array([m.q for m in msgs]),
+            np.array([m.qd for m in msgs]))
+
+
+def assert_within_limits(q, qd, speed=1.0, holds=()):
+    """Every command inside the range, under the velocity and acceleration limits.
+
+    ``holds``: row indices where a hold began; a hold freezes the command at once (that is its
+    point), so the step into it is exempt from the acceleration limit."""
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(qd))
+    assert np.all(q >= MODEL.lower - 1e-12) and np.all(q <= MODEL.upper + 1e-12)
+    vmax = MODEL.velocity_limit * speed
+    assert np.all(np.abs(qd) <= vmax + 1e-9)
+    assert np.all(np.abs(np.diff(q, axis=0)) / DT <= vmax + 1e-6)
+    acc = np.abs(np.diff(qd, axis=0)) / DT
+    keep = np.ones(len(acc), dtype=bool)
+    keep[[i - 1 for i in holds if i > 0]] = False
+    assert np.all(acc[keep] <= MODEL.acceleration_limit + 1e-6)
+
+
+# ---------------------------------------------------------------- limits
+
+
+def test_commands_beyond_limits_never_reach_the_robot(tmp_path):
+    faults = [
+        {"at": 0.05, "kind": "beyond_limit", "joint": "torso_pitch", "value": 0.65, "ticks": 450},
+        {"at": 0.55, "kind": "out_of_range", "joint": "left_elbow_x", "value": 7.0, "ticks": 5},
+        {"at": 0.60, "kind": "nan", "joint": "torso_yaw", "ticks": 3},
+        {"at": 0.65, "kind": "gains", "ticks": 2},
+    ]
+    # A sine twice beyond the elbow's velocity limit (0.6 rad at 2 Hz = 7.5 rad/s > 3.5),
+    # starting where the robot is (no start-up ramp).
+    params = {"pose": {"left_elbow_x": 1.2},
+              "sine": {"joint": "left_elbow_x", "amplitude": 0.6, "frequency_hz": 2.0},
+              "faults": faults}
+    data = simon_graph(params, emulator_params={"initial_pose": {"left_elbow_x": 1.2}},
+                       duration=0.8)
+    result, log = run(tmp_path, data)
+    c = result.counters["driver"]
+    assert c["clamped_position"] == 450
+    assert c["out_of_range"] == 5 and c["nan_rejected"] == 3
+    assert c["gains_ignored"] == 2
+    assert c["rate_limited"] > 100
+    assert c.get("final_clip", 0) == 0
+    ticks, q, qd = commands(log)
+    assert len(ticks) == 800
+    assert_within_limits(q, qd, holds=[550, 600])
+    # The clamped target: torso pitch went to its upper limit (not to 0.65), gently.
+    assert q[:, J["torso_pitch"]].max() == pytest.approx(MODEL.upper[J["torso_pitch"]], abs=1e-4)
+    # During the rejected commands the robot is held: the command does not move, qd = 0.
+    held = (ticks >= 550) & (ticks < 555)
+    assert np.all(qd[held] == 0) and np.ptp(q[held], axis=0).max() == 0
+    # The robot's own pose stays inside the range too, up to the stiff servo's overshoot when
+    # the command brakes onto the limit at full speed.
+    meas = np.array([m.q for m in messages(log, "SIMON_STATE")])
+    assert np.all(meas <= MODEL.upper + np.radians(1.0))
+    # The emulator (robot side) never saw anything bad.
+    assert result.counters["emulator"].get("bad_command", 0) == 0
+
+
+def test_torque_feedforward_is_clamped(tmp_path):
+    class Heavy(Node):
+        def tick(self, k, inputs):
+            from secact.msgtools import joint_command
+            tau = np.zeros(MODEL.dof)
+            tau[J["torso_pitch"]] = 400.0    # effort limit 300 N m, within reject_factor
+            return {"command": joint_command(NAMES, np.zeros(MODEL.dof), tau_ff=tau)}
+
+    reg = _registry_with("heavy", Heavy, outputs={"command": joint_command_t})
+    data = simon_graph(duration=0.05)
+    data["nodes"]["source"] = {"type": "heavy", "outputs": {"command": "CMD"}}
+    result, log = run(tmp_path, data, reg)
+    assert result.counters["driver"]["clamped_torque"] == 50
+    sent = [m for m in messages(log, "SIMON_COMMAND") if m.n]
+    assert max(abs(m.tau_ff[J["torso_pitch"]]) for m in sent) == pytest.approx(300.0)
+
+
+# ---------------------------------------------------------------- watchdog
+
+
+def test_watchdog_holds_when_the_command_source_dies(tmp_path):
+    """Realtime (wall-clock watchdog): the source stops publishing after 0.15 s."""
+    params = {"sine": {"joint": "torso_yaw", "amplitude": 0.2, "frequency_hz": 1.0},
+              "stop_after_s": 0.15}
+    data = simon_graph(params, duration=0.35, mode="realtime")
+    result, log = run(tmp_path, data)
+    c = result.counters["driver"]
+    assert c["watchdog_hold"] == 1 and c["held_ticks"] > 100
+    lat = [float(x) for x in re.findall(r"held the robot ([\d.]+) ms",
+                                        "\n".join(result.summaries["driver"]))]
+    assert len(lat) == 1
+    # Held at the first tick after one watchdog period (20 ms); wall-clock ticks on a loaded
+    # machine may come late by a few ms, hence the slack.
+    assert 20.0 <= lat[0] <= 25.0
+    cmds = messages(log, "CMD")
+    last = cmds[-1].utime
+    sent = [m for m in messages(log, "SIMON_COMMAND") if m.n]
+    after = [m for m in sent if m.utime > last + 25_000]   # 20 ms watchdog + slack
+    assert len(after) > 100
+    q_after = np.array([m.q for m in after])
+    assert np.ptp(q_after, axis=0).max() == 0 and not np.any([m.qd for m in after])
+    # The robot itself has come to rest at the held pose.
+    meas = [m for m in messages(log, "SIMON_STATE") if m.utime > last + 150_000]
+    assert meas and np.abs(meas[-1].qd).max() < 0.02
+    assert np.abs(np.array(meas[-1].q) - q_after[-1]).max() < np.radians(0.2)
+
+
+def test_watchdog_math_in_graph_time():
+    """Lockstep graphs cannot lose a message (the scheduler waits), so the graph-time watchdog
+    is checked on the node directly: no new command for 20 ticks -> hold on tick 21."""
+    drv, emu_state = _bare_driver()
+    from secact.msgtools import joint_command
+    cmd = joint_command(NAMES, np.zeros(MODEL.dof))
+    cmd.tick = 0
+    for k in range(60):
+        st = emu_state(k)
+        if k < 10:
+            cmd = joint_command(NAMES, np.zeros(MODEL.dof))
+            cmd.tick = k
+        out = drv.tick(k, {"command": cmd, "robot_state": st, "motion": None, "estop": None})
+        if k == 9 + 20:
+            assert drv.mode == "track"
+        if k == 9 + 21:
+            assert drv.mode == "hold" and drv.ctx.counters["watchdog_hold"] == 1
+    assert out["robot_command"].n == MODEL.dof
+    assert drv.watchdog_latency == [pytest.approx(0.021)]
+
+
+# ---------------------------------------------------------------- e-stop
+
+
+def test_estop_holds_within_one_tick(tmp_path):
+    params = {"sine": {"joint": "torso_yaw", "amplitude": 0.3, "frequency_hz": 1.0}}
+    data = simon_graph(params, duration=0.4, estop={"press_at_s": 0.2, "release_at_s": 0.3})
+    result, log = run(tmp_path, data)
+    assert result.counters["driver"]["estop"] == 1
+    ticks, q, qd = commands(log)
+    k = int(np.flatnonzero(ticks == 200)[0])
+    # Moving right up to the press ...
+    assert abs(qd[k - 1, J["torso_yaw"]]) > 0.5
+    # ... held from the very tick the e-stop arrives: the pose of tick 199, zero velocity, and
+    # it stays latched after the release.
+    assert np.all(qd[k:] == 0)
+    assert np.all(q[k:] == q[k - 1])
+    assert "e-stop" in "\n".join(result.summaries["driver"])
+
+
+def test_estop_without_latch_resumes_smoothly(tmp_path):
+    params = {"sine": {"joint": "torso_yaw", "amplitude": 0.3, "frequency_hz": 1.0}}
+    data = simon_graph(params, duration=0.5, driver_params={"estop_latch": False},
+                       estop={"press_at_s": 0.2, "release_at_s": 0.3})
+    result, log = run(tmp_path, data)
+    c = result.counters["driver"]
+    assert c["estop"] == 1 and c["estop_released"] == 1 and c["resumed"] == 1
+    ticks, q, qd = commands(log)
+    assert_within_limits(q, qd, holds=[200])
+    assert np.any(qd[ticks > 300, J["torso_yaw"]] != 0)
+
+
+# ---------------------------------------------------------------- start-up
+
+
+def test_startup_far_from_the_first_command_ramps_within_the_velocity_limit(tmp_path):
+    start = {"torso_yaw": -1.0, "torso_pitch": 0.4, "left_elbow_x": 1.5, "right_shoulder_x": 1.0}
+    data = simon_graph({}, emulator_params={"initial_pose": start}, duration=1.6)
+    result, log = run(tmp_path, data)
+    ticks, q, qd = commands(log)
+    meas = np.array([m.q for m in messages(log, "SIMON_STATE")])
+    q0 = np.zeros(MODEL.dof)
+    for name, v in start.items():
+        q0[J[name]] = v
+    res = 2 * np.pi / 2 ** 18
+    # No jump: the first command is the robot's measured pose plus one tick of acceleration.
+    assert np.all(np.abs(q[0] - q0) <= res + MODEL.acceleration_limit * DT * DT + 1e-12)
+    speed = 0.5  # the driver's default start-up speed
+    assert_within_limits(q, qd, speed)
+    # The robot itself moves within its velocity limit as well (its servo may briefly run a
+    # little faster than the ramp while it catches up).
+    meas_qd = np.diff(meas, axis=0) / DT
+    assert np.all(np.abs(meas_qd) <= MODEL.velocity_limit)
+    assert np.all(np.abs(meas_qd) <= MODEL.velocity_limit * speed * 1.25 + 0.05)
+    assert result.counters["driver"]["startup_ramp"] > 500
+    # And it gets there: the yaw needs 1 rad at 1 rad/s.
+    assert np.abs(meas[-1]).max() < np.radians(0.1)
+
+
+# ---------------------------------------------------------------- malformed packets
+
+
+class GarbageNode(Node):
+    """Publishes raw non-LCM bytes on the command channels for some ticks (a broken sender)."""
+
+    def start(self):
+        from secact.bus import open_lcm
+        self.lc = open_lcm("memq://")
+
+    def tick(self, k, inputs):
+        if 100 <= k < 110:
+            self.lc.publish("CMD", b"\x00garbage, not a joint_command_t" * 3)
+            self.lc.publish("SIMON_COMMAND", b"\xff\xfe truncated")
+            self.ctx.counters["garbage_sent"] += 1
+        return {}
+
+
+def _registry_with(name, cls, outputs=None, kind="source"):
+    from secact.records import PortSpec
+    mod = types.ModuleType(f"test_{name}")
+
+    @hookimpl
+    def secact_node_types():
+        return [NodeType(name, cls, kind, {"type": "object"},
+                         outputs={p: PortSpec(t) for p, t in (outputs or {}).items()})]
+
+    mod.secact_node_types = secact_node_types
+    return Host(extra_plugins=[(f"test_{name}", mod)]).registry
+
+
+def test_malformed_packets_are_counted_and_ignored(tmp_path):
+    reg = _registry_with("garbage", GarbageNode, kind="sink")
+    faults = [{"at": 0.2, "kind": "wrong_size", "ticks": 5},
+              {"at": 0.25, "kind": "wrong_names", "ticks": 3}]
+    params = {"sine": {"joint": "torso_yaw", "amplitude": 0.1, "frequency_hz": 1.0},
+              "faults": faults}
+    data = simon_graph(params, duration=0.4, extra_nodes={"garbage": {"type": "garbage"}})
+    result, log = run(tmp_path, data, reg)
+    c = result.counters["driver"]
+    # Raw bytes never decode: the bus counts them per channel and drops them.
+    assert result.decode_errors.get("CMD") == 10
+    assert result.decode_errors.get("SIMON_COMMAND") == 10
+    # Wrong size and wrong joint names: counted by the driver and ignored (shorter than the
+    # watchdog, so the robot keeps following the last good command without a hold).
+    assert c["malformed"] == 8
+    assert c.get("holds", 0) == 0 and c.get("watchdog_hold", 0) == 0
+    ticks, q, qd = commands(log)
+    assert len(ticks) == 400 and list(ticks) == list(range(400))
+    assert_within_limits(q, qd)
+    assert result.counters["emulator"].get("bad_command", 0) == 0
+
+
+def test_malformed_commands_longer_than_the_watchdog_hold(tmp_path):
+    faults = [{"at": 0.1, "kind": "wrong_size", "ticks": 50}]
+    result, log = run(tmp_path, simon_graph({"faults": faults}, duration=0.2))
+    c = result.counters["driver"]
+    assert c["malformed"] == 50 and c["watchdog_hold"] == 1 and c["resumed"] == 1
+
+
+def test_emulator_holds_on_a_bad_robot_command(tmp_path):
+    """The robot side is defensive too: a wrong-size command on SIMON_COMMAND is not applied."""
+    class BadRobotCommand(Node):
+        def tick(self, k, inputs):
+            from secact.msgtools import joint_command
+            names = NAMES if k < 50 else NAMES[:3]
+            return {"command": joint_command(names, np.full(len(names), 0.1))}
+
+    reg = _registry_with("badcmd", BadRobotCommand, outputs={"command": joint_command_t})
+    data = {"name": "robot_side", "duration": 0.1, "clock": {"mode": "lockstep"},
+            "defaults": {"robot": str(ROBOT), "simulator": "exudyn"},
+            "nodes": {"src": {"type": "badcmd", "outputs": {"command": "SIMON_COMMAND"}},
+                      "emulator": {"type": "simon_emulator",
+                                   "inputs": {"command": {"channel": "SIMON_COMMAND",
+                                                          "delay": 1}},
+                                   "outputs": {"state": "SIMON_STATE",
+                                               "truth": "SIMON_PUSH_TRUTH"}}}}
+    result, log = run(tmp_path, data, reg)
+    # Ticks 50..98 arrive (the one of tick 99 would be applied after the run).
+    assert result.counters["emulator"]["bad_command"] == 49
+
+
+# ---------------------------------------------------------------- the baseline push
+
+
+def test_hold_push_torso_deflects_a_few_degrees_and_damps(tmp_path):
+    from secact.plugins.hw_simon.analysis import push_response, push_window, read_log
+    registry = Host().registry
+    graph = load_graph(HOLD_PUSH, registry, [])
+    log = tmp_path / "hold_push.lcmlog"
+    result = Runner(graph, registry, record=str(log), duration=1.3).run()
+    assert result.counters["driver"].get("holds", 0) == 0
+    t, names, q, qd, tau, (tt, ff) = read_log(log, "SIMON_STATE", "SIMON_PUSH_TRUTH")
+    t0, t1 = push_window(tt, ff)
+    assert t0 == pytest.approx(0.5, abs=2e-3) and t1 == pytest.approx(0.65, abs=2e-3)
+    r = push_response(t, q[:, names.index("torso_pitch")], t0, t1, "torso_pitch")
+    # The paper's baseline: "the torso deflects a maximum of four degrees ... damped after one
+    # oscillation"; a backward push leans the torso back (negative pitch).
+    assert -4.5 < r.peak_deg < -2.0
+    assert r.oscillations <= 1.0
+    assert r.damp_time < 0.4
+    # Still: no other joint noticeably affected.
+    others = [i for i, n in enumerate(names) if n != "torso_pitch"]
+    assert np.degrees(np.abs(q[:, others]).max()) < 0.5
+    # Ground truth: J^T F of a backward push 0.40 m above the pitch axis is -0.4 |F| there.
+    truth = messages(log, "SIMON_PUSH_TRUTH")
+    peak = max(truth, key=lambda m: m.wrenches[0].force[0] ** 2 if m.n_wrenches else 0)
+    assert peak.wrenches[0].link == "torso" and peak.confidence == 1.0
+    f = np.linalg.norm(peak.wrenches[0].force)
+    assert f == pytest.approx(800.0, rel=1e-3)
+    tau_pitch = peak.tau_ext[names.index("torso_pitch")]
+    assert tau_pitch == pytest.approx(-0.4 * f, rel=0.05)
+    # Torque sensors see the push: the pitch joint torque reaches the effort limit.
+    assert np.abs(tau[:, names.index("torso_pitch")]).max() > 250
+
+
+# ---------------------------------------------------------------- config checks, loops
+
+
+def test_bad_push_link_is_a_graph_error(tmp_path):
+    from secact.errors import ConfigErrors
+    data = simon_graph({}, emulator_params={"pushes": [
+        {"link": "tors", "direction": [1, 0, 0], "force": 10, "start": 0, "duration": 0.1}]})
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigErrors) as err:
+        load_graph(path, Host().registry)
+    assert "no link 'tors'" in str(err.value) and "pushes" in str(err.value)
+
+
+def test_driver_declares_the_hardware_loop():
+    drv, _ = _bare_driver()
+    loops = drv.control_loops()
+    assert len(loops) == 1
+    loop = loops[0]
+    assert loop.kind == "hardware" and loop.delay_ticks >= 1
+    assert np.array_equal(loop.kp, MODEL.hw_kp) and np.array_equal(loop.rotor_inertia,
+                                                                    MODEL.rotor_inertia)
+
+
+def test_push_profiles():
+    from secact.plugins.hw_simon.pushes import Push
+    base = dict(link="torso", point=(0, 0, 0), direction=(1, 0, 0), force=100.0, start=1.0,
+                duration=0.2)
+    step, sine, ramp = (Push(profile=p, **base) for p in ("step", "half_sine", "ramp"))
+    assert step.magnitude(0.99) == 0 and step.magnitude(1.0) == 100 and step.magnitude(1.2) == 0
+    assert sine.magnitude(1.1) == pytest.approx(100) and sine.magnitude(1.0) == 0
+    assert ramp.magnitude(1.1) == pytest.approx(50)
+
+
+def test_limiter_brakes_onto_the_target_without_overshoot():
+    from secact.plugins.hw_simon.limiter import JointLimiter
+    lim = JointLimiter([-3], [3], [2.0], [15.0], [100], DT)
+    lim.reset([0.0])
+    qs, vs = [], []
+    for _ in range(2000):
+        q, v = lim.step(np.array([1.0]), np.array([0.0]))
+        qs.append(q[0])
+        vs.append(v[0])
+    qs, vs = np.array(qs), np.array(vs)
+    assert qs.max() <= 1.0 + 1e-12 and qs[-1] == pytest.approx(1.0, abs=1e-9)
+    assert np.abs(vs).max() <= 2.0 + 1e-12
+    assert np.abs(np.diff(vs)).max() / DT <= 15.0 + 1e-6
+
+
+def _bare_driver():
+    """A driver node outside a graph (for graph-time checks) and a state-message factory."""
+    from secact.msgtools import joint_state
+    from secact.node import NodeContext
+    from secact.plugins.hw_simon.driver import SimonDriver
+    from secact.graph import fill_defaults
+    ctx = NodeContext("driver", "bare", 1000.0, REPO, robot_loader=lambda: MODEL)
+    drv = SimonDriver(ctx, fill_defaults(SimonDriver.SCHEMA, {}))
+    drv.start()
+
+    def state(k):
+        m = joint_state(NAMES, np.zeros(MODEL.dof))
+        m.tick = k
+        return m
+
+    return drv, state
