@@ -112,10 +112,7 @@ def _check_port(plugin: str, node: str, port: str, spec: Any) -> None:
                           f"PortSpec of an lcm-gen message type")
 
 
-def _check_node_type(plugin: str, nt: Any) -> None:
-    if not isinstance(nt, NodeType):
-        raise PluginError(f"plugin '{plugin}': secact_node_types returned {type(nt).__name__}, "
-                          f"not a secact.records.NodeType")
+def _check_node_type(plugin: str, nt: NodeType) -> None:
     if not (inspect.isclass(nt.cls) and issubclass(nt.cls, Node)):
         raise PluginError(f"plugin '{plugin}': node type '{nt.name}' class must derive from "
                           f"secact.node.Node")
@@ -173,37 +170,34 @@ class Host:
         module = getattr(obj, "__name__", type(obj).__name__)
         self.registry.plugins.append(PluginInfo(name, distribution, version, module, hooks))
 
+    def _contributions(self, hook_name: str, record_type: type):
+        """(plugin name, plugin info, record) for every record a hook returns, type-checked."""
+        by_name = {p.name: p for p in self.registry.plugins}
+        for impl in getattr(self.pm.hook, hook_name).get_hookimpls():
+            for record in impl.function() or []:
+                if not isinstance(record, record_type):
+                    raise PluginError(f"plugin '{impl.plugin_name}': {hook_name} returned "
+                                      f"{type(record).__name__}, not a {record_type.__name__}")
+                yield impl.plugin_name, by_name[impl.plugin_name], record
+
     def _collect(self) -> None:
         reg = self.registry
-        by_name = {p.name: p for p in reg.plugins}
-        for impl in self.pm.hook.secact_node_types.get_hookimpls():
-            name, info = impl.plugin_name, by_name[impl.plugin_name]
-            for nt in impl.function() or []:
-                _check_node_type(name, nt)
-                if nt.name in reg.node_types:
-                    raise PluginError(f"plugin '{name}': node type '{nt.name}' is already "
-                                      f"provided by plugin '{reg.node_type_plugin[nt.name]}'")
-                reg.node_types[nt.name] = nt
-                reg.node_type_plugin[nt.name] = name
-                info.node_types.append(nt.name)
-        for impl in self.pm.hook.secact_simulator_backends.get_hookimpls():
-            name, info = impl.plugin_name, by_name[impl.plugin_name]
-            for be in impl.function() or []:
-                if not isinstance(be, SimulatorBackend):
-                    raise PluginError(f"plugin '{name}': secact_simulator_backends returned "
-                                      f"{type(be).__name__}, not a SimulatorBackend")
-                if be.name in reg.simulator_backends:
-                    raise PluginError(f"plugin '{name}': simulator backend '{be.name}' is "
-                                      f"already provided by another plugin")
-                reg.simulator_backends[be.name] = be
-                info.simulator_backends.append(be.name)
-        for impl in self.pm.hook.secact_cli_commands.get_hookimpls():
-            name, info = impl.plugin_name, by_name[impl.plugin_name]
-            for cmd in impl.function() or []:
-                if not isinstance(cmd, CliCommand):
-                    raise PluginError(f"plugin '{name}': secact_cli_commands returned "
-                                      f"{type(cmd).__name__}, not a CliCommand")
-                if cmd.name in BUILTIN_COMMANDS or cmd.name in reg.cli_commands:
-                    raise PluginError(f"plugin '{name}': command '{cmd.name}' is already taken")
-                reg.cli_commands[cmd.name] = cmd
-                info.cli_commands.append(cmd.name)
+        for name, info, nt in self._contributions("secact_node_types", NodeType):
+            _check_node_type(name, nt)
+            if nt.name in reg.node_types:
+                raise PluginError(f"plugin '{name}': node type '{nt.name}' is already "
+                                  f"provided by plugin '{reg.node_type_plugin[nt.name]}'")
+            reg.node_types[nt.name] = nt
+            reg.node_type_plugin[nt.name] = name
+            info.node_types.append(nt.name)
+        for name, info, be in self._contributions("secact_simulator_backends", SimulatorBackend):
+            if be.name in reg.simulator_backends:
+                raise PluginError(f"plugin '{name}': simulator backend '{be.name}' is already "
+                                  f"provided by another plugin")
+            reg.simulator_backends[be.name] = be
+            info.simulator_backends.append(be.name)
+        for name, info, cmd in self._contributions("secact_cli_commands", CliCommand):
+            if cmd.name in BUILTIN_COMMANDS or cmd.name in reg.cli_commands:
+                raise PluginError(f"plugin '{name}': command '{cmd.name}' is already taken")
+            reg.cli_commands[cmd.name] = cmd
+            info.cli_commands.append(cmd.name)
