@@ -263,14 +263,24 @@ class Linearizer:
         return self._lins[key]
 
 
-def analyze_loop(spec: LoopSpec, lin: Linearization) -> LoopMetrics:
-    """Metrics of ``spec``'s gains on the linearization ``lin``."""
+def _closed_loop(spec: LoopSpec, lin: Linearization):
     active = np.nonzero(~spec.passive)[0]
     kp = np.where(spec.passive, 0.0, spec.kp)
     kd = np.where(spec.passive, 0.0, spec.kd)
     c = 1.0 if spec.gravity_compensation == "measured" else 0.0
-    cl = closed_loop(lin, kp, kd, active, spec.delay_ticks, c, spec.sampling)
-    return analyze(cl)
+    return closed_loop(lin, kp, kd, active, spec.delay_ticks, c, spec.sampling)
+
+
+def analyze_loop(spec: LoopSpec, lin: Linearization) -> LoopMetrics:
+    """Metrics of ``spec``'s gains on the linearization ``lin``."""
+    return analyze(_closed_loop(spec, lin))
+
+
+def spectral_radius(spec: LoopSpec, lin: Linearization) -> np.ndarray:
+    """(P,) closed-loop spectral radius of ``spec`` at each pose of ``lin`` (poles only)."""
+    cl = _closed_loop(spec, lin)
+    lam = np.linalg.eigvals(cl.A)
+    return (np.abs(lam) if cl.discrete else np.exp(lam.real * cl.dt)).max(axis=1)
 
 
 def evaluate_loop(spec: LoopSpec, lin: Linearization, thresholds: Thresholds) -> LoopResult:

@@ -29,7 +29,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from .loops import LoopSpec, Thresholds
-from .report import CheckReport, Linearizer, LoopResult, evaluate_loop
+from .report import RHO_TOL, CheckReport, Linearizer, LoopResult, evaluate_loop, spectral_radius
 
 
 @dataclass
@@ -165,7 +165,12 @@ def tune_loops(loops: Sequence[LoopSpec], thresholds: Optional[Thresholds] = Non
         def feasible(f):
             nonlocal evals
             evals += 1
-            return evaluate_loop(with_f(f), lin, th).ok
+            cand = with_f(f)
+            # Most rejected candidates are unstable: poles alone (no eigenvectors, no margins)
+            # decide those at a third of the cost.
+            if spectral_radius(cand, lin).max() > th.max_spectral_radius + RHO_TOL:
+                return False
+            return evaluate_loop(cand, lin, th).ok
 
         def first_feasible():
             """log f of the highest passing uniform fraction on a coarse grid, or None."""
