@@ -1,0 +1,357 @@
+"""Reading a recorded run: an LCM log -> arrays per channel, and what each channel *is*.
+
+A log alone carries channel names and bytes. To tell the primary motion from the simulated and
+the measured state, :func:`load_log` uses, in this order:
+
+1. the graph recorded into the log (``graph_info_t`` on ``SECACT_GRAPH``, written first by
+   ``secact run`` when the framework has it),
+2. a graph file given by the caller (``secact report --graph G``),
+3. the message types and channel names alone (``PRIMARY``, ``*SIM*``, ``MEASURED``, ...).
+
+Messages are decoded by their LCM fingerprint, so a channel needs no declared type. Time is
+``tick / rate_hz`` (graph time, the same in lockstep and realtime runs).
+
+Shared by the ``report`` and ``viewer`` plugins.
+"""
+from __future__ import annotations
+
+import fnmatch
+import os
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from secact import msgs
+from secact.errors import ConfigError
+
+#: Channel names the scheduler uses for itself (not data of the robot).
+STATUS_CHANNEL = "SECACT_STATUS"
+GRAPH_CHANNEL = "SECACT_GRAPH"
+
+#: Roles a channel can play in a report, in the order they are drawn.
+ROLES = ("primary", "simulated", "measured", "technique_command", "robot_command",
+         "push_truth", "push_estimate")
+
+ROLE_LABELS = {
+    "primary": "primary (task motion)",
+    "simulated": "simulated (technique)",
+    "measured": "measured (robot)",
+    "technique_command": "technique command",
+    "robot_command": "command sent to the robot",
+    "push_truth": "push ground truth",
+    "push_estimate": "push estimate",
+}
+
+
+def _fingerprints() -> dict[bytes, type]:
+    """LCM fingerprint (first 8 bytes of every encoded message) -> message class."""
+    return {cls._get_packed_fingerprint(): cls for cls in msgs.MESSAGE_TYPES.values()}
+
+
+@dataclass
+class Series:
+    """All messages of one channel as arrays (rows = messages, in log order).
+
+    ``fields`` holds the per-joint arrays of the message type: ``q``, ``qd``, ``tau`` for a
+    joint state; ``q``, ``qd``, ``qdd`` for a motion sample; ``q``, ``qd``, ``tau_ff`` for a
+    command; ``tau_ext``, ``force`` (summed wrench force, world frame, N) and ``confidence``
+    for an external force.
+    """
+
+    channel: str
+    msg_type: str
+    tick: np.ndarray
+    utime: np.ndarray
+    names: list[str]
+    fields: dict[str, np.ndarray]
+    writer: str | None = None
+    writer_kind: str | None = None
+    role: str | None = None
+
+    def __len__(self) -> int:
+        return len(self.tick)
+
+    def t(self, rate_hz: float) -> np.ndarray:
+        """Graph time of every message [s]."""
+        return self.tick / float(rate_hz)
+
+    def joint(self, name: str, what: str = "q") -> np.ndarray | None:
+        """The column of joint ``name`` in field ``what``, or None if the channel lacks it."""
+        if name not in self.names or what not in self.fields:
+            return None
+        return self.fields[what][:, self.names.index(name)]
+
+    def at_ticks(self, ticks: np.ndarray, what: str = "q") -> np.ndarray:
+        """Rows of ``what`` aligned to ``ticks`` (the last message at or before each tick)."""
+        i = np.searchsorted(self.tick, ticks, side="right") - 1
+        return self.fields[what][np.clip(i, 0, len(self.tick) - 1)]
+
+
+@dataclass
+class NodeStatus:
+    """The heartbeats of one node from ``SECACT_STATUS``: counters over time and the last ones."""
+
+    node: str
+    process: str
+    ticks: list[int] = field(default_factory=list)
+    counters: list[dict[str, int]] = field(default_factory=list)
+    state: int = -1
+    message: str = ""
+
+    @property
+    def final(self) -> dict[str, int]:
+        """Counters of the last heartbeat (the totals of the run)."""
+        return self.counters[-1] if self.counters else {}
+
+
+@dataclass
+class RunLog:
+    """One recorded run, decoded: channels with roles, node status, the graph if known."""
+
+    path: str
+    name: str
+    rate_hz: float
+    series: dict[str, Series]
+    status: dict[str, NodeStatus]
+    graph_data: dict[str, Any] | None
+    graph_source: str            # "log", "file" or "inferred"
+    robot_path: str | None
+    base_dir: str | None
+    node_kinds: dict[str, str]   # node -> kind (source, technique, driver, ...)
+    node_types: dict[str, str]   # node -> node type name
+    undecoded: dict[str, int]
+
+    def role(self, role: str) -> list[Series]:
+        """Channels playing ``role`` (see :data:`ROLES`), in log order."""
+        return [s for s in self.series.values() if s.role == role]
+
+    def first(self, role: str) -> Series | None:
+        """The first channel playing ``role``, or None."""
+        r = self.role(role)
+        return r[0] if r else None
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Joint names, from the measured state, else any joint channel."""
+        for role in ("measured", "simulated", "primary", "robot_command"):
+            s = self.first(role)
+            if s is not None and s.names:
+                return list(s.names)
+        return []
+
+    @property
+    def ticks(self) -> int:
+        """Ticks covered by the log (largest tick + 1)."""
+        last = [int(s.tick[-1]) for s in self.series.values() if len(s)]
+        return max(last) + 1 if last else 0
+
+    @property
+    def technique(self) -> str:
+        """A label for the technique of this run: the node type of its technique node(s), or
+        ``baseline`` when the graph has none (the graph name when the graph is unknown)."""
+        techs = sorted({self.node_types[n] for n, k in self.node_kinds.items() if k == "technique"})
+        if techs:
+            return "+".join(techs)
+        return "baseline" if self.node_kinds else self.name
+
+
+# ---------------------------------------------------------------------- decoding
+def _collect(cls_name: str, rows: list) -> tuple[list[str], dict[str, np.ndarray]]:
+    names = list(rows[-1].names) if hasattr(rows[-1], "names") else []
+    n = len(names)
+
+    def stack(attr):
+        # Messages with another joint count than the last one (should not happen) are padded
+        # with NaN rather than dropped, so rows stay aligned with ticks.
+        out = np.full((len(rows), n), np.nan)
+        for i, m in enumerate(rows):
+            v = getattr(m, attr)
+            if len(v) == n:
+                out[i] = v
+        return out
+
+    if cls_name == "joint_state_t":
+        return names, {k: stack(k) for k in ("q", "qd", "tau")}
+    if cls_name == "motion_sample_t":
+        return names, {k: stack(k) for k in ("q", "qd", "qdd")}
+    if cls_name == "joint_command_t":
+        return names, {k: stack(k) for k in ("q", "qd", "tau_ff")}
+    if cls_name == "external_force_t":
+        force = np.zeros((len(rows), 3))
+        for i, m in enumerate(rows):
+            for w in m.wrenches:
+                force[i] += w.force
+        conf = np.array([[m.confidence] for m in rows])
+        return names, {"tau_ext": stack("tau_ext"), "force": force, "confidence": conf}
+    return names, {}
+
+
+def _graph_structure(data: dict, registry) -> tuple[dict, dict, dict, dict]:
+    """From raw graph data: node -> kind, node -> type, channel -> writer, channel -> port."""
+    kinds, types, writers, ports = {}, {}, {}, {}
+    for name, raw in (data.get("nodes") or {}).items():
+        tname = raw.get("type", "?")
+        types[name] = tname
+        nt = registry.node_types.get(tname) if registry is not None else None
+        kinds[name] = nt.kind if nt is not None else _guess_kind(tname)
+        for port, ch in (raw.get("outputs") or {}).items():
+            writers[ch] = name
+            ports[ch] = port
+    return kinds, types, writers, ports
+
+
+def _guess_kind(type_name: str) -> str:
+    """A node kind from the node type's name, for graphs whose plugins are not loaded."""
+    t = type_name.lower()
+    for word, kind in (("driver", "driver"), ("emulator", "emulator"), ("estimat", "estimator"),
+                       ("sink", "sink"), ("sil", "technique"), ("eigen", "technique"),
+                       ("ff", "technique")):
+        if word in t:
+            return kind
+    return "source"
+
+
+def _assign_roles(series: dict[str, Series], kinds: dict[str, str]) -> None:
+    """Give every data channel a role, from the writer's kind where known, else its name."""
+    for s in series.values():
+        kind = s.writer_kind
+        t = s.msg_type
+        up = s.channel.upper()
+        if t == "motion_sample_t":
+            # The primary motion is what the sources emit; a filter's output is a processed
+            # primary motion and is shown as primary too unless a source's exists.
+            s.role = "primary"
+        elif t == "joint_state_t":
+            if kind == "technique" or (kind is None and "SIM" in up):
+                s.role = "simulated"
+            elif kind in ("driver", "emulator", "estimator") or kind is None:
+                s.role = "measured"
+        elif t == "joint_command_t":
+            if kind == "driver" or (kind is None and fnmatch.fnmatch(up, "*ROBOT*")) or \
+                    (kind is None and up.startswith("SIMON")):
+                s.role = "robot_command"
+            else:
+                s.role = "technique_command"
+        elif t == "external_force_t":
+            if kind == "emulator" or (kind is None and "TRUTH" in up):
+                s.role = "push_truth"
+            else:
+                s.role = "push_estimate"
+    # Prefer the driver's republished state (what a real lab sees) over the emulator's raw
+    # sensor channel when both exist: keep one 'measured' series first.
+    measured = [s for s in series.values() if s.role == "measured"]
+    if len(measured) > 1:
+        rank = {"driver": 0, None: 1, "estimator": 2, "emulator": 3}
+        measured.sort(key=lambda s: (rank.get(s.writer_kind, 1), "MEASURED" not in s.channel.upper()))
+        for s in measured[1:]:
+            s.role = "measured_raw"
+    primary = [s for s in series.values() if s.role == "primary"]
+    if len(primary) > 1:
+        primary.sort(key=lambda s: (s.writer_kind != "source", s.channel != "PRIMARY"))
+        for s in primary[1:]:
+            s.role = "primary_processed"
+
+
+def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -> RunLog:
+    """Decode the LCM log at ``path``. ``graph`` (a graph YAML file) is used when the log holds
+    no recorded graph; ``registry`` (a :class:`secact.host.Registry`) gives node kinds.
+    Raises :class:`ConfigError` for a missing or unreadable log."""
+    import lcm
+
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ConfigError("log file not found", path)
+    fps = _fingerprints()
+    rows: dict[str, list] = defaultdict(list)
+    types: dict[str, str] = {}
+    undecoded: dict[str, int] = defaultdict(int)
+    graph_info = None
+    try:
+        log = lcm.EventLog(path, "r")
+    except Exception as exc:  # lcm raises IOError with little text
+        raise ConfigError(f"not an LCM log ({exc})", path) from None
+    try:
+        for ev in log:
+            cls = fps.get(bytes(ev.data[:8]))
+            if cls is None:
+                undecoded[ev.channel] += 1
+                continue
+            try:
+                m = cls.decode(ev.data)
+            except Exception:
+                undecoded[ev.channel] += 1
+                continue
+            if cls.__name__ == "graph_info_t":
+                graph_info = graph_info or m
+                continue
+            rows[ev.channel].append(m)
+            types[ev.channel] = cls.__name__
+    except Exception as exc:
+        if not rows:
+            raise ConfigError(f"cannot read LCM log: {exc}", path) from None
+        # A log cut short (a run killed mid-write) keeps what was read.
+    finally:
+        log.close()
+    if not rows:
+        raise ConfigError("the log holds no secact messages", path)
+
+    data, source, robot, base = None, "inferred", None, None
+    if graph_info is not None:
+        data = yaml.safe_load(graph_info.yaml) or {}
+        source, base = "log", graph_info.base_dir or None
+        robot = graph_info.robot or None
+    elif graph is not None:
+        if not os.path.isfile(graph):
+            raise ConfigError("graph file not found", graph)
+        with open(graph) as fh:
+            data = yaml.safe_load(fh) or {}
+        source, base = "file", str(Path(graph).resolve().parent)
+    if data is not None and robot is None:
+        r = (data.get("defaults") or {}).get("robot")
+        if r and base:
+            robot = str(Path(base, r).resolve())
+    prefix = (data or {}).get("channel_prefix", "") if data else ""
+    rate = float(((data or {}).get("clock") or {}).get("rate_hz", 0) or 0)
+    kinds, ntypes, writers, _ = _graph_structure(data, registry) if data else ({}, {}, {}, {})
+
+    series: dict[str, Series] = {}
+    status: dict[str, NodeStatus] = {}
+    for wire, ms in rows.items():
+        ch = wire[len(prefix):] if prefix and wire.startswith(prefix) else wire
+        t = types[wire]
+        if t == "node_status_t":
+            if ch != STATUS_CHANNEL:
+                continue  # node_status_t as data (an e-stop switch) is not a heartbeat
+            for m in ms:
+                st = status.get(m.node)
+                if st is None:
+                    st = status[m.node] = NodeStatus(m.node, m.process)
+                st.ticks.append(int(m.tick))
+                st.counters.append(dict(zip(m.counter_names, (int(v) for v in m.counter_values))))
+                st.state, st.message = int(m.state), m.message
+            continue
+        names, fields = _collect(t, ms)
+        w = writers.get(ch)
+        series[ch] = Series(ch, t, np.array([m.tick for m in ms], dtype=np.int64),
+                            np.array([m.utime for m in ms], dtype=np.int64), names, fields,
+                            writer=w, writer_kind=kinds.get(w) if w else None)
+    _assign_roles(series, kinds)
+    if rate <= 0:
+        rate = _rate_from_utime(series) or 1000.0
+    name = (data or {}).get("name") or Path(path).stem
+    return RunLog(path, name, rate, series, status, data, source, robot, base, kinds, ntypes,
+                  dict(undecoded))
+
+
+def _rate_from_utime(series: dict[str, Series]) -> float | None:
+    """The tick rate from utime/tick (lockstep logs stamp graph time), for graphs not known."""
+    for s in series.values():
+        if len(s) > 2 and s.tick[-1] > s.tick[0]:
+            dt = (s.utime[-1] - s.utime[0]) / 1e6 / (s.tick[-1] - s.tick[0])
+            if dt > 0:
+                return round(1.0 / dt, 3)
+    return None

@@ -1,0 +1,140 @@
+"""secact report: renders the page for short recorded runs (made here) and checks that it holds
+the plots and Table I, that it is self-contained, and that Table I agrees with figures computed
+independently from the runs' npz sinks."""
+from __future__ import annotations
+
+import base64
+import re
+from html import unescape
+
+import numpy as np
+import pytest
+
+from conftest import CONFIGS, run_cli
+
+DUR = "0.4"
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Short recordings: the tennis swing with SIL and without a technique, and hold_push long
+    enough to include the push (it starts at 0.5 s)."""
+    d = tmp_path_factory.mktemp("report")
+    out = {}
+    for tech in ("sil", "baseline"):
+        log, npz = d / f"tennis_{tech}.lcmlog", d / f"tennis_{tech}.npz"
+        r = run_cli("run", str(CONFIGS / f"tennis_{tech}.yaml"), "--duration", DUR, "--record",
+                    str(log), "--no-progress", "--set", f"nodes.log.params.path={npz}")
+        assert r.code == 0, r.err
+        out[tech] = (log, npz)
+    log = d / "hold_push.lcmlog"
+    r = run_cli("run", str(CONFIGS / "hold_push.yaml"), "--duration", "0.7", "--record",
+                str(log), "--no-progress")
+    assert r.code == 0, r.err
+    out["hold_push"] = (log, None)
+    return d, out
+
+
+def _report(d, logs, name, *extra):
+    page = d / name
+    r = run_cli("report", *map(str, logs), "-o", str(page), *extra)
+    assert r.code == 0, r.err
+    assert "report:" in r.out
+    return page.read_text()
+
+
+def _pngs(html):
+    uris = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', html)
+    return [base64.b64decode(u) for u in uris]
+
+
+@pytest.fixture(scope="module")
+def page(runs):
+    """One report over the three runs (rendering costs about a second per log)."""
+    d, out = runs
+    return _report(d, [out["sil"][0], out["baseline"][0], out["hold_push"][0]], "all.html")
+
+
+def test_page_has_every_plot(page):
+    html = page
+    pngs = _pngs(html)
+    # Per log: joint angles and driver interventions; the push plot for hold_push; one
+    # comparison plot of the left arm. All valid PNGs of some substance.
+    assert len(pngs) == 3 * 2 + 1 + 1
+    assert all(p.startswith(b"\x89PNG\r\n\x1a\n") and len(p) > 5000 for p in pngs)
+    assert 'alt="joint angles of tennis_sil"' in html
+    assert 'alt="driver interventions of tennis_sil"' in html
+    assert "primary (task motion)" in html and "simulated (technique)" in html
+    assert "measured (robot)" in html
+    # Channel roles came from the graph recorded in the log.
+    assert "graph recorded in the log" in html
+    assert "TECH_SIM_STATE" in html
+    # Late-input counts per node from SECACT_STATUS.
+    assert "Late ticks and late inputs" in html and "<td class=\"l\">technique</td>" in html
+    # Self-contained: no script, no stylesheet link, nothing fetched from anywhere.
+    assert "<script" not in html and "<link" not in html
+    assert not re.search(r'(src|href)="(https?:)?//', html)
+
+
+def test_table1_over_several_logs_matches_the_runs(runs, page):
+    d, out = runs
+    html = page
+    table = re.search(r'<table class="table1">(.*?)</table>', html, re.S).group(1)
+    heads = re.findall(r"<th[^>]*>(.*?)</th>", table)
+    assert heads[1:3] == ["sil", "baseline (tennis_baseline)"], heads
+    rows = {unescape(re.sub("<[^>]+>", "", r[0])): r[1:] for r in
+            (re.findall(r"<td[^>]*>(.*?)</td>", tr) for tr in re.findall(r"<tr>(.*?)</tr>", table))
+            if r}
+    # Independent Table I figures from the npz sink of each tennis run (SIMON_STATE, aligned
+    # primary by tick), as bench/tennis_table.py computes them.
+    for col, tech in enumerate(("sil", "baseline")):
+        z = np.load(out[tech][1])
+        names, q = list(z["state_names"]), z["state_q"]
+        for dof in ("left_shoulder_x", "left_elbow_x", "left_wrist_x"):
+            got = float(rows[f"{dof} variance [rad²]"][col])
+            want = float(np.var(q[:, names.index(dof)]))
+            assert got == pytest.approx(want, rel=2e-3, abs=1e-15), (tech, dof)
+        mi = np.searchsorted(z["motion_tick"], z["state_tick"]).clip(0, len(z["motion_tick"]) - 1)
+        mq, mn = z["motion_q"][mi], list(z["motion_names"])
+        right = [n for n in names if n.startswith("right_")]
+        err = np.stack([q[:, names.index(j)] - mq[:, mn.index(j)] for j in right], axis=1)
+        got = float(rows["right-arm RMS tracking error [rad]"][col])
+        assert got == pytest.approx(float(np.sqrt(np.mean(err ** 2))), abs=6e-5), tech
+    # Every log has its own section with its joint plot, plus one comparison plot.
+    assert html.count('alt="joint angles of') == 3
+    assert 'alt="left arm of every run"' in html
+    # The push of hold_push is in the push table and plotted against its ground truth.
+    push = re.search(r'<table class="push">(.*?)</table>', html, re.S).group(1)
+    assert "torso_pitch" in push and "800" in push
+    assert 'alt="pushes of hold_push"' in html
+
+
+def test_log_without_recorded_graph_uses_graph_file_or_names(runs, tmp_path):
+    """A log from another recorder (no SECACT_GRAPH event): --graph gives the roles; without
+    it they are inferred from types and channel names."""
+    import lcm
+    d, out = runs
+    src, bare = out["sil"][0], tmp_path / "bare.lcmlog"
+    w = lcm.EventLog(str(bare), "w", overwrite=True)
+    for ev in lcm.EventLog(str(src), "r"):
+        if ev.channel != "SECACT_GRAPH":
+            w.write_event(ev.timestamp, ev.channel, ev.data)
+    w.close()
+    from secact.plugins.report import load_log
+    inferred = load_log(bare)
+    assert inferred.graph_source == "inferred"
+    roles = {s.channel: s.role for s in inferred.series.values()}
+    assert roles["TECH_SIM_STATE"] == "simulated" and roles["PRIMARY"] == "primary"
+    assert roles["MEASURED"] == "measured" and roles["SIMON_PUSH_TRUTH"] == "push_truth"
+    assert inferred.rate_hz == 1000.0  # from utime over tick
+    html = _report(tmp_path, [bare], "bare_g.html", "--graph", str(CONFIGS / "tennis_sil.yaml"))
+    assert "from --graph" in html and "<td class=\"l\">technique</td>" in html
+
+
+def test_bad_input_is_one_line_exit_2(tmp_path):
+    r = run_cli("report", str(tmp_path / "missing.lcmlog"))
+    assert r.code == 2 and "log file not found" in r.err and r.err.count("\n") == 1
+    junk = tmp_path / "junk.lcmlog"
+    junk.write_bytes(b"this is not an LCM log at all" * 10)
+    r = run_cli("report", str(junk))
+    assert r.code == 2 and r.err.count("\n") == 1, r.err
