@@ -203,11 +203,13 @@ def test_tuned_gains_pass_and_stay_bounded(simon, traj, poses):
     """Tune a delayed loop whose 5 % reference fails (its Kd, from the hardware, is far above
     the delay limit of the bare forearm): the tuner switches to the damping-ratio rule."""
     kp, kd = uniform(simon, 0.05)
-    ref = spec(simon, poses, kp, kd, BARE, 1, grav="measured", name="ff.sim")
+    # Ten poses along the swing keep the tuner's ~100 checks quick. Tuned gains sit on the
+    # boundary of the feasible set *at the sampled poses*: the check must sample the same ones
+    # (a set tuned on 10 of the 50 poses failed at pose 25 of 50 by 0.01 dB).
+    ref = spec(simon, poses[::5], kp, kd, BARE, 1, grav="measured", name="ff.sim")
     assert not check_loops([ref], Thresholds(), create_simulator).ok
-    # Tuned gains sit on the boundary of the feasible set *at the sampled poses*: tune on the
-    # same poses the check uses (tuned on 10 of them, a set failed at pose 25 of 50 by 0.01 dB).
-    res = tune_loops([ref], Thresholds(), create_simulator, global_iters=8, joint_iters=4)
+    res = tune_loops([ref], Thresholds(), create_simulator, global_iters=8, joint_iters=4,
+                     joints=["torso_*", "right_*"])
     assert res.ok, res.report.format_table()
     tuned = res.loops[0].tuned
     assert np.all(tuned.kp <= kp) and "damping ratio" in res.loops[0].note

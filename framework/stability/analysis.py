@@ -190,18 +190,27 @@ def _frequency_grid(s_poles, w_hi, n_base=600):
 def _bisect(ev, p, a, lo, hi, f, iters=30):
     """Refine sign changes of ``f(T)`` at (pose, joint) pairs in brackets [lo, hi], all at once;
     bisection, then one secant step inside the final bracket."""
-    flo = f(ev.at(p, a, lo))
-    fhi = f(ev.at(p, a, hi))
+    if ev.modal[p].all():
+        # Gather each bracket's residues and poles once, not in every iteration.
+        Rb, Lb = ev.R[p, a], ev.lam[p]
+
+        def at(w):
+            return np.sum(Rb / (ev.x(w)[:, None] - Lb), axis=1)
+    else:
+        def at(w):
+            return ev.at(p, a, w)
+    flo = f(at(lo))
+    fhi = f(at(hi))
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
-        fm = f(ev.at(p, a, mid))
+        fm = f(at(mid))
         left = np.sign(fm) == np.sign(flo)
         lo, flo = np.where(left, mid, lo), np.where(left, fm, flo)
         hi, fhi = np.where(left, hi, mid), np.where(left, fhi, fm)
     den = flo - fhi
     frac = np.where(den != 0, flo / np.where(den != 0, den, 1.0), 0.5)
     w = lo + np.clip(frac, 0.0, 1.0) * (hi - lo)
-    return w, ev.at(p, a, w)
+    return w, at(w)
 
 
 def _bandwidth(w, T):

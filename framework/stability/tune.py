@@ -21,6 +21,7 @@ as they are.
 """
 from __future__ import annotations
 
+import fnmatch
 import math
 import time
 from dataclasses import dataclass
@@ -126,14 +127,16 @@ def _round_up(x: np.ndarray, digits: int = 3) -> np.ndarray:
 def tune_loops(loops: Sequence[LoopSpec], thresholds: Optional[Thresholds] = None,
                make_simulator: Optional[Callable] = None, *, min_fraction: float = 1e-3,
                global_iters: int = 12, joint_iters: int = 8, joint_pass: bool = True,
-               kd_rule: str = "auto", damping_target: float = 0.7,
+               kd_rule: str = "auto", damping_target: float = 0.7, joints: Optional[Sequence[str]] = None,
                linearizer: Optional[Linearizer] = None) -> TuneResult:
     """Per joint, the lowest gains (fraction f of each loop's declared Kp; Kd by ``kd_rule``,
     see the module docstring) that still meet ``thresholds`` at every sampled pose.
 
     ``min_fraction`` bounds the search (a joint with no gravity load, or a hanging link, stays
     stable down to zero gain; the bound stops it there). ``global_iters`` / ``joint_iters`` are
-    bisection steps on log f for the uniform fraction and for each joint's own fraction."""
+    bisection steps on log f for the uniform fraction and for each joint's own fraction.
+    ``joints``: names or fnmatch patterns of the joints the joint-wise pass lowers further
+    (default: all actuated joints; the others keep the uniform fraction)."""
     if kd_rule not in ("auto", "sqrt", "damping"):
         raise ValueError(f"kd_rule must be 'auto', 'sqrt' or 'damping', got {kd_rule!r}")
     t0 = time.perf_counter()
@@ -150,6 +153,14 @@ def tune_loops(loops: Sequence[LoopSpec], thresholds: Optional[Thresholds] = Non
         kp0 = np.where(spec.passive, 0.0, np.maximum(spec.kp, 0.0))
         kd0 = np.where(spec.passive, 0.0, np.maximum(spec.kd, 0.0))
         act = np.nonzero(~spec.passive & ((kp0 > 0) | (kd0 > 0)))[0]
+        if joints is not None:
+            names = spec.joint_names
+            for pat in joints:
+                if not any(fnmatch.fnmatchcase(nm, pat) for nm in names):
+                    raise ValueError(f"tune_loops: joints pattern {pat!r} matches no joint of loop "
+                                     f"'{spec.name}' (joints: {', '.join(names)})")
+            chosen = {i for i, nm in enumerate(names) if any(fnmatch.fnmatchcase(nm, pat) for pat in joints)}
+            act = np.array([j for j in act if j in chosen], dtype=int)
 
         m_eff = (1.0 / np.diagonal(np.linalg.inv(lin.M), axis1=1, axis2=2)).min(axis=0)
         rule = "sqrt" if kd_rule == "auto" else kd_rule
