@@ -32,7 +32,12 @@ _INPUT_BINDING = {
         {"type": "object", "additionalProperties": False, "required": ["channel"],
          "properties": {"channel": {"type": "string", "pattern": CHANNEL_RE},
                         "delay": {"type": "integer", "minimum": 0,
-                                  "description": "read the message of tick k - delay"}}},
+                                  "description": "read the message of tick k - delay"},
+                        "latest": {"type": "boolean",
+                                   "description": "do not wait for the tick's message: read the "
+                                                  "newest one (inputs from outside the graph's "
+                                                  "clock, e.g. a real robot, or a source that "
+                                                  "may stop); not deterministic across processes"}}},
     ]
 }
 
@@ -96,11 +101,13 @@ GRAPH_SCHEMA = {
 
 @dataclass(frozen=True)
 class InputBinding:
-    """An input port bound to a channel, read with a delay of ``delay`` ticks."""
+    """An input port bound to a channel, read with a delay of ``delay`` ticks; with ``latest``
+    the scheduler does not wait for the tick's message but gives the newest one."""
 
     port: str
     channel: str
     delay: int = 0
+    latest: bool = False
 
 
 @dataclass
@@ -349,7 +356,8 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
                 continue
             if isinstance(binding, str):
                 binding = {"channel": binding}
-            inputs[port] = InputBinding(port, binding["channel"], int(binding.get("delay", 0)))
+            inputs[port] = InputBinding(port, binding["channel"], int(binding.get("delay", 0)),
+                                        bool(binding.get("latest", False)))
         bad_ports = any(p not in nt.inputs for p in (raw.get("inputs") or {}))
         for port, spec in nt.inputs.items():
             if port not in inputs and not spec.optional and not bad_ports:
@@ -375,6 +383,11 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
             if validate is not None:
                 for subpath, message in validate(params, base_dir, defaults) or []:
                     errors.append(lines.error(path + ("params",) + tuple(subpath), message))
+        validate_wiring = getattr(nt.cls, "validate_wiring", None)
+        if validate_wiring is not None and not bad_ports:
+            bound_in = {p: b.channel for p, b in inputs.items()}
+            for subpath, message in validate_wiring(bound_in, dict(outputs)) or []:
+                errors.append(lines.error(path + tuple(subpath), message))
         nodes[name] = NodeSpec(name, tname, nt, params, inputs, outputs)
 
     edges: dict[str, set[str]] = {}

@@ -86,13 +86,34 @@ class Node:
 
         ``inputs`` maps each bound input port to its message for tick ``k`` (for an input
         declared with ``delay: d``, the message of tick ``k - d``, ``None`` before there is one;
-        an unbound optional input is ``None``). Return a mapping of output port to message; a
+        for ``latest: true`` the newest message received, which may be older or ``None``; an
+        unbound optional input is ``None``). Return a mapping of output port to message; a
         port left out publishes nothing this tick.
         """
         raise NotImplementedError
 
-    def stop(self) -> None:
-        """Called once after the last tick, also after a fault: leave hardware safe here."""
+    def stop(self) -> Mapping[str, Any] | None:
+        """Called once after the last tick, also after a fault: leave hardware safe here.
+
+        May return final output messages (port -> message), which are published once more
+        (tick = last tick + 1): a driver sends its hold command to the robot this way."""
+        return None
+
+    @classmethod
+    def validate_params(cls, params: Mapping[str, Any], base_dir: Path,
+                        defaults: Mapping[str, Any]) -> list:
+        """Checks of the params beyond their JSON schema (joint names in the robot model, files
+        that must exist ...), run when the graph loads. ``base_dir`` is the graph's folder,
+        ``defaults`` the graph's defaults. Return ``[(key_path, message)]`` with the key path
+        relative to ``params``; default: nothing to check."""
+        return []
+
+    @classmethod
+    def validate_wiring(cls, inputs: Mapping[str, str], outputs: Mapping[str, str]) -> list:
+        """Checks of how the node is bound, run when the graph loads: ``inputs`` and ``outputs``
+        map bound ports to channels. Return ``[(key_path, message)]`` (key path relative to
+        the node, e.g. ``("inputs",)``); default: nothing to check."""
+        return []
 
     def summary(self) -> list[str]:
         """Lines for the end-of-run summary (beside the counters)."""

@@ -224,7 +224,11 @@ class Runner:
         finally:
             for name in reversed(started):
                 try:
-                    nodes[name].stop()
+                    final = nodes[name].stop()
+                    if final:  # e.g. a driver's last hold command to the robot
+                        if self.mode != "lockstep":
+                            self._now_us = int(time.time() * 1e6)
+                        self._publish_outputs(bus, name, final, self._last_tick + 1)
                 except Exception:  # keep stopping the others: they may hold hardware
                     log.exception("node %s failed to stop cleanly", name)
             if started:
@@ -271,6 +275,7 @@ class Runner:
         self._replay = self._load_replay() if self.replay_path else {}
         self._last_tick = -1
         self._last_sync = 0.0
+        self._last_seen: dict[tuple[str, str], Any] = {}
 
     def _load_replay(self) -> dict[int, list[tuple[str, bytes]]]:
         """Log events of the replaced nodes' output channels, by tick (relative to the log)."""
@@ -363,14 +368,7 @@ class Runner:
                     raise RuntimeFault(f"node '{name}' failed at tick {k} (t = {k * dt:.3f} s): "
                                        f"{type(exc).__name__}: {exc}") from exc
                 if out:
-                    spec = g.nodes[name]
-                    for port, msg in out.items():
-                        channel = spec.outputs.get(port)
-                        if channel is None or msg is None:
-                            continue
-                        msg.utime = self._now_us
-                        msg.tick = k
-                        bus.publish(channel, msg)
+                    self._publish_outputs(bus, name, out, k)
                     bus.handle(0.0)
             for box in self.mailboxes.values():
                 box.prune(k)
@@ -403,7 +401,16 @@ class Runner:
                 continue
             box = self.mailboxes[b.channel]
             msg = box.by_tick.get(want)
-            if msg is None and lockstep:
+            if b.latest:
+                # Not tied to the graph clock: take the tick's message if it is there, else the
+                # newest; a port that saw nothing new since the last tick counts as late.
+                if msg is None:
+                    msg = box.latest
+                key = (name, port)
+                if msg is not None and msg is self._last_seen.get(key) and not lockstep:
+                    self._late_inputs[name] += 1
+                self._last_seen[key] = msg
+            elif msg is None and lockstep:
                 self._wait(bus, lambda: want in box.by_tick,
                            f"channel '{b.channel}' tick {want} for node '{name}'"
                            + self._remote_hint(b.channel))
@@ -413,6 +420,16 @@ class Runner:
                 self._late_inputs[name] += 1
             inputs[port] = msg
         return inputs
+
+    def _publish_outputs(self, bus: Bus, name: str, out, k: int) -> None:
+        spec = self.graph.nodes[name]
+        for port, msg in out.items():
+            channel = spec.outputs.get(port)
+            if channel is None or msg is None:
+                continue
+            msg.utime = self._now_us
+            msg.tick = k
+            bus.publish(channel, msg)
 
     def _publish_status(self, bus: Bus, nodes: dict[str, Node], k: int, state: int) -> None:
         g = self.graph

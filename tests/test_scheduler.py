@@ -214,3 +214,48 @@ def test_malformed_packets_in_a_running_graph_are_counted_not_fatal(tmp_path):
     assert "not a valid motion_sample_t" in err  # logged with its channel
     data = np.load(tmp_path / "g.npz")
     assert len(data["motion_tick"]) == 10000
+
+
+class _StopsEarly(Node):
+    """Publishes for the first 50 ticks, then falls silent; sends a final message on stop."""
+
+    def tick(self, k, inputs):
+        if k < 50:
+            return {"motion": msgtools.motion_sample(["a"], [float(k)])}
+        return None
+
+    def stop(self):
+        return {"motion": msgtools.motion_sample(["a"], [-1.0])}
+
+    @classmethod
+    def validate_wiring(cls, inputs, outputs):
+        return [] if "motion" in outputs else [(("outputs",), "bind the 'motion' output")]
+
+
+def test_latest_binding_does_not_wait_and_stop_publishes_final_outputs(tmp_path):
+    @hookimpl
+    def secact_node_types():
+        return [NodeType("stops_early", _StopsEarly, "source", {"type": "object"},
+                         outputs={"motion": PortSpec(motion_sample_t)})]
+    mod = types.ModuleType("stops_early")
+    mod.secact_node_types = secact_node_types
+    registry = Host(extra_plugins=[("stops_early", mod)]).registry
+    graph = load_graph(DEMO, registry, sets=[
+        "nodes.source.type=stops_early", "nodes.source.params={}", "duration=0.2",
+        "nodes.filter.inputs.motion={channel: PRIMARY, latest: true}",
+        f"nodes.sink.params.path={tmp_path}/x.npz"])
+    log = tmp_path / "x.lcmlog"
+    Runner(graph, registry, record=str(log)).run()
+    data = np.load(tmp_path / "x.npz")
+    assert len(data["motion_tick"]) == 200  # the filter went on after its input fell silent
+    primary = [motion_sample_t.decode(d) for _, c, d in _events(log) if c == "PRIMARY"]
+    assert [m.tick for m in primary] == list(range(50)) + [200]  # the final message of stop()
+    assert primary[-1].q[0] == -1.0
+    bad = load_graph  # the wiring check names the node
+    try:
+        bad(DEMO, registry, sets=["nodes.source.type=stops_early", "nodes.source.params={}",
+                                  "nodes.source.outputs={}"])
+    except Exception as exc:
+        assert "nodes.source.outputs: bind the 'motion' output" in str(exc)
+    else:
+        raise AssertionError("wiring check did not run")
