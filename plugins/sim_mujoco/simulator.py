@@ -1,0 +1,654 @@
+"""The secact :class:`~secact.simulator.Simulator` on MuJoCo.
+
+How the interface maps to MuJoCo (README.md has the reasoning and the measurements):
+
+* The :class:`~secact.model.RobotModel` becomes MJCF text in memory (``robot_to_mjcf``; never
+  written to a file): one body per model body, body frame = model link frame, one ``hinge`` /
+  ``slide`` joint at the body origin along the model axis, an explicit full inertial (mass and
+  inertia overrides and payloads folded in exactly as the exudyn backend does), no geoms, no
+  joint limits, contacts off.
+* PD: one ``general`` actuator per joint with affine bias, i.e. a position actuator
+  ``kp (ctrl - q) - kv qd`` with ``ctrl = q_target`` and ``kv = kd``; the ``kd qd_target`` part,
+  the feedforward and the generalized force go to ``qfrc_applied``. ``implicitfast`` integrates
+  the actuator's velocity term (and joint damping) implicitly, which is what keeps hardware gains
+  stable at 1 kHz; the stiffness term stays explicit (see ``implicit_stiffness``).
+* Viscous friction is joint ``damping`` (implicit). Smooth Coulomb friction ``-fc tanh(qd/v_s)``
+  is linearised about the velocity at the start of the step like in the exudyn backend: its slope
+  goes into ``damping`` (implicit), the rest into ``qfrc_applied``.
+* Reflected rotor inertia is joint ``armature`` (zeroed for passive joints).
+* External link forces: ``xfrc_applied`` (world force and torque at the body COM), the torque of
+  the force about the COM recomputed every step from the current pose (``mj_step1`` / ``mj_step2``).
+* Mimic joints: own MuJoCo joints tied to their master by a stiff PD, as in the exudyn backend
+  (reaction on the master neglected); ``mass_matrix``/``inverse_dynamics`` reduce exactly.
+* ``mass_matrix`` / ``inverse_dynamics``: a second model-only MuJoCo model (no armature, no
+  damping) with ``mj_crb`` + ``mj_fullM`` and ``mj_inverse``.
+* Divergence: MuJoCo's auto-reset is disabled (it would hide the blow-up by resetting the state)
+  and its bad-state warnings are pre-counted so that it neither prints nor writes
+  ``MUJOCO_LOG.TXT``; a warning count that grows, or a non-finite / absurd state, raises
+  :class:`~secact.simulator.SimulationDiverged`.
+"""
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from typing import Optional
+
+import numpy as np
+
+from secact.model import Kinematics, RobotModel, combine_inertial
+from secact.simulator import Payload, SimOverrides, SimState, SimulationDiverged, Simulator
+
+_mujoco = None
+
+#: integrators accepted; RK4 is refused because its explicit PD is unstable at hardware gains and
+#: because ``mj_step2`` (needed for external forces at the current pose) does not run it.
+INTEGRATORS = ("implicitfast", "implicit", "Euler")
+
+
+def _mj():
+    """Import MuJoCo once (lazily: the framework and the other plugins never need it)."""
+    global _mujoco
+    if _mujoco is None:
+        try:
+            import mujoco
+        except ImportError as e:  # pragma: no cover - exercised only without mujoco
+            raise ImportError("the mujoco simulator backend needs MuJoCo: pip install 'secact[mujoco]'") from e
+        _mujoco = mujoco
+    return _mujoco
+
+
+def _vec(x, n, what):
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    a = a.reshape(-1)
+    if a.shape != (n,):
+        raise ValueError(f"{what}: expected {n} values, got shape {np.shape(x)}")
+    return a.copy()
+
+
+def _f(x) -> str:
+    """Floats for MJCF: ``repr`` is the shortest text that parses back to the same double."""
+    return " ".join(repr(float(v)) for v in np.asarray(x, dtype=float).reshape(-1))
+
+
+def _quat(R) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method, numerically safe)."""
+    R = np.asarray(R, dtype=float)
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    q = np.array(q)
+    return q / np.linalg.norm(q)
+
+
+def body_inertials(model: RobotModel, overrides: SimOverrides) -> dict:
+    """``{body: (mass, com, inertia)}`` of the overridden model, body frames, inertia about the
+    COM. Same rules as the exudyn backend (so both simulate the same bodies): ``mass_scale``
+    scales mass and inertia of each source link about its own COM, ``inertia_scale`` additionally
+    the inertia; payloads are folded into the body they are attached to."""
+    m, ov = model, overrides
+    names = m.link_names
+    fm = ov.link_factor("mass_scale", names, ov.mass_scale)
+    fi = ov.link_factor("inertia_scale", names, ov.inertia_scale)
+    out = {}
+    for body, parts in m.parts.items():
+        M, c, I = 0.0, np.zeros(3), np.zeros((3, 3))
+        for p in parts:
+            M, c, I = combine_inertial(M, c, I, p.mass * fm[p.name], p.com, p.inertia * fm[p.name] * fi[p.name])
+        out[body] = (M, c, I)
+    for pl in ov.payloads:
+        if not isinstance(pl, Payload):
+            raise TypeError(f"SimOverrides.payloads: expected Payload, got {type(pl).__name__}")
+        body, Rb, pb = m.resolve_link(pl.link)
+        if body == m.base_link:
+            continue  # a payload on the fixed base changes nothing
+        bm, bc, bI = out[body]
+        Ip = np.asarray(pl.inertia, dtype=float).reshape(3, 3)
+        out[body] = combine_inertial(bm, bc, bI, float(pl.mass), Rb @ np.asarray(pl.com, dtype=float) + pb,
+                                     Rb @ Ip @ Rb.T)
+    return out
+
+
+# A massless leaf would make M singular, and MuJoCo refuses moving bodies without mass or
+# inertia: the same tiny body the exudyn backend uses keeps the physics intact.
+_TINY_MASS, _TINY_INERTIA = 1e-9, 1e-12
+
+
+def robot_to_mjcf(model: RobotModel, overrides: Optional[SimOverrides] = None, *, dt: float = 1e-3,
+                  integrator: str = "implicitfast") -> str:
+    """MJCF text of ``model`` under ``overrides``: bodies with explicit inertials, one joint and
+    one (zero-gain) PD actuator per movable joint (mimic joints included), in depth-first order so
+    that actuator ``i`` drives dof ``i``. Joint armature and damping are zero here; the simulator
+    sets them (and the gains) at run time."""
+    ov = overrides if overrides is not None else SimOverrides()
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"mujoco backend: integrator {integrator!r} is not one of {INTEGRATORS}")
+    inert = body_inertials(model, ov)
+    g = _vec(ov.gravity, 3, "SimOverrides.gravity")
+    root = ET.Element("mujoco", model=model.name or "robot")
+    # No inertia from geoms (there are none), no automatic bounds or balancing: the inertials are
+    # taken exactly as given.
+    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    opt = ET.SubElement(root, "option", timestep=repr(float(dt)), integrator=integrator, gravity=_f(g))
+    # autoreset off: on a blow-up MuJoCo would otherwise silently reset the state to q = 0.
+    ET.SubElement(opt, "flag", contact="disable", autoreset="disable")
+    world = ET.SubElement(root, "worldbody")
+    act = ET.SubElement(root, "actuator")
+    kids = {}
+    for j in model.tree_joints:
+        kids.setdefault(j.parent, []).append(j)
+
+    def add(parent_el, j):
+        R, p = j.origin_matrix()
+        b = ET.SubElement(parent_el, "body", name=j.child, pos=_f(p), quat=_f(_quat(R)))
+        mass, com, I = inert[j.child]
+        if mass <= 0.0 and not np.any(I):
+            mass, I = _TINY_MASS, np.eye(3) * _TINY_INERTIA
+        elif mass <= 0.0:
+            mass = _TINY_MASS
+        I = 0.5 * (I + I.T)
+        ET.SubElement(b, "inertial", pos=_f(com), mass=repr(float(mass)),
+                      fullinertia=_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+        ET.SubElement(b, "joint", name=j.name, type="slide" if j.is_prismatic else "hinge", pos="0 0 0",
+                      axis=_f(j.axis), limited="false", damping="0", armature="0")
+        ET.SubElement(act, "general", name=j.name, joint=j.name, gaintype="fixed", biastype="affine",
+                      gainprm="0", biasprm="0 0 0", ctrllimited="false", forcelimited="false")
+        for c in kids.get(j.child, []):
+            add(b, c)
+
+    for j in kids.get(model.base_link, []):
+        add(world, j)
+    return ET.tostring(root, encoding="unicode")
+
+
+_BAD = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
+
+
+class MujocoSimulator(Simulator):
+    """MuJoCo backend. Parameters beyond the interface:
+
+    ``dt``: nominal step [s] (``step(dt)`` may use another). ``integrator``: ``implicitfast``
+    (default), ``implicit`` or ``Euler``. ``substeps``: MuJoCo steps per ``step`` call (commands
+    held, friction linearisation and external-force lever arms refreshed every substep).
+    ``implicit_stiffness``: also integrate the PD stiffness implicitly (adds ``h kp`` to the
+    actuator damping, which makes the PD step exactly backward Euler: unconditionally stable, but
+    numerically damped). ``q0``, ``qd0``: initial state. ``divergence_q`` / ``divergence_qd``:
+    |q| / |qd| above which the state counts as diverged. ``mimic_stiffness``: PD stiffness
+    [Nm/rad] that ties mimic joints to their master (as in the exudyn backend).
+    """
+
+    def __init__(self, model: RobotModel, overrides: Optional[SimOverrides] = None, *, dt: float = 1e-3,
+                 integrator: str = "implicitfast", substeps: int = 1, implicit_stiffness: bool = True,
+                 q0=None, qd0=None, divergence_q: float = 1e4, divergence_qd: float = 1e4,
+                 mimic_stiffness: float = 1e4):
+        mj = _mj()
+        self.model = model
+        self.overrides = overrides if overrides is not None else SimOverrides()
+        ov = self.overrides
+        self._dt = float(dt)
+        self._substeps = int(substeps)
+        if self._substeps < 1:
+            raise ValueError(f"mujoco backend: substeps must be >= 1, got {substeps}")
+        self._implicit_k = bool(implicit_stiffness)
+        self._div_q, self._div_qd = float(divergence_q), float(divergence_qd)
+        self._kin = Kinematics(model)
+        n = model.dof
+        self.mjcf = robot_to_mjcf(model, ov, dt=self._dt / self._substeps, integrator=integrator)
+        self._m = mj.MjModel.from_xml_string(self.mjcf)
+        self._d = mj.MjData(self._m)
+        # model-only twin (no armature, no damping, no PD) for M(q) and inverse dynamics
+        self._mm = mj.MjModel.from_xml_string(self.mjcf)
+        self._dm = mj.MjData(self._mm)
+        m = self._m
+        nv = m.nv
+        self._nv = nv
+        tree = model.tree_joints
+        dof_of = {j.name: int(m.jnt_dofadr[m.joint(j.name).id]) for j in tree}
+        # actuator i drives dof i (robot_to_mjcf emits both in the same depth-first order)
+        assert all(int(m.actuator_trnid[m.actuator(j.name).id, 0]) == m.joint(j.name).id for j in tree)
+        assert all(m.actuator(j.name).id == dof_of[j.name] for j in tree)
+        self._ti = np.array([dof_of[nm] for nm in model.joint_names], dtype=int)
+        # q_mj = G q + c (mimic joints filled in), in MuJoCo dof order
+        self._G = np.zeros((nv, n))
+        self._c = np.zeros(nv)
+        self._G[self._ti, np.arange(n)] = 1.0
+        self._mimic = []
+        for j in model.mimic_joints:
+            k, i = dof_of[j.name], model.joint_index(j.mimic[0])
+            self._G[k, i], self._c[k] = j.mimic[1], j.mimic[2]
+            self._mimic.append((k, i, float(j.mimic[1]), float(j.mimic[2])))
+        self._identity = nv == n and bool(np.array_equal(self._ti, np.arange(n)))
+        self._body = {j.child: m.body(j.child).id for j in tree}
+
+        # views into the MuJoCo buffers, written in place every step
+        self._gain = m.actuator_gainprm[:, 0]
+        self._bias_p = m.actuator_biasprm[:, 1]
+        self._bias_d = m.actuator_biasprm[:, 2]
+        self._damping = m.dof_damping
+        self._armature = m.dof_armature
+        d = self._d
+        self._ctrl = d.ctrl
+        self._qfrc = d.qfrc_applied
+        self._xfrc = d.xfrc_applied
+        self._qpos, self._qvel, self._qacc = d.qpos, d.qvel, d.qacc
+        # MuJoCo prints (and writes MUJOCO_LOG.TXT into the cwd) only the first time a warning
+        # occurs in an MjData: counting each one once up front keeps it silent; growth = trouble.
+        self._warn_ids = [int(getattr(mj.mjtWarning, w)) for w in _BAD]
+        for w in self._warn_ids:
+            d.warning[w].number = 1
+        self._wnum = d.warning.number  # a view: reading it costs ~0.1 us
+        self._warn0 = self._warn_count()
+
+        # commands (model order)
+        self._kp = model.hw_kp.copy()
+        self._kd = model.hw_kd.copy()
+        self._qt = np.zeros(n)
+        self._qdt = np.zeros(n)
+        self._ff = np.zeros(n)
+        self._gext = np.zeros(n)
+        self._passive = np.zeros(n, dtype=bool)
+        self._forces = {}  # body id -> (force, point in body frame, torque)
+        self._sat = np.zeros(n, dtype=bool)
+        self._sat_tau = np.zeros(n)
+        self._sat_step = None
+        self._sat_tau_step = None
+        self._diverged = None
+        self._t = 0.0
+        self._dirty = True
+        self._rotor = model.rotor_inertia.copy() if ov.rotor_inertia else np.zeros(n)
+        self._fc = model.coulomb_friction.copy() if ov.friction else np.zeros(n)
+        self._fv = model.viscous_friction.copy() if ov.friction else np.zeros(n)
+        self._vs = float(ov.coulomb_velocity)
+        self._apply_armature()
+        # mimic coupling: stiff PD to the master, critically damped for the mimic's own inertia
+        # (tree mass matrix at q_tree = 0, like the exudyn backend)
+        M0 = self._tree_mass(np.zeros(nv))
+        self._mimic_kp = float(mimic_stiffness)
+        self._mimic_kd = {k: 2.0 * math.sqrt(self._mimic_kp * max(M0[k, k], 1e-9)) for k, _, _, _ in self._mimic}
+        q0 = np.zeros(n) if q0 is None else _vec(q0, n, "q0")
+        qd0 = np.zeros(n) if qd0 is None else _vec(qd0, n, "qd0")
+        self._set(q0, qd0)
+
+    # ================================================================ plumbing
+    def _warn_count(self) -> int:
+        w = self._wnum
+        a, b, c = self._warn_ids
+        return int(w[a]) + int(w[b]) + int(w[c])
+
+    def _apply_armature(self):
+        arm = np.zeros(self._nv)
+        arm[self._ti] = np.where(self._passive, 0.0, self._rotor)
+        self._armature[:] = arm
+
+    def _refresh_effective(self):
+        """Per-joint effective gains/friction (zero on passive joints); recomputed only when
+        gains or the passive mask change, to keep the per-step Python cost small."""
+        act = ~self._passive
+        self._kp_e = np.where(act, self._kp, 0.0)
+        self._kd_e = np.where(act, self._kd, 0.0)
+        self._fv_e = np.where(act, self._fv, 0.0)
+        self._fc_e = np.where(act, self._fc, 0.0)
+        self._any_fc = bool(np.any(self._fc_e))
+        self._dirty = False
+
+    def _update_forces(self, q, qd, h):
+        """Actuator gains, ctrl, damping and applied forces for the coming (sub)step of length
+        ``h``, from the commands and the state (model order in, MuJoCo order out)."""
+        if self._dirty:
+            self._refresh_effective()
+        kp, kd = self._kp_e, self._kd_e
+        ff = self._ff
+        F = ff + kd * self._qdt
+        P, KV, damp = kp, kd, self._fv_e
+        if self.overrides.saturate:
+            # Decided at the start of the step, as in the exudyn backend: a joint whose PD + ff
+            # torque would exceed its effort limit is torque-driven at the limit for this step.
+            pred = ff + kp * (self._qt - q) + kd * (self._qdt - qd)
+            lim = self.model.effort_limit
+            sat = (~self._passive) & (np.abs(pred) > lim)
+            self._sat = sat
+            if sat.any():
+                self._sat_tau = np.clip(pred, -lim, lim)
+                F = np.where(sat, self._sat_tau, F)
+                P = np.where(sat, 0.0, P)
+                KV = np.where(sat, 0.0, KV)
+        if self._any_fc:
+            # Smooth Coulomb friction -fc tanh(qd/vs), linearised about the current velocity so
+            # that its (large) slope at rest is integrated implicitly as joint damping.
+            th = np.tanh(qd * (1.0 / self._vs))
+            slope = self._fc_e * (1.0 / self._vs) * (1.0 - th * th)
+            F = F + slope * qd - self._fc_e * th
+            damp = damp + slope
+        F = F + self._gext
+        if self._implicit_k:
+            KV = KV + h * P  # backward Euler on the PD: kp (q* - q1) - kd qd1, q1 = q0 + h qd1
+        if self._identity:
+            self._gain[:] = P
+            self._bias_p[:] = -P
+            self._bias_d[:] = -KV
+            self._ctrl[:] = self._qt
+            self._qfrc[:] = F
+            self._damping[:] = damp
+            return
+        ti = self._ti
+        gain, bp, bd = self._gain, self._bias_p, self._bias_d
+        gain[ti] = P
+        bp[ti] = -P
+        bd[ti] = -KV
+        self._ctrl[ti] = self._qt
+        self._qfrc[ti] = F
+        self._damping[ti] = damp
+        for k, i, mult, off in self._mimic:
+            kpm, kdm = self._mimic_kp, self._mimic_kd[k]
+            if self._implicit_k:
+                kdm = kdm + h * kpm
+            gain[k], bp[k], bd[k] = kpm, -kpm, -kdm
+            self._ctrl[k] = mult * q[i] + off
+            self._qfrc[k] = self._mimic_kd[k] * mult * qd[i]
+            self._damping[k] = 0.0
+
+    def _push_external(self):
+        """World force and torque at each body COM, from the current (step-1) kinematics."""
+        d = self._d
+        xfrc = self._xfrc
+        for b, (F, p, T) in self._forces.items():
+            x = d.xpos[b] + d.xmat[b].reshape(3, 3) @ p
+            xfrc[b, :3] = F
+            xfrc[b, 3:] = T + np.cross(x - d.xipos[b], F)
+
+    def _read_state(self):
+        qp, qv = self._qpos, self._qvel
+        if self._identity:
+            self._q, self._qd = qp.copy(), qv.copy()
+        else:
+            self._q, self._qd = qp[self._ti], qv[self._ti]
+
+    def _check(self, t):
+        qp, qv = self._qpos, self._qvel
+        warned = self._warn_count() != self._warn0
+        # NaN fails every comparison, so "not (max <= limit)" also catches non-finite values.
+        if not warned and np.abs(qp).max(initial=0.0) <= self._div_q and np.abs(qv).max(initial=0.0) <= self._div_qd:
+            return
+        bad = ~np.isfinite(qp) | (np.abs(qp) > self._div_q) | ~np.isfinite(qv) | (np.abs(qv) > self._div_qd)
+        names = [self._m.joint(int(self._m.dof_jntid[k])).name for k in range(self._nv)]
+        if np.any(bad):
+            k = int(np.argmax(bad))
+        else:
+            k = int(self._d.warning[self._warn_ids[2]].lastinfo) if warned else 0
+            k = min(max(k, 0), self._nv - 1)
+        why = " (MuJoCo flagged a non-finite or huge acceleration)" if warned else ""
+        self._diverged = (f"simulation diverged at t = {t:.6f} s{why}: joint {names[k]!r} has "
+                          f"q = {qp[k]!r}, qd = {qv[k]!r} (limits |q| <= {self._div_q:g}, "
+                          f"|qd| <= {self._div_qd:g}); check gains, time step and masses")
+        raise SimulationDiverged(self._diverged)
+
+    def _set(self, q, qd):
+        """Put the MuJoCo state at (q, qd) with consistent accelerations for the commands in
+        force (used by the constructor and ``set_state``)."""
+        mj = _mj()
+        self._qpos[:] = self._G @ q + self._c
+        self._qvel[:] = self._G @ qd
+        self._update_forces(q, qd, self._dt / self._substeps)
+        if self._forces:
+            mj.mj_kinematics(self._m, self._d)
+            mj.mj_comPos(self._m, self._d)
+            self._push_external()
+        mj.mj_forward(self._m, self._d)
+        self._d.time = self._t
+        self._cmd_prev = (self._qt, self._qdt, self._ff, self._gext)
+        self._diverged = None
+        self._warn0 = self._warn_count()
+        self._read_state()
+        self._qdd = self._qacc[self._ti].copy()
+        self._sat_step = self._sat.copy() if self.overrides.saturate else None
+        self._sat_tau_step = self._sat_tau.copy()
+
+    # ================================================================ interface
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self._t
+
+    def set_gains(self, kp, kd) -> None:
+        """PD gains per joint (scalars broadcast). Passive joints ignore them."""
+        self._kp = _vec(kp, self.dof, "kp")
+        self._kd = _vec(kd, self.dof, "kd")
+        self._dirty = True
+
+    def set_targets(self, q, qd=None) -> None:
+        """Position and velocity targets (qd defaults to zeros)."""
+        self._qt = _vec(q, self.dof, "q target")
+        self._qdt = np.zeros(self.dof) if qd is None else _vec(qd, self.dof, "qd target")
+
+    def set_feedforward(self, tau) -> None:
+        """Feedforward actuator torque per joint."""
+        self._ff = _vec(tau, self.dof, "feedforward")
+
+    def set_passive(self, mask) -> None:
+        """Passive joints: no PD, no rotor inertia (armature), no friction."""
+        m = np.asarray(mask, dtype=bool).reshape(-1)
+        if m.shape != (self.dof,):
+            raise ValueError(f"passive mask: expected {self.dof} values, got {m.shape}")
+        if np.array_equal(m, self._passive):
+            return
+        self._passive = m.copy()
+        self._dirty = True
+        self._apply_armature()
+
+    def set_external_force(self, link, force, point=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0)) -> None:
+        """World-frame ``force`` at ``point`` (link frame) plus a world-frame ``torque``;
+        replaces any previous external force on that link's body."""
+        body, Rb, pb = self.model.resolve_link(link)
+        if body == self.model.base_link:
+            return  # the base is fixed: a force on it moves nothing
+        b = self._body[body]
+        p = Rb @ _vec(point, 3, "point") + pb  # MuJoCo body frame = model body frame
+        self._forces[b] = (_vec(force, 3, "force"), p, _vec(torque, 3, "torque"))
+
+    def clear_external_forces(self) -> None:
+        """Remove every external link force."""
+        self._forces = {}
+        self._xfrc[:] = 0.0
+
+    def set_generalized_force(self, tau_ext) -> None:
+        """Extra joint-space torque until changed."""
+        self._gext = _vec(tau_ext, self.dof, "generalized force")
+
+    def step(self, dt: float = None) -> None:
+        """Advance exactly one step of ``dt`` (default: the nominal dt) as ``substeps`` MuJoCo
+        steps. Raises :class:`SimulationDiverged` on a blow-up (and on every call after it until
+        ``set_state`` / ``restore_state``)."""
+        if self._diverged:
+            raise SimulationDiverged(self._diverged + " (call set_state or restore_state first)")
+        dt = self._dt if dt is None else float(dt)
+        if not dt > 0:
+            raise ValueError(f"step: dt must be > 0, got {dt}")
+        mj = _mj()
+        m, d = self._m, self._d
+        ns = self._substeps
+        h = dt / ns
+        if m.opt.timestep != h:
+            m.opt.timestep = h
+        qd_prev = self._qd
+        t0 = self._t
+        cmd = (self._qt, self._qdt, self._ff, self._gext)
+        prev = self._cmd_prev
+        try:
+            for s in range(ns):
+                if ns > 1:
+                    # The exudyn backend satisfies the equations of motion at the end of the step
+                    # with the new commands (and at its start with the previous ones): the commands
+                    # ramp over the step. Substeps follow that ramp instead of applying the new
+                    # commands half a step early.
+                    a = (s + 1) / ns
+                    self._qt, self._qdt, self._ff, self._gext = (p + a * (c - p) for p, c in zip(prev, cmd))
+                self._update_forces(self._q, self._qd, h)
+                # step1 computes the kinematics of the current state; the external forces' lever
+                # arms are taken from it before step2 integrates.
+                mj.mj_step1(m, d)
+                if self._forces:
+                    self._push_external()
+                mj.mj_step2(m, d)
+                self._check(t0 + (s + 1) * h)
+                self._read_state()
+        finally:
+            self._qt, self._qdt, self._ff, self._gext = cmd
+        self._cmd_prev = cmd
+        self._t = t0 + dt
+        d.time = self._t
+        # the acceleration the step actually integrated (implicit terms included)
+        self._qdd = (self._qd - qd_prev) / dt
+        self._sat_step = self._sat.copy() if self.overrides.saturate else None
+        self._sat_tau_step = self._sat_tau.copy()
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint positions (copy)."""
+        return self._q.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Joint velocities (copy)."""
+        return self._qd.copy()
+
+    @property
+    def qdd(self) -> np.ndarray:
+        """Joint accelerations of the last step: ``(qd_end - qd_start) / dt``, i.e. the
+        acceleration the integrator applied (after ``set_state``: the forward-dynamics
+        acceleration at that state) (copy)."""
+        return self._qdd.copy()
+
+    @property
+    def tau_motor(self) -> np.ndarray:
+        """PD + feedforward (saturated if enabled) at the end-of-step state (copy)."""
+        if self._dirty:
+            self._refresh_effective()
+        tm = self._ff + self._kp_e * (self._qt - self._q) + self._kd_e * (self._qdt - self._qd)
+        if self._sat_step is not None and self._sat_step.any():
+            tm = np.where(self._sat_step, self._sat_tau_step, tm)
+        return tm
+
+    @property
+    def tau_friction(self) -> np.ndarray:
+        """Joint friction torque at the end-of-step velocity (copy; zero for passive joints)."""
+        if self._dirty:
+            self._refresh_effective()
+        qd = self._qd
+        return -self._fc_e * np.tanh(qd / self._vs) - self._fv_e * qd
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """``tau_motor + tau_friction`` (copy)."""
+        return self.tau_motor + self.tau_friction
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Joints whose actuator torque was clipped at the effort limit in the last step."""
+        return self._sat.copy()
+
+    def set_state(self, q, qd=None) -> None:
+        """Set q and qd; accelerations are recomputed from the commands in force; time is kept."""
+        q = _vec(q, self.dof, "q")
+        qd = np.zeros(self.dof) if qd is None else _vec(qd, self.dof, "qd")
+        self._set(q, qd)
+
+    def save_state(self) -> SimState:
+        """Full state (time, MuJoCo state, last-step outputs, commands)."""
+        d = self._d
+        data = dict(backend="mujoco", qpos=d.qpos.copy(), qvel=d.qvel.copy(), qacc=d.qacc.copy(),
+                    qacc_warmstart=d.qacc_warmstart.copy(), qdd=self._qdd.copy(),
+                    kp=self._kp.copy(), kd=self._kd.copy(), qt=self._qt.copy(), qdt=self._qdt.copy(),
+                    ff=self._ff.copy(), gext=self._gext.copy(), passive=self._passive.copy(),
+                    forces={b: tuple(np.copy(x) for x in v) for b, v in self._forces.items()},
+                    sat=self._sat.copy(), sat_tau=self._sat_tau.copy(),
+                    sat_step=None if self._sat_step is None else self._sat_step.copy(),
+                    sat_tau_step=self._sat_tau_step.copy(),
+                    cmd_prev=tuple(np.copy(x) for x in self._cmd_prev))
+        return SimState(self._t, self._q.copy(), self._qd.copy(), data)
+
+    def restore_state(self, state: SimState) -> None:
+        """Restore a :meth:`save_state` result (commands included); the continuation is
+        bit-identical (MuJoCo's step is a pure function of what is restored here)."""
+        dd = state.data
+        if not isinstance(dd, dict) or dd.get("backend") != "mujoco":
+            raise ValueError("restore_state: not a state saved by the mujoco backend")
+        self._kp, self._kd, self._qt, self._qdt = dd["kp"].copy(), dd["kd"].copy(), dd["qt"].copy(), dd["qdt"].copy()
+        self._ff, self._gext = dd["ff"].copy(), dd["gext"].copy()
+        self._dirty = True
+        self.set_passive(dd["passive"])
+        self.clear_external_forces()
+        self._forces = {b: tuple(np.copy(x) for x in v) for b, v in dd["forces"].items()}
+        d = self._d
+        d.qpos[:] = dd["qpos"]
+        d.qvel[:] = dd["qvel"]
+        d.qacc[:] = dd["qacc"]
+        d.qacc_warmstart[:] = dd["qacc_warmstart"]
+        self._t = float(state.time)
+        d.time = self._t
+        self._qdd = dd["qdd"].copy()
+        self._sat, self._sat_tau = dd["sat"].copy(), dd["sat_tau"].copy()
+        self._sat_step = None if dd["sat_step"] is None else dd["sat_step"].copy()
+        self._sat_tau_step = dd["sat_tau_step"].copy()
+        self._cmd_prev = tuple(np.copy(x) for x in dd["cmd_prev"])
+        self._diverged = None
+        self._warn0 = self._warn_count()
+        self._read_state()
+
+    # ---------------------------------------------------------------- kinematics / dynamics
+    def link_pose(self, link: str) -> tuple:
+        """World (R, p) of a link at the current state (backend-neutral kinematics)."""
+        return self._kin.link_pose(link, self._q)
+
+    def link_jacobian(self, link: str, point=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """World-frame (6, dof) Jacobian of a point of a link (backend-neutral kinematics)."""
+        return self._kin.jacobian(link, self._q, point)
+
+    def _tree_mass(self, q_mj) -> np.ndarray:
+        """Mass matrix of the model-only twin (no armature) at MuJoCo coordinates ``q_mj``."""
+        mj = _mj()
+        mm, dm = self._mm, self._dm
+        dm.qpos[:] = q_mj
+        mj.mj_kinematics(mm, dm)
+        mj.mj_comPos(mm, dm)
+        mj.mj_crb(mm, dm)
+        M = np.zeros((self._nv, self._nv))
+        mj.mj_fullM(mm, dm, M)
+        return M
+
+    def mass_matrix(self, q=None) -> np.ndarray:
+        """M(q) of the simulated model, rotor inertia of non-passive joints included."""
+        q = self._q if q is None else _vec(q, self.dof, "q")
+        Mt = self._tree_mass(self._G @ q + self._c)
+        M = Mt if self._identity else self._G.T @ Mt @ self._G
+        M[np.diag_indices(self.dof)] += np.where(self._passive, 0.0, self._rotor)
+        return 0.5 * (M + M.T)
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """tau = M(q) qdd + h(q, qd) of the simulated model (gravity and rotor inertia included;
+        no PD, friction or external forces)."""
+        mj = _mj()
+        q = _vec(q, self.dof, "q")
+        qd = _vec(qd, self.dof, "qd")
+        qdd = _vec(qdd, self.dof, "qdd")
+        dm = self._dm
+        G = self._G
+        dm.qpos[:] = G @ q + self._c
+        dm.qvel[:] = G @ qd
+        dm.qacc[:] = G @ qdd
+        mj.mj_inverse(self._mm, dm)
+        tau = dm.qfrc_inverse.copy() if self._identity else G.T @ dm.qfrc_inverse
+        return tau + np.where(self._passive, 0.0, self._rotor) * qdd
+
+
+__all__ = ["INTEGRATORS", "MujocoSimulator", "body_inertials", "robot_to_mjcf"]
