@@ -226,8 +226,8 @@ class Runner:
                 try:
                     final = nodes[name].stop()
                     if final:  # e.g. a driver's last hold command to the robot
-                        if self.mode != "lockstep":
-                            self._now_us = int(time.time() * 1e6)
+                        self._now_us = (int(round((self._last_tick + 1) * self.period_us))
+                                        if self.mode == "lockstep" else int(time.time() * 1e6))
                         self._publish_outputs(bus, name, final, self._last_tick + 1)
                 except Exception:  # keep stopping the others: they may hold hardware
                     log.exception("node %s failed to stop cleanly", name)

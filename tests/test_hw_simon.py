@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from secact import hookimpl
+from secact.errors import ConfigError
 from secact.graph import load_graph
 from secact.host import Host
 from secact.model import load_robot
@@ -83,8 +84,10 @@ def messages(log, channel, prefix=""):
 
 
 def commands(log):
-    """(ticks, q, qd) arrays of what reached the robot (non-empty commands)."""
-    msgs = [m for m in messages(log, "SIMON_COMMAND") if m.n]
+    """(ticks, q, qd) arrays of what reached the robot (non-empty commands) while the graph ran;
+    the driver's final hold on stop (tick = last tick + 1) is checked separately."""
+    last = max(m.tick for m in messages(log, "SIMON_STATE"))
+    msgs = [m for m in messages(log, "SIMON_COMMAND") if m.n and m.tick <= last]
     return (np.array([m.tick for m in msgs]), np.array([m.q for m in msgs]),
             np.array([m.qd for m in msgs]))
 
@@ -468,3 +471,24 @@ def _bare_driver():
         return m
 
     return drv, state
+
+
+def test_stop_sends_a_final_hold_command(tmp_path):
+    """When the run ends the driver's last command freezes the pose last sent at zero
+    velocity, so the robot is held, not left to its own watchdog."""
+    result, log = run(tmp_path, simon_graph(duration=0.3))
+    sent = [m for m in messages(log, "SIMON_COMMAND") if m.n]
+    last_state = max(m.tick for m in messages(log, "SIMON_STATE"))
+    final, before = sent[-1], sent[-2]
+    assert final.tick == last_state + 1
+    assert list(final.q) == list(before.q) and not any(final.qd)
+    assert result.counters["driver"]["final_hold"] == 1
+
+
+def test_driver_wiring_needs_exactly_one_command_input(tmp_path):
+    data = simon_graph(duration=0.1)
+    data["nodes"]["driver"]["inputs"]["motion"] = "CMD"   # now both command and motion
+    path = tmp_path / "both.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"nodes\.driver\.inputs: bind exactly one of"):
+        load_graph(path, Host().registry)

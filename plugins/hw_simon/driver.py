@@ -316,8 +316,26 @@ class SimonDriver(Node):
         return q_safe
 
     # ------------------------------------------------------------------ reporting
-    def stop(self) -> None:
-        """Nothing to release: the robot's own watchdog holds it when commands stop."""
+    def stop(self):
+        """Leave the robot held: a last command freezes the pose last sent, at zero velocity
+        (or the empty "hold where you are" command if the pose was never known). The robot's own
+        watchdog holds it too, should this message be lost."""
+        if getattr(self, "q_meas", None) is None:
+            return {"robot_command": hold_command()}
+        self.limiter.hold()
+        self.ctx.counters["final_hold"] += 1
+        return {"robot_command": joint_command(self.names, self.limiter.q.copy(),
+                                               np.zeros(self.n), np.zeros(self.n))}
+
+    @classmethod
+    def validate_wiring(cls, inputs, outputs):
+        """Exactly one of ``command`` and ``motion`` must be bound."""
+        bound = [p for p in ("command", "motion") if p in inputs]
+        if len(bound) != 1:
+            what = "neither" if not bound else "both"
+            return [(("inputs",), f"bind exactly one of 'command' (joint_command_t) or "
+                                  f"'motion' (motion_sample_t); {what} is bound")]
+        return []
 
     def summary(self) -> list[str]:
         """Ticks per mode and the largest speed used, for the run summary."""
