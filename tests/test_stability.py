@@ -209,7 +209,7 @@ def test_residue_and_direct_evaluation_agree():
     lin = linearize(dyn, [[0.1, 0.2], [0.5, -0.3]], H)
     cl = closed_loop(lin, [80.0, 30.0], [3.0, 1.0], [0, 1], 2, 0.0)
     lam, V = np.linalg.eig(cl.A)
-    ev = _Evaluator(cl.A, cl.E, cl.C, lam, V, True, H)
+    ev = _Evaluator(cl.A, cl.E, cl.C, lam, V, True, H, 2, np.ones(2, bool))
     assert ev.modal.all()
     w = np.geomspace(0.01, math.pi / H, 50)
     for p in range(2):
@@ -314,3 +314,20 @@ def test_tune_two_links_is_feasible_and_lower():
     # re-checking the pasted gains from scratch agrees
     again = check_loops([t], Thresholds(n_poses=10), factory(dyn))
     assert again.ok
+
+
+def test_sil_like_loop_collocated_pd_has_no_gain_limit():
+    """Continuous PD on a link carrying a frictionless passive link (SIL): a collocated PD is
+    passive, so no gain scaling destabilizes it; the undamped passive resonance must not make
+    the margins zero or finite."""
+    dyn = DoublePendulum(g=9.81)
+    spec = LoopSpec(name="sil", node="sil", kind="simulation", model=model(2), kp=[3000.0, 0.0], kd=[60.0, 0.0],
+                    passive=[False, True], delay_ticks=0, sampling="continuous", poses=_poses(8), rate_hz=1 / H)
+    rep = check_loops([spec], Thresholds(), factory(dyn))
+    assert rep.ok, rep.format_table()
+    m = rep.loops[0].metrics
+    assert np.all(m.gm_db[:, 0] > 100)
+    assert np.all(m.pm_deg[:, 0] > 30)
+    for k in (0.05, 20.0):                                    # and indeed: stable at any gain
+        r = check_loops([spec.with_gains(kp=spec.kp * k, kd=spec.kd * k)], Thresholds(), factory(dyn))
+        assert r.loops[0].metrics.rho.max() <= 1 + 1e-9

@@ -33,6 +33,10 @@ from .linearize import ClosedLoop
 #: Modal participation (|dq_j| relative to the mode's largest joint motion) above which a mode
 #: counts for joint j's damping ratio.
 PARTICIPATION = 0.5
+#: Share of T from passive-dominated modes above which a crossover is that mode's, not the loop's.
+PASSIVE_SHARE = 0.5
+#: Numerical slack on the spectral radius: an undamped passive joint sits at |z| = 1 to rounding.
+RHO_TOL = 1e-9
 #: |s| [rad/s] below which a pole is a rigid-body/integrator mode without a damping ratio.
 INTEGRATOR_TOL = 1e-6
 
@@ -89,41 +93,89 @@ def continuous_damping(s: np.ndarray) -> np.ndarray:
 
 
 class _Evaluator:
-    """T_a(w) of every pose and joint: from the modal residues, or by direct solves for poses
-    whose eigenvector matrix is ill-conditioned (defective or nearly defective poles make the
-    residues meaningless; the modal form is verified against direct solves per pose)."""
+    """T_a(w) of every pose and joint, exactly: from the modal residues where their sum is
+    verified against direct solves, else by direct solves.
 
-    def __init__(self, A, E, C, lam, V, discrete, dt, keep=None):
+    With passive joints it also splits T into the part of the modes dominated by an actuated
+    joint and the rest (``passive_share``), so that crossings caused by a passive joint's own
+    resonance can be told apart (see :func:`analyze`). Passive modes are often defective (a
+    free passive joint is a double integrator), which makes V ill-conditioned; the actuated
+    modes' residues then come from matched left and right eigenvectors,
+    ``R = (C v)(w^H E) / (w^H v)``, which stay accurate for well-separated modes.
+    """
+
+    #: cond(V) above which residues come from left/right eigenvector pairs.
+    COND_MAX = 1e8
+
+    def __init__(self, A, E, C, lam, V, discrete, dt, n, active_mask):
+        import scipy.linalg
+
         self.discrete, self.dt = discrete, dt
-        self.A, self.E, self.C, self.lam = A, E, C, lam
+        self.A, self.E, self.C = A, E, C
         P, ns, na = E.shape
-        self.R = np.zeros((P, na, ns), dtype=complex)
-        self.modal = np.zeros(P, dtype=bool)
+        active_mask = np.asarray(active_mask, dtype=bool)
+        self.split = not active_mask.all()
+        self.lam = np.asarray(lam, dtype=complex)
         try:
             VinvE = np.linalg.solve(V, E.astype(complex))                  # (P, Ns, na)
             self.R = (C @ V) * np.swapaxes(VinvE, 1, 2)                     # R[p, a, k]
-            self.modal[:] = np.all(np.isfinite(self.R), axis=(1, 2))
         except np.linalg.LinAlgError:
-            pass
-        # Test frequencies off w = 0, where a marginal (rho = 1) loop has a pole.
+            self.R = np.full((P, na, ns), np.nan, dtype=complex)
+        self.modal = np.all(np.isfinite(self.R), axis=(1, 2))
+        # Verify the modal sums against direct solves at a few frequencies, off w = 0 where a
+        # marginal (rho = 1) loop has a pole.
         wt = np.array([0.011, 0.37, 1.3, 2.9]) / dt if discrete else np.array([0.011, 1.0, 10.0, 100.0])
         xt = self.x(wt)
-        try:
-            Y = np.linalg.solve(xt[None, :, None, None] * np.eye(ns) - A[:, None],
-                                np.broadcast_to(E[:, None], (P, xt.size, ns, na)))  # (P, F, Ns, na)
-        except np.linalg.LinAlgError:  # a pole exactly at a test frequency: trust the finite residues
-            Y = None
-        if Y is None:
-            if keep is not None:
-                self.R = self.R * keep[:, None, :]
+        idx = np.nonzero(self.modal)[0]
+        if idx.size:
+            try:
+                Y = np.linalg.solve(xt[None, :, None, None] * np.eye(ns) - A[idx, None],
+                                    np.broadcast_to(E[idx, None], (idx.size, xt.size, ns, na)))
+                ref = np.einsum("pas,pfsa->paf", C[idx], Y)
+                mod = self.R[idx] @ (1.0 / (xt[None, None, :] - self.lam[idx, :, None]))
+                self.modal[idx] &= np.all(np.abs(mod - ref) <= 1e-6 * (1.0 + np.abs(ref)), axis=(1, 2))
+            except np.linalg.LinAlgError:  # a pole exactly at a test frequency: keep the residues
+                pass
+        if not self.split:
             return
-        ref = np.einsum("pas,pfsa->paf", C, Y)
-        mod = self.R @ (1.0 / (xt[None, None, :] - lam[:, :, None]))
-        close = np.abs(mod - ref) <= 1e-6 * (1.0 + np.abs(ref))
-        self.modal &= np.all(close, axis=(1, 2))
-        if keep is not None:
-            # Modal truncation (after the verification, which needs every mode).
-            self.R = self.R * keep[:, None, :]
+        # Residues of the actuated modes only (others zero, their poles parked far away so
+        # that a dropped pole at x = 0 cannot make 0 / 0).
+        far = 1e6 if discrete else -1e6
+        self.R_act = np.zeros_like(self.R)
+        self.lam_act = np.full_like(self.lam, far)
+        self.act_ok = np.zeros(P, dtype=bool)
+        cond = np.linalg.cond(V)
+        for p in range(P):
+            lam_p, Vp, Rp = self.lam[p], V[p], self.R[p]
+            if not (self.modal[p] and cond[p] < self.COND_MAX):
+                lam_p, VL, VR = scipy.linalg.eig(A[p], left=True, right=True)
+                wv = np.sum(VL.conj() * VR, axis=0)
+                good = np.abs(wv) > 1e-8 * np.linalg.norm(VL, axis=0) * np.linalg.norm(VR, axis=0)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    Rp = (C[p] @ VR) * ((VL.conj().T @ E[p]) / wv[:, None]).T
+                Rp[:, ~good] = np.nan
+                Vp = VR
+            keep = active_mask[np.abs(Vp[:n]).argmax(axis=0)]
+            if np.all(np.isfinite(Rp[:, keep])):
+                self.act_ok[p] = True
+                self.R_act[p][:, keep] = Rp[:, keep]
+                self.lam_act[p][keep] = lam_p[keep]
+
+    def passive_share(self, p, a, w, T):
+        """Fraction ``|T_pas| / (|T_pas| + |T_act|)`` of T at (pose, joint, frequency) that
+        comes from modes dominated by a passive joint (0 without passive joints, and where the
+        split is not available)."""
+        if not self.split:
+            return np.zeros(len(p))
+        p, a, w = (np.asarray(v) for v in (p, a, w))
+        out = np.zeros(p.size)
+        ok = self.act_ok[p]
+        if ok.any():
+            with np.errstate(invalid="ignore", divide="ignore"):
+                Ta = np.sum(self.R_act[p[ok], a[ok]] / (self.x(w[ok])[:, None] - self.lam_act[p[ok]]), axis=1)
+                Tp = np.abs(T[ok] - Ta)
+                out[ok] = np.nan_to_num(Tp / (Tp + np.abs(Ta)), nan=1.0)
+        return out
 
     def x(self, w):
         """Complex frequency variable at angular frequency ``w`` [rad/s]."""
@@ -217,6 +269,8 @@ def _bandwidth(w, T):
     """First frequency [Hz] where |T| falls 3 dB below its value at w = 0 (Nyquist/top of grid
     if it never does; NaN for a joint without a loop)."""
     mag = np.abs(T)
+    # At w = 0 exactly, a free passive joint's integrator pole makes T infinite: start above it.
+    mag = np.where(np.isfinite(mag[:, :1]), mag, np.concatenate([mag[:, 1:2], mag[:, 1:]], axis=1))
     dc = mag[:, 0]
     target = dc / np.sqrt(2)
     below = mag < target[:, None]
@@ -242,7 +296,7 @@ def _margins(ev, na, w_hi):
     bw = np.full((P, na), np.nan)
     ph_p, ph_a, ph_lo, ph_hi = [], [], [], []       # brackets of Im T = 0 (phase crossovers)
     g_p, g_a, g_lo, g_hi = [], [], [], []           # brackets of Re T = 1/2 (gain crossovers)
-    end_p, end_a, end_t = [], [], []                # T at w = 0 (and Nyquist): real by symmetry
+    end_p, end_a, end_t, end_w = [], [], [], []     # T at w = 0 (and Nyquist): real by symmetry
     for p in range(P):
         with np.errstate(divide="ignore", invalid="ignore"):
             s_poles = np.log(ev.lam[p] + 0j) / ev.dt if ev.discrete else ev.lam[p]
@@ -259,15 +313,16 @@ def _margins(ev, na, w_hi):
         ends = [0, -1] if ev.discrete else [0]
         for e in ends:
             end_p.append(np.full(na, p)); end_a.append(np.arange(na)); end_t.append(T[:, e].real)
+            end_w.append(np.full(na, w[e]))
     cat = np.concatenate
     # Phase crossovers: L = T / (1 - T) is real negative where T is real outside [0, 1]; the
     # closed loop with gain k in this joint's loop loses stability exactly at k = 1 / |L| there.
-    cp, ca, ct = cat(end_p), cat(end_a), cat(end_t)
+    cp, ca, ct, cw = cat(end_p), cat(end_a), cat(end_t), cat(end_w)
     bp = cat(ph_p).astype(int)
     if bp.size:
-        _, Tc = _bisect(ev, bp, cat(ph_a), cat(ph_lo), cat(ph_hi), lambda t: t.imag)
-        cp, ca, ct = cat([cp, bp]), cat([ca, cat(ph_a)]), cat([ct, Tc.real])
-    crit = (ct < 0) | (ct > 1)
+        wc, Tc = _bisect(ev, bp, cat(ph_a), cat(ph_lo), cat(ph_hi), lambda t: t.imag)
+        cp, ca, ct, cw = cat([cp, bp]), cat([ca, cat(ph_a)]), cat([ct, Tc.real]), cat([cw, wc])
+    crit = ((ct < 0) | (ct > 1)) & (ev.passive_share(cp, ca, cw, ct + 0j) <= PASSIVE_SHARE)
     cp, ca, ct = cp[crit], ca[crit], ct[crit]
     flat = cp * na + ca
     with np.errstate(divide="ignore"):
@@ -286,9 +341,11 @@ def _margins(ev, na, w_hi):
     pm = np.full(P * na, np.inf)
     bp = cat(g_p).astype(int)
     if bp.size:
-        _, Tc = _bisect(ev, bp, cat(g_a), cat(g_lo), cat(g_hi), lambda t: t.real - 0.5)
+        ga = cat(g_a)
+        wc, Tc = _bisect(ev, bp, ga, cat(g_lo), cat(g_hi), lambda t: t.real - 0.5)
         L = Tc / (1 - Tc)
-        np.minimum.at(pm, bp * na + cat(g_a), 180.0 - np.abs(np.degrees(np.angle(L))))
+        own = ev.passive_share(bp, ga, wc, Tc) <= PASSIVE_SHARE
+        np.minimum.at(pm, (bp * na + ga)[own], 180.0 - np.abs(np.degrees(np.angle(L[own]))))
     return gm.reshape(P, na), gdir.reshape(P, na), pm.reshape(P, na), bw
 
 
@@ -330,20 +387,18 @@ def analyze(cl: ClosedLoop) -> LoopMetrics:
     damping = np.where(np.isinf(zj), np.nan, zj)
 
     if na:
-        # Margins are those of the actuated loops: modes dominated by a passive joint are left
-        # out of T (modal truncation). They need no damping (a frictionless passive link is
-        # the point of SIL) and the spectral radius already judges their stability; kept in,
-        # an undamped passive mode would put T's resonance on the unit circle and every
-        # neighbouring joint's margins at zero, although a simulation has no unmodelled phase
-        # lag that could act on it. (Poses on the direct-solve fallback keep every mode.)
-        keep = is_active[dom]
-        ev = _Evaluator(A, cl.E, cl.C, lam, V, cl.discrete, cl.dt, keep=None if keep.all() else keep)
+        # Crossings where T is mostly the resonance of a passive-dominated mode do not count
+        # for the margins: such modes need no damping (a frictionless passive link is the
+        # point of SIL) and the spectral radius judges their stability. Counted, an undamped
+        # passive mode would put L through -1 at its frequency and every neighbouring joint's
+        # margins at zero, although a simulation has no unmodelled phase lag to act on it.
+        ev = _Evaluator(A, cl.E, cl.C, lam, V, cl.discrete, cl.dt, n, is_active)
         gm, gdir, pm, bw = _margins(ev, na, w_hi)
     else:
         gm = pm = bw = np.full((P, 0), np.nan)
         gdir = np.zeros((P, 0), dtype=int)
     # Margins say how far a *stable* loop is from instability; at an unstable pose they are void.
-    unstable = rho >= 1.0
+    unstable = rho > 1.0 + RHO_TOL
     gm[unstable] = np.nan
     pm[unstable] = np.nan
     gdir[unstable] = 0

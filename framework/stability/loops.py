@@ -31,7 +31,8 @@ class LoopSpec:
         overrides: :class:`secact.simulator.SimOverrides` of the simulated robot, or ``None``.
         kp, kd: per-joint gains (length ``model.dof``) [N m/rad, N m s/rad].
         rotor_inertia: reflected rotor inertia added to the diagonal of M(q) (zeros for a
-            simulation that models none; ``model.rotor_inertia`` for the hardware).
+            simulation that models none; ``model.rotor_inertia`` for the hardware). Ignored on
+            passive joints, which have no motor.
         passive: boolean mask of joints that carry no actuator at all (SIL); their gains are
             ignored (treated as zero) and they have no loop of their own.
         delay_ticks: transport delay between the measured state and the torque it produces, in

@@ -9,12 +9,10 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from .analysis import LoopMetrics, analyze
+from .analysis import RHO_TOL, LoopMetrics, analyze
 from .linearize import Linearization, closed_loop, linearize
 from .loops import LoopSpec, Thresholds
 
-#: Numerical slack on the spectral radius: an undamped passive joint sits at |z| = 1 to rounding.
-RHO_TOL = 1e-9
 #: Scales that make shortfalls of different quantities comparable when ranking findings.
 _SCALE = {"gain margin": 1.0, "phase margin": 1.0, "damping": 0.01}
 
@@ -89,7 +87,10 @@ class LoopResult:
                                  ("damping", m.damping[:, a]), ("bandwidth_hz", m.bandwidth_hz[:, a])):
                     v, p = _nanargmin(arr)
                     row[key], row[key + "_pose"] = v, p
-                row["failed"] = sorted({f.what for f in self.failures if f.joint == name})
+                failed = {f.what for f in self.failures if f.joint == name}
+                if np.nanmin(m.damping[:, a], initial=np.inf) < 0:
+                    failed.add("unstable mode")     # takes part in a growing mode
+                row["failed"] = sorted(failed)
             rows.append(row)
         return rows
 
@@ -256,10 +257,12 @@ class Linearizer:
     def __call__(self, spec: LoopSpec) -> Linearization:
         """The linearization of ``spec``'s plant (gains do not enter it)."""
         poses = self.poses(spec)
-        key = (id(spec.model), repr(spec.overrides), spec.rotor_inertia.tobytes(), poses.tobytes(), spec.dt)
+        # A passive joint has no motor, hence no rotor inertia (as in every simulator backend).
+        rotor = np.where(spec.passive, 0.0, spec.rotor_inertia)
+        key = (id(spec.model), repr(spec.overrides), rotor.tobytes(), poses.tobytes(), spec.dt)
         if key not in self._lins:
             sim = self._simulator(spec)
-            self._lins[key] = linearize(sim, poses, spec.dt, rotor_inertia=spec.rotor_inertia)
+            self._lins[key] = linearize(sim, poses, spec.dt, rotor_inertia=rotor)
         return self._lins[key]
 
 
