@@ -201,8 +201,8 @@ class Thresholds:
                             key=lambda e: list(e.path))
             if errors:
                 e = errors[0]
-                key = ".".join(str(p) for p in e.path) or "checks.stability"
-                raise ValueError(f"checks.stability: {key}: {e.message}")
+                key = "".join(f".{p}" for p in e.path)
+                raise ValueError(f"checks.stability{key}: {e.message}")
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:

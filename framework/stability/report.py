@@ -262,14 +262,21 @@ class Linearizer:
         key = (id(spec.model), repr(spec.overrides), rotor.tobytes(), poses.tobytes(), spec.dt)
         if key not in self._lins:
             sim = self._simulator(spec)
-            self._lins[key] = linearize(sim, poses, spec.dt, rotor_inertia=rotor)
+            lin = linearize(sim, poses, spec.dt, rotor_inertia=rotor)
+            for what, arr in (("mass matrix", lin.M), ("gravity stiffness", lin.Kg)):
+                bad = ~np.all(np.isfinite(arr), axis=(1, 2))
+                if bad.any():
+                    raise ValueError(f"loop '{spec.name}' (node '{spec.node}'): the simulator's {what} is not "
+                                     f"finite at pose {int(np.argmax(bad))}")
+            self._lins[key] = lin
         return self._lins[key]
 
 
 def _closed_loop(spec: LoopSpec, lin: Linearization):
     active = np.nonzero(~spec.passive)[0]
-    kp = np.where(spec.passive, 0.0, spec.kp)
-    kd = np.where(spec.passive, 0.0, spec.kd)
+    # A non-finite gain is reported as a failure by evaluate_loop; it is analysed as 0 here.
+    kp = np.where(spec.passive | ~np.isfinite(spec.kp), 0.0, spec.kp)
+    kd = np.where(spec.passive | ~np.isfinite(spec.kd), 0.0, spec.kd)
     c = 1.0 if spec.gravity_compensation == "measured" else 0.0
     return closed_loop(lin, kp, kd, active, spec.delay_ticks, c, spec.sampling)
 
@@ -303,8 +310,9 @@ def evaluate_loop(spec: LoopSpec, lin: Linearization, thresholds: Thresholds) ->
         for what, val in (("kp", spec.kp[j]), ("kd", spec.kd[j])):
             if not (val >= 0 and math.isfinite(val)):
                 add(names[j], None, "negative gain", val, 0.0, True,
-                    f"{what} = {val:g} is {'negative' if val < 0 else 'not finite'}: a PD gain must be "
-                    f">= 0 (a negative gain pushes the joint away from its target)")
+                    f"{what} = {val:g} is " + ("negative: a PD gain must be >= 0 (a negative gain pushes "
+                                               "the joint away from its target)" if val < 0 else
+                                               "not finite (analysed as 0 in the table)"))
     p = int(np.argmax(m.rho))
     rho, jr = float(m.rho[p]), names[int(m.rho_joint[p])]
     if rho > thresholds.max_spectral_radius + RHO_TOL:
