@@ -14,10 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from secact.model import load_robot
-from secact.plugins.sim_exudyn import create_simulator
-from secact.simulator import SimOverrides, SimulationDiverged
-from secact.stability import LoopSpec, Thresholds, check_loops, hardware_loop, tune_loops
+pytest.importorskip("exudyn")
+
+from secact.model import load_robot  # noqa: E402
+from secact.plugins.sim_exudyn import create_simulator  # noqa: E402
+from secact.simulator import SimOverrides, SimulationDiverged  # noqa: E402
+from secact.stability import LoopSpec, Thresholds, check_loops, hardware_loop, tune_loops  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 H = 1e-3

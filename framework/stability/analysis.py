@@ -13,14 +13,16 @@ whether a torso pitch holds against gravity). Here everything comes from the sta
   serves all joints;
 - ``|L| = 1`` where ``Re T = 1/2`` and ``L`` is real negative where ``T`` is real outside
   ``[0, 1]``: both are sign changes of smooth functions on the unit circle (the closed loop is
-  stable, so T has no pole there), found on a dense grid refined around every pole and then
-  bisected to machine precision;
+  stable, so T has no pole there), found on a dense grid refined around every pole, then
+  bisected (all poses and joints at once) and finished with a secant step;
 - gain margin: the closed loop with gain k in joint a's loop loses stability only where
   ``k L = -1``; the nearest such k below and above 1 bound the stable interval, the margin is
   the nearer one in dB (a gain-*reduction* margin for a loop that holds an inverted pendulum);
 - phase margin: smallest ``180 - |angle L|`` over the gain crossovers.
 
-If V is ill-conditioned (defective poles), T is evaluated by direct solves instead.
+The modal sum is verified against direct solves per pose; where it fails (defective poles),
+T is evaluated by direct solves instead. Crossovers where T is mostly the resonance of a
+passive joint's mode do not count (see :func:`analyze` and docs/stability.md).
 """
 from __future__ import annotations
 
