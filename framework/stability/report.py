@@ -315,12 +315,12 @@ def evaluate_loop(spec: LoopSpec, lin: Linearization, thresholds: Thresholds) ->
                                                "not finite (analysed as 0 in the table)"))
     p = int(np.argmax(m.rho))
     rho, jr = float(m.rho[p]), names[int(m.rho_joint[p])]
-    if rho > thresholds.max_spectral_radius + RHO_TOL:
+    unstable = m.rho > thresholds.max_spectral_radius + RHO_TOL
+    if unstable.any():
         add(jr, p, "spectral radius", rho, thresholds.max_spectral_radius, True,
             f"closed loop unstable: spectral radius {rho:.6f} > {thresholds.max_spectral_radius:g} "
-            f"(mode dominated by {jr}; unstable at {int(np.sum(m.rho > thresholds.max_spectral_radius + RHO_TOL))}"
-            f" of {len(m.rho)} poses)")
-    stable = m.rho <= thresholds.max_spectral_radius + RHO_TOL
+            f"(mode dominated by {jr}; unstable at {int(unstable.sum())} of {len(m.rho)} poses)")
+    stable = ~unstable
     for a, j in enumerate(m.active):
         name = names[int(j)]
         for what, arr, limit, unit in (
