@@ -331,3 +331,33 @@ def test_sil_like_loop_collocated_pd_has_no_gain_limit():
     for k in (0.05, 20.0):                                    # and indeed: stable at any gain
         r = check_loops([spec.with_gains(kp=spec.kp * k, kd=spec.kd * k)], Thresholds(), factory(dyn))
         assert r.loops[0].metrics.rho.max() <= 1 + 1e-9
+
+
+def test_mimo_joint_margins_match_the_explicitly_broken_loop():
+    """Two coupled joints, one tick of delay: joint a's margins from the rank-one formula equal
+    those of the loop built explicitly with joint a's feedback removed (1e5-point sweep), and
+    scaling joint a's gains by the gain margin puts a pole on the unit circle."""
+    dyn = DoublePendulum(up=True)
+    kp, kd = np.array([80.0, 25.0]), np.array([4.0, 0.6])
+    lin = linearize(dyn, [[0.2, -0.3]], H)
+    cl = closed_loop(lin, kp, kd, [0, 1], 1, 0.0)
+    mt = analyze(cl)
+    A = cl.A[0]
+    w = np.geomspace(1e-3, math.pi / H, 100_000)
+    z = np.exp(1j * w * H)
+    for a in range(2):
+        row = 4 + a                                          # joint a's delay-line state
+        Aa = A.copy()
+        Aa[row, :4] = 0.0                                    # break joint a's loop
+        b = np.zeros(6)
+        b[row] = 1.0
+        c = -A[row, :]                                       # L = K_a (zI - A_a)^-1 b
+        L = np.linalg.solve(z[:, None, None] * np.eye(6) - Aa, np.broadcast_to(b, (z.size, 6))[..., None])[..., 0] @ c
+        i = np.nonzero(np.diff(np.sign(np.abs(L) - 1)))[0]
+        pm = min(180 - abs(math.degrees(np.angle(L[j]))) for j in i)
+        assert mt.pm_deg[0, a] == pytest.approx(pm, abs=0.05), w[i]
+        k = 10 ** (mt.gm_db[0, a] / 20 * mt.gm_direction[0, a])
+        for f, stable in ((0.999, True), (1.001, False)):
+            g = np.ones(2)
+            g[a] = k ** f
+            assert (analyze(closed_loop(lin, kp * g, kd * g, [0, 1], 1, 0.0)).rho[0] < 1) == stable
