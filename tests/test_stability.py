@@ -361,3 +361,20 @@ def test_mimo_joint_margins_match_the_explicitly_broken_loop():
             g = np.ones(2)
             g[a] = k ** f
             assert (analyze(closed_loop(lin, kp * g, kd * g, [0, 1], 1, 0.0)).rho[0] < 1) == stable
+
+
+def test_damping_ratios_match_control_damp():
+    """Closed-loop damping ratios against control.damp (doprint=False: it prints otherwise);
+    control gives NaN for the delay-line poles at z = 0, ours 1 (deadbeat)."""
+    dyn = DoublePendulum()
+    lin = linearize(dyn, [[0.3, 0.4]], H)
+    cl = closed_loop(lin, [60.0, 20.0], [2.0, 0.4], [0, 1], 1, 0.0)
+    sys_cl = control.ss(cl.A[0], np.zeros((cl.A.shape[1], 1)), np.zeros((1, cl.A.shape[1])), 0, H)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _, zeta_c, poles_c = control.damp(sys_cl, doprint=False)
+    ours = discrete_damping(poles_c, H)
+    finite = np.isfinite(zeta_c)
+    assert np.allclose(ours[finite], zeta_c[finite], atol=1e-9)
+    assert np.all(ours[np.abs(poles_c) < 1e-12] == 1.0)
+    assert analyze(cl).min_damping[0] == pytest.approx(np.nanmin(zeta_c), abs=1e-9)
