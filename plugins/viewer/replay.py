@@ -1,0 +1,248 @@
+"""The 3-D replay: tracks of joint angles from a log (or the live bus) drawn by viser.
+
+viser serves its web client from the installed package (a single self-contained page), so
+nothing is fetched at run time; the server binds to 127.0.0.1 only: a replay is for the person
+at this machine, not for the lab network.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from secact.model import Kinematics, RobotModel
+
+from .geometry import Primitive, matrix_to_wxyz, primitives, segment_pose, world_segments
+
+#: Colours of the overlaid robots (RGB), matching the report's plots.
+COLORS = {"measured": (230, 120, 30), "simulated": (40, 112, 220), "primary": (120, 120, 120)}
+LABELS = {"measured": "measured (robot)", "simulated": "simulated (technique)",
+          "primary": "primary (task motion)"}
+HOST = "127.0.0.1"
+
+
+@dataclass
+class Track:
+    """Joint angles of one robot over time, in the model's joint order."""
+
+    role: str
+    t: np.ndarray      # (n,) graph time [s]
+    q: np.ndarray      # (n, dof)
+
+    def at(self, t: float) -> np.ndarray:
+        """The sample at or before time ``t`` (the first one before the track starts)."""
+        i = int(np.searchsorted(self.t, t, side="right")) - 1
+        return self.q[max(0, min(i, len(self.t) - 1))]
+
+
+def tracks_from_run(run, model: RobotModel, roles=("measured", "simulated")) -> dict[str, Track]:
+    """The tracks of a decoded :class:`~secact.plugins.report.logdata.RunLog` for ``roles``,
+    mapped by joint name onto ``model`` (joints a channel lacks stay at 0)."""
+    out = {}
+    for role in roles:
+        s = run.first(role)
+        if s is None or not len(s):
+            continue
+        q = np.zeros((len(s), model.dof))
+        for i, name in enumerate(model.joint_names):
+            col = s.joint(name)
+            if col is not None:
+                q[:, i] = np.nan_to_num(col)
+        out[role] = Track(role, s.t(run.rate_hz), q)
+    return out
+
+
+class RobotScene:
+    """One robot drawn in a viser scene: a frame per body carrying its primitive shapes."""
+
+    def __init__(self, server, model: RobotModel, prims: list[Primitive], role: str,
+                 opacity: float | None = None, inflate: float = 1.0, wireframe: bool = False):
+        self.kin = Kinematics(model)
+        # Overlaid robots share their surfaces wherever they agree; drawing the second one a
+        # little thicker as a wireframe shows both instead of flickering z-fighting.
+        prims = [Primitive(p.body, p.kind, p.a, p.b, p.radius * inflate,
+                           tuple(np.asarray(p.size) + 2 * p.radius * (inflate - 1)))
+                 for p in prims]
+        self.role = role
+        color = COLORS.get(role, (200, 0, 200))
+        self.frames = {}
+        for k, p in enumerate(prims):
+            fr = self.frames.get(p.body)
+            if fr is None:
+                fr = self.frames[p.body] = server.scene.add_frame(f"/{role}/{p.body}",
+                                                                  show_axes=False)
+            base = f"/{role}/{p.body}/s{k}"
+            if p.kind == "capsule":
+                wxyz, centre, length = segment_pose(p.a, p.b)
+                if length > 0:
+                    server.scene.add_cylinder(base + "c", radius=p.radius, height=length,
+                                              color=color, wxyz=wxyz, position=centre,
+                                              radial_segments=16, opacity=opacity,
+                                              wireframe=wireframe)
+                for e, pt in (("a", p.a), ("b", p.b)):
+                    server.scene.add_icosphere(base + e, radius=p.radius, color=color,
+                                               position=pt, subdivisions=1 if wireframe else 2,
+                                               opacity=opacity, wireframe=wireframe)
+            elif p.kind == "sphere":
+                server.scene.add_icosphere(base, radius=p.radius, color=color, position=p.a,
+                                           subdivisions=2, opacity=opacity, wireframe=wireframe)
+            else:
+                server.scene.add_box(base, color=color, dimensions=p.size, position=p.a,
+                                     opacity=opacity, wireframe=wireframe)
+
+    def set_q(self, q) -> None:
+        """Move every body to its pose at joint angles ``q``."""
+        poses = self.kin.poses(q)
+        for body, fr in self.frames.items():
+            R, p = poses[body]
+            fr.wxyz = matrix_to_wxyz(R)
+            fr.position = p
+
+    def set_visible(self, visible: bool) -> None:
+        """Show or hide the whole robot."""
+        for fr in self.frames.values():
+            fr.visible = visible
+
+
+class Viewer:
+    """A viser server showing ``model`` for each track, with a time slider and play controls.
+
+    ``tracks`` maps roles (``measured``, ``simulated``, ``primary``) to :class:`Track`; in
+    ``live`` mode the tracks are fed by :meth:`push` instead and the slider is not shown.
+    """
+
+    def __init__(self, model: RobotModel, tracks: dict[str, Track], port: int = 8080,
+                 title: str = "secact view", live_roles=(), start_time: float = 0.0,
+                 play: bool = False, speed: float = 1.0):
+        import viser  # optional dependency: pip install 'secact[view]'
+
+        self.model = model
+        self.tracks = tracks
+        self.server = viser.ViserServer(host=HOST, port=port, label=title, verbose=False)
+        self.port = self.server.get_port()
+        srv = self.server
+        # No share button: it would open a tunnel to viser's public relay.
+        srv.gui.configure_theme(control_layout="floating", show_logo=False,
+                                show_share_button=False, brand_color=(90, 90, 90),
+                                control_width="medium")
+        srv.scene.set_up_direction("+z")
+        srv.scene.add_grid("/ground", width=3.0, height=3.0, cell_size=0.25, section_size=1.0)
+        prims = primitives(model)
+        roles = list(tracks) or list(live_roles)
+        # (opacity, inflate, wireframe): measured solid; simulated a wire cage around it;
+        # primary a faint ghost.
+        style = {"measured": (None, 1.0, False), "simulated": (None, 1.2, True),
+                 "primary": (0.25, 1.4, False)}
+        self.robots = {r: RobotScene(srv, model, prims, r, *style.get(r, (None, 1.0, False)))
+                       for r in roles}
+        top = max((p[2] for p in self._bbox()), default=1.5)
+        # Front three-quarter view of the whole robot, close enough to see the arms.
+        srv.initial_camera.position = (1.45, -0.95, 0.8 * top + 0.2)
+        srv.initial_camera.look_at = (0.0, 0.0, 0.62 * top)
+        legend = " &nbsp; ".join(
+            f'<span style="color:rgb{COLORS[r]};font-weight:700">&#9632; {LABELS[r]}</span>'
+            for r in roles)
+        srv.gui.add_html(f"<div style='font-size:0.9em'>{legend}</div>")
+        for r, robot in self.robots.items():
+            cb = srv.gui.add_checkbox(f"show {r}", True)
+            cb.on_update(lambda ev, robot=robot, cb=cb: robot.set_visible(cb.value))
+        self.t_end = max((float(tr.t[-1]) for tr in tracks.values() if len(tr.t)), default=0.0)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.slider = None
+        if tracks:
+            dt = min((float(np.median(np.diff(tr.t))) for tr in tracks.values() if len(tr.t) > 1),
+                     default=0.001)
+            self.slider = srv.gui.add_slider("time [s]", 0.0, max(self.t_end, dt), dt,
+                                             float(np.clip(start_time, 0.0, self.t_end)))
+            self.playing = srv.gui.add_checkbox("play", play)
+            self.speed = srv.gui.add_slider("speed", 0.05, 2.0, 0.05, float(speed))
+            self.readout = srv.gui.add_markdown("")
+            self.slider.on_update(lambda ev: self.show(self.slider.value))
+            self.show(self.slider.value)
+        else:
+            self.readout = srv.gui.add_markdown("waiting for the live run ...")
+            for robot in self.robots.values():
+                robot.set_q(np.zeros(model.dof))
+
+    def _bbox(self):
+        kin = Kinematics(self.model)
+        return [a for a, b, r in world_segments(kin, primitives(self.model),
+                                                np.zeros(self.model.dof))]
+
+    @property
+    def url(self) -> str:
+        """Where the page is served."""
+        return f"http://{HOST}:{self.port}/"
+
+    def show(self, t: float) -> None:
+        """Pose every robot at time ``t`` of its track."""
+        with self._lock, self.server.atomic():
+            for role, tr in self.tracks.items():
+                self.robots[role].set_q(tr.at(t))
+            self.readout.content = f"t = {t:.3f} s of {self.t_end:.3f} s"
+
+    def push(self, role: str, q, tick: int) -> None:
+        """Live mode: pose robot ``role`` at ``q`` (model joint order) for tick ``tick``."""
+        robot = self.robots.get(role)
+        if robot is None:
+            return
+        with self._lock, self.server.atomic():
+            robot.set_q(q)
+            self.readout.content = f"live: tick {tick}"
+
+    def run_player(self, fps: float = 30.0, exit_after: float | None = None) -> None:
+        """Advance the slider while ``play`` is ticked (looping); return after ``exit_after``
+        seconds or on :meth:`stop` (Ctrl-C also ends it)."""
+        t0 = time.monotonic()
+        period = 1.0 / fps
+        try:
+            while not self._stop.is_set():
+                if exit_after is not None and time.monotonic() - t0 > exit_after:
+                    break
+                if self.slider is not None and self.playing.value and self.t_end > 0:
+                    t = self.slider.value + self.speed.value * period
+                    self.slider.value = t if t <= self.t_end else 0.0
+                time.sleep(period)
+        finally:
+            self.server.stop()
+
+    def stop(self) -> None:
+        """Make :meth:`run_player` return."""
+        self._stop.set()
+
+
+def follow(viewer: Viewer, bus_url: str, channels: dict[str, str], msg_types: dict[str, type],
+           names_map, exit_after: float | None = None, fps: float = 30.0) -> None:
+    """Live mode: subscribe to ``channels`` (role -> wire channel) on ``bus_url`` and draw the
+    latest sample of each at ``fps`` until ``exit_after`` seconds or Ctrl-C."""
+    import lcm
+
+    lc = lcm.LCM(bus_url)
+    latest: dict[str, tuple[int, np.ndarray]] = {}
+
+    def handler(role):
+        def on(channel, data):
+            try:
+                m = msg_types[role].decode(data)
+            except Exception:
+                return  # a malformed packet on a live bus is skipped, not fatal
+            latest[role] = (int(m.tick), names_map(list(m.names), m.q))
+        return on
+
+    subs = [lc.subscribe(ch, handler(role)) for role, ch in channels.items()]
+    t0, last = time.monotonic(), 0.0
+    try:
+        while exit_after is None or time.monotonic() - t0 < exit_after:
+            lc.handle_timeout(int(1000 / fps))
+            now = time.monotonic()
+            if now - last >= 1.0 / fps and latest:
+                last = now
+                for role, (tick, q) in list(latest.items()):
+                    viewer.push(role, q, tick)
+    finally:
+        for s in subs:
+            lc.unsubscribe(s)
+        viewer.server.stop()

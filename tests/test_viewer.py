@@ -1,0 +1,140 @@
+"""secact view: the replay is served on 127.0.0.1, headless Chromium draws the robot (measured
+orange, simulated blue) from the served page alone, and --export writes an animation.
+
+The browser test is skipped (with the reason) where Chromium or viser is missing; CI installs
+Debian's ``chromium``.
+"""
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import CONFIGS, REPO, run_cli
+
+viser = pytest.importorskip("viser", reason="secact view needs viser: pip install -e '.[view]'")
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory):
+    """A short tennis run with SIL: measured and simulated states both in the log."""
+    d = tmp_path_factory.mktemp("view")
+    path = d / "tennis_sil.lcmlog"
+    r = run_cli("run", str(CONFIGS / "tennis_sil.yaml"), "--duration", "0.3", "--record",
+                str(path), "--no-progress", "--set", f"nodes.log.params.path={d / 'x.npz'}")
+    assert r.code == 0, r.err
+    return path
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _serve(log, port, *extra):
+    """Start ``secact view`` in a subprocess and wait for its URL line."""
+    proc = subprocess.Popen([sys.executable, "-m", "secact", "view", str(log), "--port", str(port),
+                             "--exit-after", "90", *extra], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, cwd=REPO)
+    deadline = time.monotonic() + 30
+    lines = []
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if line.startswith("secact view: http://"):
+            return proc, line.split()[2]
+    proc.kill()
+    raise AssertionError("secact view did not start:\n" + "".join(lines))
+
+
+def _robot_pixels(img):
+    """Pixels in the measured (orange) and simulated (blue) colours in the 3-D canvas, leaving
+    out viser's panel (right: it shows the colour legend) and its notification (top left: an
+    orange bar saying WebGL runs in software)."""
+    h, w, _ = img.shape
+    mask = np.ones((h, w), bool)
+    mask[:170, :340] = False
+    mask[:, w - 350:] = False
+    R, G, B = img[..., 0], img[..., 1], img[..., 2]
+    orange = (R > 170) & (G > 60) & (G < 170) & (B < 100) & (R - B > 100) & mask
+    blue = (B > 150) & (B - R > 70) & (B - G > 20) & mask
+    return int(orange.sum()), int(blue.sum())
+
+
+def _enough(orange, blue):
+    return orange > 3000 and blue > 800
+
+
+def test_bad_input(tmp_path):
+    r = run_cli("view", str(tmp_path / "nope.lcmlog"))
+    assert r.code == 2 and "file not found" in r.err
+    r = run_cli("view", str(CONFIGS / "hold_push.yaml"), "--follow")
+    assert r.code == 2 and "--follow needs a bus" in r.err
+
+
+def test_server_binds_loopback_only(log):
+    port = _free_port()
+    proc, url = _serve(log, port)
+    try:
+        assert url == f"http://127.0.0.1:{port}/"
+        import urllib.request
+        with urllib.request.urlopen(url, timeout=10) as resp:
+            page = resp.read().decode()
+        assert "<html" in page.lower()
+        # Nothing listens on another address of this machine.
+        out = subprocess.run(["ss", "-ltnH", f"sport = :{port}"], capture_output=True, text=True)
+        if out.returncode == 0:
+            addrs = {ln.split()[3].rsplit(":", 1)[0] for ln in out.stdout.splitlines() if ln}
+            assert addrs == {"127.0.0.1"}, addrs
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+@pytest.mark.skipif(__import__("shutil").which("chromium") is None,
+                    reason="chromium is not installed (apt-get install chromium); CI installs it")
+def test_chromium_draws_both_robots(log, tmp_path):
+    from browser import Browser, rgb
+    port = _free_port()
+    proc, url = _serve(log, port, "--time", "0.25")
+    try:
+        with Browser(url, 1100, 750) as b:
+            # viser fades the scene in: wait until both robots are drawn in full colour (the
+            # solid orange torso alone is some 10^4 pixels at this size).
+            png, ok = b.wait_for(lambda p: _enough(*_robot_pixels(rgb(p))), timeout=40)
+            (tmp_path / "view.png").write_bytes(png)
+            orange, blue = _robot_pixels(rgb(png))
+            print(f"robot pixels: {orange} orange (measured), {blue} blue (simulated)")
+            assert ok, f"robot not drawn: {orange} orange, {blue} blue pixels (see {tmp_path})"
+            # The client came from the package: every request went to the local server.
+            outside = [u for u in b.requests
+                       if not u.startswith(("http://127.0.0.1", "ws://127.0.0.1", "data:",
+                                            "blob:", "about:"))]
+            assert not outside, outside
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+def test_export_gif(log, tmp_path):
+    pytest.importorskip("imageio")
+    out = tmp_path / "replay.gif"
+    r = run_cli("view", str(log), "--export", str(out), "--fps", "10")
+    assert r.code == 0, r.err
+    import imageio.v3 as iio
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] == 3  # ticks 0..299: t = 0, 0.1, 0.2 s at 10 fps
+    # Orange (measured) and blue (simulated) both in the first frame.
+    f = frames[0][..., :3].astype(int)
+    R, G, B = f[..., 0], f[..., 1], f[..., 2]
+    assert ((R - B > 100) & (R > 170)).sum() > 50 and ((B - R > 70) & (B > 150)).sum() > 50
+    r = run_cli("view", str(log), "--export", str(tmp_path / "x.avi"))
+    assert r.code == 2 and ".gif or .mp4" in r.err
