@@ -19,7 +19,7 @@ from secact.msgs import external_force_t, joint_command_t, joint_state_t, motion
 from secact.msgtools import joint_command, joint_state
 from secact.node import Node
 from secact.records import PortSpec
-from secact.simulator import SimOverrides
+from secact.simulator import Payload, SimOverrides
 from secact.plugins.sources.motion import MOTION_PARAMS, load_for_node
 
 _SCALE = {"oneOf": [{"type": "number", "exclusiveMinimum": 0},
@@ -40,6 +40,27 @@ COMMON_PARAMS = {
                  "description": "model joint friction in the simulation"},
     "external_scale": {"type": "number", "default": 1.0,
                        "description": "gain on the external generalized force input"},
+    "virtual_objects": {
+        "type": "array", "default": [],
+        "description": "objects held in the simulation only (e.g. a light box simulated "
+                       "heavy): each is split equally over its links as rigid payloads",
+        "items": {"type": "object", "additionalProperties": False, "required": ["links", "mass"],
+                  "properties": {
+                      "name": {"type": "string"},
+                      "links": {"type": "array", "items": {"type": "string"}, "minItems": 1},
+                      "mass": {"type": "number", "minimum": 0, "description": "kg, total"},
+                      "com": {"type": "array", "items": {"type": "number"}, "minItems": 3,
+                              "maxItems": 3, "default": [0.0, 0.0, 0.0],
+                              "description": "m, in each link's frame"},
+                      "inertia": {"type": "array", "items": {"type": "number"}, "minItems": 3,
+                                  "maxItems": 3, "default": [0.0, 0.0, 0.0],
+                                  "description": "principal inertia of each share, kg m^2"}}}},
+    "limit_stiffness": {"type": "number", "minimum": 0, "default": 0.0,
+                        "description": "N m/rad: one-sided spring at the robot's joint limits "
+                                       "for passive joints (a passive wrist rests on its stop); "
+                                       "0 = off"},
+    "limit_damping": {"type": "number", "minimum": 0, "default": 0.0,
+                      "description": "N m s/rad, acts while a passive joint is beyond a limit"},
     "command_gains": {"type": "boolean", "default": False,
                       "description": "also send the hardware gains in the command"},
     "loop_poses": {"type": "integer", "minimum": 1, "default": 8,
@@ -136,13 +157,43 @@ class SimulatedRobotStage(Node):
                             inertia_scale=p.get("inertia_scale", 1.0),
                             gravity=(0.0, 0.0, -9.81 * g),
                             rotor_inertia=self.ROTOR_INERTIA_DEFAULT if ri is None else bool(ri),
-                            friction=bool(p.get("friction", False)))
+                            friction=bool(p.get("friction", False)),
+                            payloads=self.virtual_payloads())
+
+    def virtual_payloads(self) -> list:
+        """The ``virtual_objects`` as :class:`secact.simulator.Payload` shares on their links
+        (simulated robot only: the nominal robot the feedforward uses does not carry them)."""
+        out = []
+        for i, obj in enumerate(self.params.get("virtual_objects") or ()):
+            links = list(obj["links"])
+            share = float(obj["mass"]) / len(links)
+            inertia = np.diag(np.asarray(obj.get("inertia", (0, 0, 0)), dtype=float) / len(links))
+            for link in links:
+                out.append(Payload(link=link, mass=share, com=tuple(obj.get("com", (0, 0, 0))),
+                                   inertia=inertia, name=obj.get("name", f"object{i}")))
+        return out
+
+    def limit_torque(self) -> np.ndarray:
+        """One-sided spring-damper at the joint limits of the passive joints (``limit_stiffness``,
+        ``limit_damping``), from the simulated state at the start of the step."""
+        k = float(self.params.get("limit_stiffness", 0.0))
+        if not k:
+            return np.zeros(self.n)
+        c = float(self.params.get("limit_damping", 0.0))
+        q, qd = self.sim.q, self.sim.qd
+        lo, hi = np.asarray(self.model.lower), np.asarray(self.model.upper)
+        below, above = self.passive & (q < lo), self.passive & (q > hi)
+        tau = np.where(below, k * (lo - q) - c * np.minimum(qd, 0.0), 0.0)
+        tau = np.where(above, k * (hi - q) - c * np.maximum(qd, 0.0), tau)
+        if np.any(below | above):
+            self.ctx.counters["limit_ticks"] += 1
+        return tau
 
     def nominal_overrides(self) -> SimOverrides:
         """The nominal robot (no scaling) with the same rotor-inertia/friction switches: what the
         feedforward of F&F and eigen is computed on."""
         o = self.sim_overrides()
-        return SimOverrides(rotor_inertia=o.rotor_inertia, friction=False)
+        return SimOverrides(rotor_inertia=o.rotor_inertia, friction=False)  # no virtual objects
 
     def configure(self) -> None:
         """Set ``self.kp``, ``self.kd`` and ``self.passive`` (called from ``__init__``)."""
@@ -196,7 +247,7 @@ class SimulatedRobotStage(Node):
                 if nm in idx:
                     self.tau_ext[idx[nm]] = ext.tau_ext[j] * self.params.get("external_scale", 1.0)
             self.ctx.counters["external_samples"] += 1
-        self.sim.set_generalized_force(self.tau_ext)
+        self.sim.set_generalized_force(self.tau_ext + self.limit_torque())
         qt, qdt, tau_ff = self.control(k, q, qd, qdd, inputs)
         self.sim.set_targets(qt, qdt)
         self.sim.set_feedforward(tau_ff)
