@@ -232,13 +232,12 @@ class MujocoSimulator(Simulator):
         self._body = {j.child: m.body(j.child).id for j in tree}
 
         # views into the MuJoCo buffers, written in place every step
-        self._gain = m.actuator_gainprm[:, 0]
+        self._bias_0 = m.actuator_biasprm[:, 0]
         self._bias_p = m.actuator_biasprm[:, 1]
         self._bias_d = m.actuator_biasprm[:, 2]
         self._damping = m.dof_damping
         self._armature = m.dof_armature
         d = self._d
-        self._ctrl = d.ctrl
         self._qfrc = d.qfrc_applied
         self._xfrc = d.xfrc_applied
         self._qpos, self._qvel, self._qacc = d.qpos, d.qvel, d.qacc
@@ -302,25 +301,35 @@ class MujocoSimulator(Simulator):
         self._any_fc = bool(np.any(self._fc_e))
         self._dirty = False
 
-    def _update_forces(self, q, qd, h):
-        """Actuator gains, ctrl, damping and applied forces for the coming (sub)step of length
-        ``h``, from the commands and the state (model order in, MuJoCo order out)."""
+    def _law(self) -> tuple:
+        """The commanded joint law ``tau = F - P q - D qd + ff + tau_ext`` (model order) as
+        ``(P, D, F, ff, tau_ext)`` with ``F = kp q* + kd qd*`` (zero on passive joints)."""
         if self._dirty:
             self._refresh_effective()
         kp, kd = self._kp_e, self._kd_e
-        ff = self._ff
-        F = ff + kd * self._qdt
-        P, KV, damp = kp, kd, self._fv_e
+        return kp, kd, kp * self._qt + kd * self._qdt, self._ff, self._gext
+
+    def _apply(self, law, q, qd, h):
+        """Write actuator bias, damping and applied forces for the coming (sub)step of length
+        ``h`` from a joint law and the state (model order in, MuJoCo order out).
+
+        The actuator force is ``b0 + b1 q + b2 qd`` (affine bias, MuJoCo's position actuator with
+        the set point folded into ``b0 = kp q* + kd qd*``), so a law ramped across substeps stays
+        linear in the ramp parameter, like the exudyn backend's interpolation over its step."""
+        P, KV, Fpd, ff, gext = law
+        F = ff + gext
+        damp = self._fv_e
         if self.overrides.saturate:
             # Decided at the start of the step, as in the exudyn backend: a joint whose PD + ff
             # torque would exceed its effort limit is torque-driven at the limit for this step.
-            pred = ff + kp * (self._qt - q) + kd * (self._qdt - qd)
+            pred = Fpd + ff - P * q - KV * qd
             lim = self.model.effort_limit
             sat = (~self._passive) & (np.abs(pred) > lim)
             self._sat = sat
             if sat.any():
                 self._sat_tau = np.clip(pred, -lim, lim)
-                F = np.where(sat, self._sat_tau, F)
+                F = np.where(sat, self._sat_tau + gext, F)
+                Fpd = np.where(sat, 0.0, Fpd)
                 P = np.where(sat, 0.0, P)
                 KV = np.where(sat, 0.0, KV)
         if self._any_fc:
@@ -330,32 +339,29 @@ class MujocoSimulator(Simulator):
             slope = self._fc_e * (1.0 / self._vs) * (1.0 - th * th)
             F = F + slope * qd - self._fc_e * th
             damp = damp + slope
-        F = F + self._gext
         if self._implicit_k:
-            KV = KV + h * P  # backward Euler on the PD: kp (q* - q1) - kd qd1, q1 = q0 + h qd1
+            # backward Euler on the PD: kp (q* - q1) - kd qd1 with q1 = q0 + h qd1
+            KV = KV + h * P
         if self._identity:
-            self._gain[:] = P
+            self._bias_0[:] = Fpd
             self._bias_p[:] = -P
             self._bias_d[:] = -KV
-            self._ctrl[:] = self._qt
             self._qfrc[:] = F
             self._damping[:] = damp
             return
         ti = self._ti
-        gain, bp, bd = self._gain, self._bias_p, self._bias_d
-        gain[ti] = P
+        b0, bp, bd = self._bias_0, self._bias_p, self._bias_d
+        b0[ti] = Fpd
         bp[ti] = -P
         bd[ti] = -KV
-        self._ctrl[ti] = self._qt
         self._qfrc[ti] = F
         self._damping[ti] = damp
         for k, i, mult, off in self._mimic:
             kpm, kdm = self._mimic_kp, self._mimic_kd[k]
-            if self._implicit_k:
-                kdm = kdm + h * kpm
-            gain[k], bp[k], bd[k] = kpm, -kpm, -kdm
-            self._ctrl[k] = mult * q[i] + off
-            self._qfrc[k] = self._mimic_kd[k] * mult * qd[i]
+            b0[k] = kpm * (mult * q[i] + off) + kdm * mult * qd[i]
+            bp[k] = -kpm
+            bd[k] = -(kdm + h * kpm) if self._implicit_k else -kdm
+            self._qfrc[k] = 0.0
             self._damping[k] = 0.0
 
     def _push_external(self):
@@ -399,14 +405,15 @@ class MujocoSimulator(Simulator):
         mj = _mj()
         self._qpos[:] = self._G @ q + self._c
         self._qvel[:] = self._G @ qd
-        self._update_forces(q, qd, self._dt / self._substeps)
+        law = self._law()
+        self._apply(law, q, qd, self._dt / self._substeps)
         if self._forces:
             mj.mj_kinematics(self._m, self._d)
             mj.mj_comPos(self._m, self._d)
             self._push_external()
         mj.mj_forward(self._m, self._d)
         self._d.time = self._t
-        self._cmd_prev = (self._qt, self._qdt, self._ff, self._gext)
+        self._law_prev = law
         self._diverged = None
         self._warn0 = self._warn_count()
         self._read_state()
@@ -482,29 +489,27 @@ class MujocoSimulator(Simulator):
             m.opt.timestep = h
         qd_prev = self._qd
         t0 = self._t
-        cmd = (self._qt, self._qdt, self._ff, self._gext)
-        prev = self._cmd_prev
-        try:
-            for s in range(ns):
-                if ns > 1:
-                    # The exudyn backend satisfies the equations of motion at the end of the step
-                    # with the new commands (and at its start with the previous ones): the commands
-                    # ramp over the step. Substeps follow that ramp instead of applying the new
-                    # commands half a step early.
-                    a = (s + 1) / ns
-                    self._qt, self._qdt, self._ff, self._gext = (p + a * (c - p) for p, c in zip(prev, cmd))
-                self._update_forces(self._q, self._qd, h)
-                # step1 computes the kinematics of the current state; the external forces' lever
-                # arms are taken from it before step2 integrates.
-                mj.mj_step1(m, d)
-                if self._forces:
-                    self._push_external()
-                mj.mj_step2(m, d)
-                self._check(t0 + (s + 1) * h)
-                self._read_state()
-        finally:
-            self._qt, self._qdt, self._ff, self._gext = cmd
-        self._cmd_prev = cmd
+        law = self._law()
+        prev = self._law_prev
+        for s in range(ns):
+            if ns > 1:
+                # The exudyn backend satisfies the equations of motion with the previous
+                # commands at the start of its step and with the new ones at its end: substeps
+                # ramp the joint law likewise instead of applying the new one a step early.
+                a = (s + 1) / ns
+                lw = tuple(p + a * (c - p) for p, c in zip(prev, law))
+            else:
+                lw = law
+            self._apply(lw, self._q, self._qd, h)
+            # step1 computes the kinematics of the current state; the external forces' lever
+            # arms are taken from it before step2 integrates.
+            mj.mj_step1(m, d)
+            if self._forces:
+                self._push_external()
+            mj.mj_step2(m, d)
+            self._check(t0 + (s + 1) * h)
+            self._read_state()
+        self._law_prev = law
         self._t = t0 + dt
         d.time = self._t
         # the acceleration the step actually integrated (implicit terms included)
@@ -574,7 +579,7 @@ class MujocoSimulator(Simulator):
                     sat=self._sat.copy(), sat_tau=self._sat_tau.copy(),
                     sat_step=None if self._sat_step is None else self._sat_step.copy(),
                     sat_tau_step=self._sat_tau_step.copy(),
-                    cmd_prev=tuple(np.copy(x) for x in self._cmd_prev))
+                    law_prev=tuple(np.copy(x) for x in self._law_prev))
         return SimState(self._t, self._q.copy(), self._qd.copy(), data)
 
     def restore_state(self, state: SimState) -> None:
@@ -600,7 +605,7 @@ class MujocoSimulator(Simulator):
         self._sat, self._sat_tau = dd["sat"].copy(), dd["sat_tau"].copy()
         self._sat_step = None if dd["sat_step"] is None else dd["sat_step"].copy()
         self._sat_tau_step = dd["sat_tau_step"].copy()
-        self._cmd_prev = tuple(np.copy(x) for x in dd["cmd_prev"])
+        self._law_prev = tuple(np.copy(x) for x in dd["law_prev"])
         self._diverged = None
         self._warn0 = self._warn_count()
         self._read_state()
