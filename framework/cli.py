@@ -168,9 +168,9 @@ def _cmd_run(host: Host, args) -> int:
                   f"table, `secact tune {graph.file}` for passing gains, or pass --skip-checks",
                   file=sys.stderr)
             return EXIT_REFUSED
-        logging.getLogger("secact").warning("stability check failed (%s); running anyway "
-                                            "because of --skip-checks",
-                                            check.report.verdict())
+        note = "secact: stability check failed; running anyway because of --skip-checks"
+        print(note, file=sys.stderr)
+        logging.getLogger("secact").warning("%s (%s)", note, check.report.verdict())
     record = None if args.no_record else args.record
     if args.no_record:
         graph.record = None

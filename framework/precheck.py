@@ -2,6 +2,7 @@
 graph's nodes declare (:meth:`secact.node.Node.control_loops`)."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from .errors import ConfigError
@@ -44,7 +45,22 @@ def collect_loops(graph: Graph, registry: Registry) -> tuple[list, Runner]:
     runner = Runner(graph, registry, record="")
     nodes = runner.build_nodes()
     loops = [loop for node in nodes.values() for loop in node.control_loops()]
-    return loops, runner
+    return _share_poses(loops), runner
+
+
+def _share_poses(loops: list) -> list:
+    """Give loops that declare no poses (a driver does not know the trajectory) the poses of a
+    loop on the same robot that does: the hardware follows the simulated primary motion, so its
+    loop must be checked along it too, not only at the zero pose."""
+    donors = [lp for lp in loops if lp.poses is not None]
+    out = []
+    for lp in loops:
+        if lp.poses is None:
+            donor = next((d for d in donors if d.joint_names == lp.joint_names), None)
+            if donor is not None:
+                lp = dataclasses.replace(lp, poses=donor.poses)
+        out.append(lp)
+    return out
 
 
 def stability_check(graph: Graph, registry: Registry) -> PreCheck:
@@ -59,6 +75,11 @@ def stability_check(graph: Graph, registry: Registry) -> PreCheck:
 
 
 def tune(graph: Graph, registry: Registry):
-    """The lowest gains meeting the graph's thresholds, per loop (:class:`TuneResult`)."""
+    """The lowest gains meeting the graph's thresholds for every simulated (technique) loop,
+    searched as fractions of the robot's hardware gains, so that a graph whose gains are too low
+    gets gains that pass (:class:`TuneResult`). Hardware loops are not tuned: their gains are
+    the robot's."""
     loops, runner = collect_loops(graph, registry)
-    return tune_loops(loops, thresholds(graph), runner._make_simulator) if loops else None
+    sim = [lp.with_gains(kp=lp.model.hw_kp, kd=lp.model.hw_kd) for lp in loops
+           if lp.kind == "simulation"]
+    return tune_loops(sim, thresholds(graph), runner._make_simulator) if sim else None

@@ -1,0 +1,42 @@
+"""secact check / run / tune with the stability check of the loops a graph's nodes declare."""
+from __future__ import annotations
+
+from conftest import CONFIGS, run_cli
+
+TENNIS_FF = str(CONFIGS / "tennis_ff.yaml")
+TOO_LOW = ["--set", "nodes.technique.params.gain_fraction=0.002", "--set",
+           "nodes.technique.params.gain_overrides={}"]
+
+
+def test_check_prints_a_table_per_loop_and_joint_and_passes():
+    res = run_cli("check", TENNIS_FF)
+    assert res.code == 0, res.out + res.err
+    assert "loop 'technique.sim'" in res.out and "loop 'driver.hardware'" in res.out
+    assert "torso_pitch" in res.out and "stability check: PASS" in res.out
+
+
+def test_run_refuses_a_graph_whose_torso_cannot_hold_naming_joint_and_pose(tmp_path):
+    res = run_cli("run", TENNIS_FF, *TOO_LOW, "--no-record", "--duration", "0.05")
+    assert res.code == 3
+    assert "stability check: FAIL" in res.err and "torso_pitch" in res.err
+    assert "at pose" in res.err and "--skip-checks" in res.err
+
+
+def test_skip_checks_runs_anyway_and_logs_it(tmp_path):
+    res = run_cli("run", TENNIS_FF, *TOO_LOW, "--no-record", "--duration", "0.05",
+                  "--skip-checks", "--no-progress",
+                  "--set", f"nodes.log.params.path={tmp_path}/x.npz")
+    assert res.code == 0, res.err
+    assert "running anyway because of --skip-checks" in res.err
+
+
+def test_tune_prints_gains_that_pass(tmp_path):
+    res = run_cli("tune", TENNIS_FF, *TOO_LOW)
+    assert res.code == 0, res.err
+    assert "paste under nodes.technique.params" in res.out and "torso_pitch:" in res.out
+    assert "PASS" in res.err
+
+
+def test_disabled_stability_check_is_skipped():
+    res = run_cli("check", TENNIS_FF, *TOO_LOW, "--set", "checks.stability.enabled=false")
+    assert res.code == 0 and "no feedback loops declared (or checks.stability.enabled" in res.out
