@@ -1,0 +1,208 @@
+"""Box-moving motion with a fore/aft chest push under each technique, and the light box made
+heavy (paper Sec. VI-B, Figs. 4-6; issue 6).
+
+Runs ``configs/box_push_{baseline,sil,ff,eigen}.yaml`` and ``configs/box_heavy.yaml`` (3 kg
+virtual box, and again with the box at its real 0.5 kg), or reads the ``.npz`` logs already in
+``--out`` with ``--no-run``, prints the figures and saves ``out/box_push.png``:
+
+- per technique, the deviation from the primary motion after the push (minus its mean over the
+  0.3 s before the push) of the torso pitch and the arm joints, the number of torso
+  oscillations (hw_simon's push_response), the wrist/elbow angles for SIL, the change of the
+  distance between the hands relative to the primary motion's (the box is held if it stays
+  within ``--grip-tolerance``);
+- the mean sag of the arms (deviation from the primary motion, 1-2 s) with the box simulated
+  heavy and at its real mass.
+
+    python bench/box_push_report.py
+    python bench/box_push_report.py --duration 2.0       # shorter runs
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+CONFIGS = REPO / "configs"
+TECHNIQUES = ("baseline", "sil", "ff", "eigen")
+ARMS = ("left_shoulder_x", "left_elbow_x", "left_wrist_x", "right_shoulder_x", "right_elbow_x",
+        "right_wrist_x")
+
+
+def run_graph(path: Path, sets=()) -> None:
+    """Run a graph in this process without recording."""
+    from secact.graph import load_graph
+    from secact.host import Host
+    from secact.scheduler import Runner
+    host = Host()
+    Runner(load_graph(path, host.registry, list(sets)), host.registry).run()
+
+
+def load_run(npz: Path):
+    """``(t, names, q, q_primary)`` from an npz_sink file (primary in state order)."""
+    z = np.load(npz)
+    names = list(z["state_names"])
+    mn = list(z["motion_names"])
+    q = z["state_q"]
+    m = z["motion_q"][:, [mn.index(n) for n in names]]
+    n = min(len(q), len(m))
+    return np.arange(n) * 1e-3, names, q[:n], m[:n]
+
+
+def hand_separation(names, q) -> np.ndarray:
+    """Distance between the hands [m] per sample."""
+    from secact.model import Kinematics, load_robot
+    model = load_robot(CONFIGS / "robots" / "simon.yaml")
+    kin = Kinematics(model)
+    order = [names.index(n) for n in model.joint_names]
+    return np.array([np.linalg.norm(kin.point_world("left_hand", qi[order], (0, 0, -0.07))
+                                    - kin.point_world("right_hand", qi[order], (0, 0, -0.07)))
+                     for qi in q[::5]])
+
+
+def push_figures(npz: Path, push_start: float, push_end: float, window: float = 1.5):
+    """Figures of one box-push run (see the module doc) as a dict."""
+    from secact.plugins.hw_simon.analysis import push_response
+    t, names, q, m = load_run(npz)
+    dev = np.degrees(q - m)
+    pre = (t >= push_start - 0.3) & (t < push_start)
+    post = (t >= push_start) & (t < push_start + window)
+    d = dev - dev[pre].mean(axis=0)
+    peak = {n: float(d[post, i][np.argmax(np.abs(d[post, i]))]) for i, n in enumerate(names)}
+    j = names.index("torso_pitch")
+    resp = push_response(t, q[:, j] - m[:, j], push_start, push_end, "torso_pitch")
+    # the primary motion itself changes the hand distance a little: compare with it
+    sep = hand_separation(names, q) - hand_separation(names, m)
+    ts = t[::5]
+    sep_pre = sep[(ts >= push_start - 0.3) & (ts < push_start)].mean()
+    sep_dev = float(np.max(np.abs(sep[(ts >= push_start) & (ts < push_start + window)] - sep_pre)))
+    ang = {n: (float(np.degrees(q[pre, names.index(n)].mean())),
+               float(np.degrees(q[post, names.index(n)].max())),
+               float(np.degrees(q[post, names.index(n)].min())))
+           for n in ("left_wrist_x", "right_wrist_x", "left_elbow_x", "right_elbow_x")}
+    arm = float(sum(abs(peak[n]) for n in ARMS))
+    return {"torso": peak["torso_pitch"], "torso_abs": abs(peak["torso_pitch"]),
+            "osc": resp.oscillations, "damp_ms": 1e3 * resp.damp_time, "peak": peak,
+            "arm_sum": arm, "left_arm": sum(abs(peak[n]) for n in ARMS[:3]),
+            "right_arm": sum(abs(peak[n]) for n in ARMS[3:]), "sep_dev_cm": 100 * sep_dev,
+            "angles": ang, "t": t, "d": d, "names": names}
+
+
+def sag(npz: Path, t0: float = 1.0, t1: float = 2.0):
+    """Mean deviation from the primary motion [deg] over [t0, t1] per joint name."""
+    t, names, q, m = load_run(npz)
+    sel = (t >= t0) & (t < t1)
+    d = np.degrees(q[sel] - m[sel]).mean(axis=0)
+    return {n: float(d[i]) for i, n in enumerate(names)}
+
+
+def main(argv=None) -> int:
+    """Command line entry point."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out")
+    ap.add_argument("--no-run", action="store_true", help="read the npz files in --out")
+    ap.add_argument("--duration", type=float, default=None, help="override the graphs' duration")
+    ap.add_argument("--grip-tolerance", type=float, default=2.0,
+                    help="largest change of the hand distance [cm] that keeps the box held")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    from secact.plugins.hw_simon.pushes import build_pushes, load_push_file
+    push = build_pushes(load_push_file(CONFIGS / "pushes" / "box_torso_push.yaml"))[0]
+    dur = [f"duration={args.duration}"] if args.duration else []
+    runs = {n: out / f"box_push_{n}.npz" for n in TECHNIQUES}
+    heavy = {"heavy (3 kg simulated)": out / "box_heavy.npz",
+             "real mass (0.5 kg)": out / "box_real.npz"}
+    if not args.no_run:
+        for n, npz in runs.items():
+            run_graph(CONFIGS / f"box_push_{n}.yaml", [f"nodes.log.params.path={npz}", *dur])
+        run_graph(CONFIGS / "box_heavy.yaml", [f"nodes.log.params.path={heavy['heavy (3 kg simulated)']}"])
+        run_graph(CONFIGS / "box_heavy.yaml", [f"nodes.log.params.path={heavy['real mass (0.5 kg)']}",
+                                               "nodes.technique.params.virtual_objects[0].mass=0.5"])
+    figs = {n: push_figures(npz, push.start, push.end) for n, npz in runs.items()}
+
+    print(f"fore/aft chest push {push.force:g} N, {push.start:g} .. {push.end:g} s; deviation "
+          f"from the primary motion after the push [deg]")
+    print(f"{'technique':<10} {'torso pitch':>11} {'osc.':>5} {'damped':>8} {'L arm':>7} "
+          f"{'R arm':>7} {'arm sum':>8} {'hands':>9}  box")
+    for n, f in figs.items():
+        held = f["sep_dev_cm"] <= args.grip_tolerance
+        print(f"{n:<10} {f['torso']:+11.2f} {f['osc']:5.1f} {f['damp_ms']:6.0f}ms "
+              f"{f['left_arm']:7.2f} {f['right_arm']:7.2f} {f['arm_sum']:8.2f} "
+              f"{f['sep_dev_cm']:7.2f}cm  {'held' if held else 'DROPPED'}")
+    s = figs["sil"]["angles"]
+    print("SIL passive joints [deg] (before the push; max, min in the 1.5 s after):")
+    for j, (pre, hi, lo) in s.items():
+        print(f"  {j:<15} {pre:+7.1f}  max {hi:+7.1f}  min {lo:+7.1f}")
+    b, si, ff, ei = (figs[n] for n in TECHNIQUES)
+    checks = [
+        ("baseline torso deflection <= ~4 deg", b["torso_abs"] <= 4.5,
+         f"{b['torso']:+.2f} deg, {b['osc']:g} osc."),
+        ("baseline: no other joint noticeably moved (< 1 deg)",
+         max(abs(v) for k, v in b["peak"].items() if k != "torso_pitch") < 1.0,
+         f"max {max(abs(v) for k, v in b['peak'].items() if k != 'torso_pitch'):.2f} deg"),
+        ("SIL: wrists rise from the -40 deg region toward 0",
+         all(s[w][1] > s[w][0] + 5 for w in ("left_wrist_x", "right_wrist_x")),
+         ", ".join(f"{w} {s[w][0]:+.0f} -> {s[w][1]:+.0f}" for w in ("left_wrist_x", "right_wrist_x"))),
+        ("SIL: elbows curl (flex up)",
+         all(s[e][1] > s[e][0] + 2 for e in ("left_elbow_x", "right_elbow_x")),
+         ", ".join(f"{e} {s[e][0]:+.0f}: max {s[e][1]:+.0f} min {s[e][2]:+.0f}"
+                   for e in ("left_elbow_x", "right_elbow_x"))),
+        ("F&F torso deflection > baseline", ff["torso_abs"] > b["torso_abs"],
+         f"{ff['torso']:+.2f} vs {b['torso']:+.2f} deg"),
+        ("F&F: both arms respond (> 1 deg each)", ff["left_arm"] > 1 and ff["right_arm"] > 1,
+         f"L {ff['left_arm']:.2f}, R {ff['right_arm']:.2f} deg"),
+        ("F&F: box held (hand distance within tolerance)",
+         ff["sep_dev_cm"] <= args.grip_tolerance, f"{ff['sep_dev_cm']:.2f} cm"),
+        ("Eigen: largest torso deviation", ei["torso_abs"] >= max(f["torso_abs"] for f in (b, si, ff)),
+         f"{ei['torso']:+.2f} deg"),
+        ("Eigen: less arm motion than F&F", ei["arm_sum"] < ff["arm_sum"],
+         f"{ei['arm_sum']:.2f} vs {ff['arm_sum']:.2f} deg"),
+    ]
+    sags = {k: sag(v) for k, v in heavy.items()}
+    hk, rk = list(sags)
+    arm_sag = {k: float(np.mean([v[j] for j in ("left_shoulder_x", "left_elbow_x",
+                                                "right_shoulder_x", "right_elbow_x")]))
+               for k, v in sags.items()}
+    print("virtual box (F&F, no push): mean deviation from the primary motion, 1-2 s [deg]")
+    for k, v in sags.items():
+        print(f"  {k:<24} " + "  ".join(f"{j} {v[j]:+.2f}" for j in
+                                        ("torso_pitch", "left_shoulder_x", "left_elbow_x",
+                                         "right_shoulder_x", "right_elbow_x")))
+    checks.append(("heavy virtual box: larger arm sag than at its real mass",
+                   arm_sag[hk] < arm_sag[rk] - 1.0, f"{arm_sag[hk]:+.2f} vs {arm_sag[rk]:+.2f} deg"))
+    print("paper's observations, as this run gives them:")
+    for what, ok, val in checks:
+        print(f"  [{'as paper' if ok else 'differs '}] {what}: {val}")
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(9, 11))
+    for n, f in figs.items():
+        names = f["names"]
+        ax[0].plot(f["t"], f["d"][:, names.index("torso_pitch")], label=n)
+        ax[1].plot(f["t"], f["d"][:, names.index("left_elbow_x")], label=f"{n} L elbow")
+        ax[2].plot(f["t"], f["d"][:, names.index("left_shoulder_x")], label=f"{n} L shoulder")
+    t, names, q, m = load_run(runs["sil"])
+    for j in ("left_wrist_x", "right_wrist_x", "left_elbow_x", "right_elbow_x"):
+        ax[3].plot(t, np.degrees(q[:, names.index(j)]), label=f"SIL {j}")
+    for a, lab in zip(ax, ("torso pitch dev. [deg]", "left elbow dev. [deg]",
+                           "left shoulder x dev. [deg]", "SIL passive joints [deg]")):
+        a.axvspan(push.start, push.end, color="tab:red", alpha=0.1)
+        a.set_ylabel(lab)
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7, loc="upper right")
+    ax[-1].set_xlabel("t [s]")
+    ax[0].set_title("box-moving motion, fore/aft chest push: deviation from the primary motion")
+    fig.tight_layout()
+    png = out / "box_push.png"
+    fig.savefig(png, dpi=110)
+    print(f"plot: {png}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,56 @@
+# A light box simulated heavy (paper Sec. II): F&F on the box-moving motion (as
+# box_push_ff.yaml, no push); the technique's simulated robot holds a 3 kg virtual box in its
+# hands (virtual_objects: payloads on left_hand and right_hand) while the real box weighs 0.5 kg.
+# The feedforward pays for the robot, not the box, so the low-gain simulation lets the arms sag
+# under it and the stiff hardware follows: a heavy box is communicated by the motion.
+#
+# Figures: python bench/box_push_report.py (also runs this graph with the box at 0.5 kg)
+name: box_heavy
+duration: 2.0
+clock: {mode: lockstep, rate_hz: 1000}
+record: logs/box_heavy.lcmlog
+defaults:
+  robot: robots/simon.yaml
+  simulator: exudyn
+nodes:
+  source:
+    type: keyframes
+    params: {path: motions/box_carry.yaml, missing: zero}
+    outputs: {motion: PRIMARY}
+  technique:
+    type: ff
+    params:
+      feedforward: nominal_id
+      gain_fraction: 0.005
+      gain_overrides: {torso_pitch: 0.03}   # the 3 kg box needs more to hold the upper body
+      motion: motions/box_carry.yaml
+      missing: zero
+      external_scale: 0.25
+      # the real box weighs 0.5 kg; the simulated one 3 kg (the report also runs mass: 0.5)
+      virtual_objects: [{name: box, links: [left_hand, right_hand], mass: 3.0,
+                         com: [0.0, 0.0, -0.08]}]
+    inputs: {motion: PRIMARY, external: {channel: EST_EXTERNAL, delay: 1}}
+    outputs: {command: TECH_COMMAND, sim_state: TECH_SIM_STATE}
+  driver:
+    type: simon_driver
+    inputs: {command: TECH_COMMAND, robot_state: SIMON_STATE}
+    outputs: {robot_command: SIMON_COMMAND, state: MEASURED}
+  emulator:
+    type: simon_emulator
+    params:
+      initial_pose: {torso_pitch: 0.0873, left_shoulder_x: 0.6109, left_shoulder_y: 0.1745,
+                     left_elbow_x: 1.0472, left_wrist_x: -0.6632, right_shoulder_x: 0.6109,
+                     right_shoulder_y: 0.1745, right_elbow_x: 1.0472, right_wrist_x: -0.6632}
+      seed: 5
+    inputs: {command: {channel: SIMON_COMMAND, delay: 1}}
+    outputs: {state: SIMON_STATE, truth: SIMON_PUSH_TRUTH}
+  estimator:
+    type: difference_estimator
+    params:
+      contact_points: {torso: [[0.125, 0.0, 0.40], [-0.125, 0.0, 0.40]]}
+    inputs: {state: MEASURED, command: SIMON_COMMAND}
+    outputs: {external: EST_EXTERNAL}
+  log:
+    type: npz_sink
+    params: {path: logs/box_heavy.npz}
+    inputs: {motion: PRIMARY, state: SIMON_STATE, command: TECH_COMMAND, external: EST_EXTERNAL}

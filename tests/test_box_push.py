@@ -1,0 +1,61 @@
+"""Box-moving motion with a chest push (issue 6, paper Sec. VI-B) on short runs: the baseline's
+small torso deflection, amplification of the estimated push in the technique's simulation, SIL's
+passive wrists lifting off their stop, and a light box simulated heavy sagging the arms more.
+Real exudyn simulation, real LCM graphs, estimator in the loop."""
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from conftest import CONFIGS, REPO
+
+spec = importlib.util.spec_from_file_location("box_push_report", REPO / "bench" / "box_push_report.py")
+report = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(report)
+
+PUSH = (0.8, 0.95)
+
+
+def _run(name, tmp_path, tag, *sets, duration=1.6):
+    npz = tmp_path / f"{name}_{tag}.npz"
+    report.run_graph(CONFIGS / f"{name}.yaml", [f"nodes.log.params.path={npz}",
+                                                 f"duration={duration}", *sets])
+    return npz
+
+
+def test_baseline_torso_deflects_a_few_degrees(tmp_path):
+    f = report.push_figures(_run("box_push_baseline", tmp_path, "b"), *PUSH)
+    assert 1.0 < f["torso_abs"] <= 4.5
+    assert f["osc"] <= 1.5
+    assert max(abs(v) for k, v in f["peak"].items() if k != "torso_pitch") < 1.0
+
+
+def test_amplified_push_increases_the_simulated_response(tmp_path):
+    weak = report.push_figures(_run("box_push_ff", tmp_path, "weak",
+                                    "nodes.technique.params.external_scale=0.05"), *PUSH)
+    strong = report.push_figures(_run("box_push_ff", tmp_path, "strong",
+                                      "nodes.technique.params.external_scale=0.25"), *PUSH)
+    assert strong["torso"] < 0 and weak["torso"] < 0        # pushed backwards
+    assert strong["torso_abs"] > 3.0 * weak["torso_abs"]
+    assert strong["torso_abs"] > 5.0                          # well above the stiff hardware
+    assert strong["left_arm"] > 1.0 and strong["right_arm"] > 1.0
+    assert strong["sep_dev_cm"] < 2.0                         # the box stays in the hands
+
+
+def test_sil_passive_wrists_lift_off_their_stop(tmp_path):
+    f = report.push_figures(_run("box_push_sil", tmp_path, "sil", duration=2.3), *PUSH)
+    for w in ("left_wrist_x", "right_wrist_x"):
+        pre, hi, lo = f["angles"][w]
+        assert -45.0 < pre < -35.0
+        assert hi > pre + 4.0
+
+
+def test_heavy_virtual_box_sags_the_arms_more(tmp_path):
+    heavy = report.sag(_run("box_heavy", tmp_path, "heavy", duration=1.0), 0.5, 1.0)
+    real = report.sag(_run("box_heavy", tmp_path, "real",
+                           "nodes.technique.params.virtual_objects[0].mass=0.5",
+                           duration=1.0), 0.5, 1.0)
+    for j in ("left_shoulder_x", "right_shoulder_x", "left_elbow_x", "right_elbow_x"):
+        assert heavy[j] < real[j] - 2.0, (j, heavy[j], real[j])
