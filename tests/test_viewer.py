@@ -7,6 +7,7 @@ Debian's ``chromium``.
 from __future__ import annotations
 
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -15,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import CONFIGS, REPO, run_cli
+from conftest import CONFIGS, REPO, UDPM_URL, run_cli
 
 viser = pytest.importorskip("viser", reason="secact view needs viser: pip install -e '.[view]'")
 
@@ -138,3 +139,27 @@ def test_export_gif(log, tmp_path):
     assert ((R - B > 100) & (R > 170)).sum() > 50 and ((B - R > 70) & (B > 150)).sum() > 50
     r = run_cli("view", str(log), "--export", str(tmp_path / "x.avi"))
     assert r.code == 2 and ".gif or .mp4" in r.err
+
+
+def test_follow_draws_a_live_run(tmp_path):
+    """--follow on a log of the graph (for its channels, prefix and robot) picks up a realtime
+    run of that graph on udpm, and says how many samples it drew."""
+    prefix = f"test_view_{os.getpid()}/"
+    ref = tmp_path / "ref.lcmlog"
+    sets = ["--set", f"channel_prefix={prefix}"]
+    r = run_cli("run", str(CONFIGS / "hold_push.yaml"), "--duration", "0.05", "--record",
+                str(ref), "--no-progress", *sets)
+    assert r.code == 0, r.err
+    proc, url = _serve(ref, _free_port(), "--follow", "--bus", UDPM_URL)
+    try:
+        r = run_cli("run", str(CONFIGS / "hold_push.yaml"), "--bus", UDPM_URL, "--mode",
+                    "realtime", "--duration", "0.6", "--no-record", "--no-progress", *sets)
+        assert r.code == 0, r.err
+        proc.terminate()  # SIGTERM: the viewer prints what it followed and exits
+        out, _ = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    m = re.search(r"measured: (\d+) samples, last tick (\d+)", out)
+    assert m, out
+    assert int(m.group(1)) > 100 and int(m.group(2)) > 300, out

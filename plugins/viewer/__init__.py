@@ -9,7 +9,7 @@ log; ``--export`` writes a GIF or MP4 of the replay without a browser (:mod:`.ex
 from __future__ import annotations
 
 import os
-import sys
+import signal
 
 import numpy as np
 
@@ -111,10 +111,9 @@ def _run(args, registry) -> int:
         print(f"secact view: {viewer.url} following {', '.join(f'{r}={c}' for r, c in chans.items())} "
               f"on {bus} (Ctrl-C to stop)", flush=True)
         from .replay import follow
-        try:
-            follow(viewer, bus, chans, types, _names_map(model), exit_after=args.exit_after)
-        except KeyboardInterrupt:
-            viewer.server.stop()
+        got = follow(viewer, bus, chans, types, _names_map(model), exit_after=args.exit_after)
+        print("secact view: followed " + ", ".join(f"{r}: {n} samples, last tick {k}"
+                                                   for r, (n, k) in got.items()), flush=True)
         return 0
     from secact.plugins.report.logdata import load_log
     run = load_log(args.source, registry, args.graph)
@@ -144,8 +143,12 @@ def _viewer(model, tracks, args, live_roles=()):
         import viser  # noqa: F401
     except ImportError:
         raise ConfigError("secact view needs viser: pip install 'secact[view]'", None) from None
-    return Viewer(model, tracks, port=args.port, title=f"secact view: {os.path.basename(args.source)}",
-                  live_roles=live_roles, start_time=args.time, play=args.play, speed=args.speed)
+    viewer = Viewer(model, tracks, port=args.port, title=f"secact view: {os.path.basename(args.source)}",
+                    live_roles=live_roles, start_time=args.time, play=args.play, speed=args.speed)
+    # A viewer started by a script ends on SIGTERM as on Ctrl-C: cleanly, with its summary.
+    # A flag, not an exception: the signal may land inside the bus's C wait or viser's stop.
+    signal.signal(signal.SIGTERM, lambda signum, frame: viewer.stop())
+    return viewer
 
 
 @hookimpl

@@ -215,13 +215,15 @@ class Viewer:
 
 
 def follow(viewer: Viewer, bus_url: str, channels: dict[str, str], msg_types: dict[str, type],
-           names_map, exit_after: float | None = None, fps: float = 30.0) -> None:
+           names_map, exit_after: float | None = None, fps: float = 30.0) -> dict[str, tuple[int, int]]:
     """Live mode: subscribe to ``channels`` (role -> wire channel) on ``bus_url`` and draw the
-    latest sample of each at ``fps`` until ``exit_after`` seconds or Ctrl-C."""
+    latest sample of each at ``fps`` until ``exit_after`` seconds or Ctrl-C. Returns, per role,
+    (samples received, last tick)."""
     import lcm
 
     lc = lcm.LCM(bus_url)
     latest: dict[str, tuple[int, np.ndarray]] = {}
+    counts: dict[str, int] = {r: 0 for r in channels}
 
     def handler(role):
         def on(channel, data):
@@ -230,19 +232,29 @@ def follow(viewer: Viewer, bus_url: str, channels: dict[str, str], msg_types: di
             except Exception:
                 return  # a malformed packet on a live bus is skipped, not fatal
             latest[role] = (int(m.tick), names_map(list(m.names), m.q))
+            counts[role] += 1
         return on
 
     subs = [lc.subscribe(ch, handler(role)) for role, ch in channels.items()]
     t0, last = time.monotonic(), 0.0
     try:
-        while exit_after is None or time.monotonic() - t0 < exit_after:
-            lc.handle_timeout(int(1000 / fps))
+        while not viewer._stop.is_set() and (exit_after is None or
+                                             time.monotonic() - t0 < exit_after):
+            try:
+                lc.handle_timeout(int(1000 / fps))
+            except OSError:
+                # A signal (SIGTERM -> stop) interrupts the wait with EINTR; anything else
+                # on the bus is transient for a viewer, so keep listening.
+                continue
             now = time.monotonic()
             if now - last >= 1.0 / fps and latest:
                 last = now
                 for role, (tick, q) in list(latest.items()):
                     viewer.push(role, q, tick)
+    except KeyboardInterrupt:
+        pass
     finally:
         for s in subs:
             lc.unsubscribe(s)
         viewer.server.stop()
+    return {r: (counts[r], latest[r][0] if r in latest else -1) for r in channels}
