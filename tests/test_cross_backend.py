@@ -144,7 +144,7 @@ def test_closed_loop_swing_at_1ms(variant):
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_closed_loop_swing_agrees_to_1e4_at_20us(variant):
     """50 MuJoCo substeps per 1 ms step (commands ramped across them): within 1e-4 rad
-    (measured 2.2e-5, 2.6e-5, 5.8e-5 rad)."""
+    (measured 2.2e-5, 2.2e-5, 5.8e-5 rad)."""
     err = np.abs(_run("mujoco", variant, substeps=50) - _exudyn_ref(variant)).max()
     assert err < 1e-4, f"{variant}: {err:.3g} rad"
 
