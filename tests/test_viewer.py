@@ -135,7 +135,7 @@ def test_export_gif(log, tmp_path):
     assert frames.shape[0] == 3  # ticks 0..299: t = 0, 0.1, 0.2 s at 10 fps
     # Orange (measured) and blue (simulated) both in the first frame.
     f = frames[0][..., :3].astype(int)
-    R, G, B = f[..., 0], f[..., 1], f[..., 2]
+    R, B = f[..., 0], f[..., 2]
     assert ((R - B > 100) & (R > 170)).sum() > 50 and ((B - R > 70) & (B > 150)).sum() > 50
     r = run_cli("view", str(log), "--export", str(tmp_path / "x.avi"))
     assert r.code == 2 and ".gif or .mp4" in r.err
