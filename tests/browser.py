@@ -55,7 +55,7 @@ class Browser:
         if exe is None:
             raise RuntimeError("chromium is not installed")
         self.proc = subprocess.Popen([exe, *FLAGS, f"--user-data-dir={self.profile}",
-                                      f"--window-size={self.width},{self.height}", self.url],
+                                      f"--window-size={self.width},{self.height}", "about:blank"],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         port_file = os.path.join(self.profile, "DevToolsActivePort")
         deadline = time.monotonic() + self.timeout
@@ -76,8 +76,8 @@ class Browser:
                           open_timeout=self.timeout)
         self.call("Network.enable")
         self.call("Page.enable")
-        # Requests made before Network.enable are not reported: reload so every one is seen.
-        self.call("Page.reload", ignoreCache=True)
+        # Navigate only now, so Network sees every request the page makes.
+        self.call("Page.navigate", url=self.url)
         self.call("Emulation.setDeviceMetricsOverride", width=self.width, height=self.height,
                   deviceScaleFactor=1, mobile=False)
         return self

@@ -107,7 +107,7 @@ def test_chromium_draws_both_robots(log, tmp_path):
     port = _free_port()
     proc, url = _serve(log, port, "--time", "0.25")
     try:
-        with Browser(url, 1100, 750) as b:
+        with Browser(url, 900, 620) as b:
             # viser fades the scene in: wait until both robots are drawn in full colour (the
             # solid orange torso alone is some 10^4 pixels at this size).
             png, ok = b.wait_for(lambda p: _enough(*_robot_pixels(rgb(p))), timeout=40)

@@ -80,17 +80,20 @@ class RobotScene:
                     server.scene.add_cylinder(base + "c", radius=p.radius, height=length,
                                               color=color, wxyz=wxyz, position=centre,
                                               radial_segments=16, opacity=opacity,
-                                              wireframe=wireframe)
+                                              wireframe=wireframe, cast_shadow=not wireframe)
                 for e, pt in (("a", p.a), ("b", p.b)):
                     server.scene.add_icosphere(base + e, radius=p.radius, color=color,
                                                position=pt, subdivisions=1 if wireframe else 2,
-                                               opacity=opacity, wireframe=wireframe)
+                                               opacity=opacity, wireframe=wireframe,
+                                               cast_shadow=not wireframe)
             elif p.kind == "sphere":
                 server.scene.add_icosphere(base, radius=p.radius, color=color, position=p.a,
-                                           subdivisions=2, opacity=opacity, wireframe=wireframe)
+                                           subdivisions=2, opacity=opacity, wireframe=wireframe,
+                                           cast_shadow=not wireframe)
             else:
                 server.scene.add_box(base, color=color, dimensions=p.size, position=p.a,
-                                     opacity=opacity, wireframe=wireframe)
+                                     opacity=opacity, wireframe=wireframe,
+                                     cast_shadow=not wireframe)
 
     def set_q(self, q) -> None:
         """Move every body to its pose at joint angles ``q``."""
