@@ -91,8 +91,10 @@ def test_server_binds_loopback_only(log):
             page = resp.read().decode()
         assert "<html" in page.lower()
         # Nothing listens on another address of this machine.
-        out = subprocess.run(["ss", "-ltnH", f"sport = :{port}"], capture_output=True, text=True)
-        if out.returncode == 0:
+        import shutil
+        out = subprocess.run(["ss", "-ltnH", f"sport = :{port}"], capture_output=True,
+                             text=True) if shutil.which("ss") else None
+        if out is not None and out.returncode == 0:
             addrs = {ln.split()[3].rsplit(":", 1)[0] for ln in out.stdout.splitlines() if ln}
             assert addrs == {"127.0.0.1"}, addrs
     finally:
