@@ -2,5 +2,5 @@
 # at zero. Left-arm variance measured with it is what a technique gives without the swing
 # (gravity settling, start transients); it must be far below the swing's.
 joints: [right_shoulder_x]
-times: [0.0, 3.0]
+times: [0.0, 3.7]
 frames: [[0.0], [0.0]]

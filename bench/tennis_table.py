@@ -1,7 +1,11 @@
 """Table I of the paper for this system: run the four tennis graphs (and a no-swing control of
 each), then print the variance of the left shoulder X, elbow X and wrist X positions measured
-on the emulated robot's joint states, the right-arm RMS tracking error, and save left-arm
-joint-angle plots under out/.
+on the emulated robot's joint states, the right-arm RMS tracking error, the driver's
+interventions (clamps must stay 0: the primary motion is inside SIMON's limits), and save
+left-arm joint-angle plots under out/.
+
+Every graph runs in lockstep with seeded sensor noise and the eigen preparation is cached under
+the logs directory, so the printed table is the same, digit for digit, on every run.
 
     python bench/tennis_table.py            # run the graphs, then report
     python bench/tennis_table.py --no-run   # report from existing logs/tennis_*.npz
@@ -11,6 +15,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
+import re
 import sys
 from pathlib import Path
 
@@ -22,6 +28,21 @@ DOFS = ("left_shoulder_x", "left_elbow_x", "left_wrist_x")
 RIGHT = ("right_shoulder_x", "right_shoulder_y", "right_shoulder_z", "right_elbow_x",
          "right_forearm_z", "right_wrist_x", "right_wrist_y")
 NO_SWING = REPO / "bench" / "no_swing.yaml"
+#: Driver counters shown in the table (summed clamps and rate-limited ticks).
+CLAMPS = ("clamped_position", "clamped_velocity", "clamped_torque")
+
+
+def driver_counters(text: str) -> dict:
+    """The driver's counters from a run's summary (``driver: name=value, ...``)."""
+    out = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*driver: (.*=.*)$", line)
+        if m:
+            for kv in m.group(1).split(","):
+                k, _, v = kv.strip().partition("=")
+                if v.strip().isdigit():
+                    out[k] = int(v)
+    return out
 
 
 def run(name: str, control: bool, out_dir: Path) -> Path:
@@ -34,12 +55,22 @@ def run(name: str, control: bool, out_dir: Path) -> Path:
         args += ["--set", f"nodes.source.params.path={NO_SWING}"]
         if name in ("sil", "ff", "eigen"):
             args += ["--set", f"nodes.technique.params.motion={NO_SWING}"]
+    if name == "eigen":
+        args += ["--set", f"nodes.technique.params.cache_dir={out_dir / 'eigen_cache'}"]
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         code = main(args)
     if code != 0:
         raise SystemExit(f"tennis_{name} failed:\n{buf.getvalue()}")
+    npz.with_suffix(".driver.json").write_text(json.dumps(driver_counters(buf.getvalue()),
+                                                          sort_keys=True))
     return npz
+
+
+def counters(npz: Path) -> dict:
+    """Driver counters saved beside a run's npz ({} if the run predates them)."""
+    f = npz.with_suffix(".driver.json")
+    return json.loads(f.read_text()) if f.exists() else {}
 
 
 def metrics(npz: Path):
@@ -74,7 +105,7 @@ def main(argv=None) -> int:
             npz = logs / f"tennis_{name}{'_noswing' if control else ''}.npz"
             if not a.no_run:
                 npz = run(name, control, logs)
-            res[name, control] = metrics(npz)
+            res[name, control] = metrics(npz) + (counters(npz),)
     head = f"{'DOF [rad^2]':<18}" + "".join(f"{t:>12}" for t in TECHNIQUES)
     print("TABLE I  variance in position of the left arm, tennis swing (emulated SIMON states)")
     print(head)
@@ -82,6 +113,12 @@ def main(argv=None) -> int:
         print(f"{d:<18}" + "".join(f"{res[t, False][0][d]:>12.3e}" for t in TECHNIQUES))
     print(f"{'right-arm RMS err':<18}" + "".join(f"{res[t, False][1]:>12.4f}" for t in TECHNIQUES)
           + "   [rad]")
+    print(f"{'driver clamps':<18}" + "".join(
+        f"{sum(res[t, False][4].get(c, 0) for c in CLAMPS):>12d}" for t in TECHNIQUES)
+          + "   [ticks; position+velocity+torque]")
+    print(f"{'rate-limited':<18}" + "".join(
+        f"{res[t, False][4].get('rate_limited', 0):>12d}" for t in TECHNIQUES)
+          + "   [ticks the output differed from the target by > 1e-9 rad]")
     print("no-swing control (same graphs, every joint commanded to 0):")
     for d in DOFS:
         print(f"{d:<18}" + "".join(f"{res[t, True][0][d]:>12.3e}" for t in TECHNIQUES))

@@ -4,7 +4,7 @@
 #
 # Table I and plots: python bench/tennis_table.py (reads logs/tennis_baseline.npz).
 name: tennis_baseline
-duration: 3.5
+duration: 4.2
 clock: {mode: lockstep, rate_hz: 1000}
 record: logs/tennis_baseline.lcmlog
 defaults:

@@ -1,12 +1,25 @@
-# Tennis swing (paper Sec. VI-A, Table I) -- F&F: feedforward = full inverse dynamics for the right arm (the primary motion), gravity
-# compensation only elsewhere; PD at 0.5 % of the hardware Kp (Kd by the sqrt rule), torso pitch
-# at 2 % so the upper body holds.
+# Tennis swing (paper Sec. VI-A, Table I) -- F&F: feedforward = inverse dynamics of the primary
+# motion on the nominal robot (feedforward: nominal_id), PD feedback at low gains, on the
+# amplified simulated robot. Secondary motion comes from what the nominal feedforward does not
+# account for: the x 3 masses and inertias (exact feedforward on an unscaled robot gives none).
+# Amplification (paper Sec. VI: "we leverage ... mass or moment of inertia to amplify the simulated
+# secondary motion"): the simulated robot has every link's mass and inertia x 3, the same in
+# SIL, F&F and eigen, so the three differ only in how they reduce actuation. The hardware
+# (emulator) is the nominal robot.
+# Gains (low-gain feedback, Kd by the sqrt rule so the hardware loop's damping ratio is kept):
+# 0.5 % of the hardware Kp on the secondary DOFs (the paper's figure), except torso_pitch at 6 %:
+# the smallest fraction (in 1 % steps) with which `secact check` passes for the x 3 upper body
+# (2-5 % fail: gain margin < 6 dB or unstable; the nominal-mass robot needed 2 %). The primary
+# DOFs (right_*) run at 10 %: the feedforward is that of the nominal robot, a third of what the
+# heavier simulated arm needs, and at 0.5 % the right arm lost 0.12 rad RMS of the primary
+# motion; at 10 % it keeps it within ~0.013 rad while the reaction of the (heavier) swing on the
+# torso, which is what the amplification is for, is kept.
 #
 #   keyframes --PRIMARY--> technique --TECH_COMMAND--> driver --SIMON_COMMAND--> emulator --SIMON_STATE--> driver
 #
 # Table I and plots: python bench/tennis_table.py (reads logs/tennis_ff.npz).
 name: tennis_ff
-duration: 3.5
+duration: 4.2
 clock: {mode: lockstep, rate_hz: 1000}
 record: logs/tennis_ff.lcmlog
 defaults:
@@ -20,10 +33,11 @@ nodes:
   technique:
     type: ff
     params:
-      feedforward: reduced
-      primary_joints: ['right_*']
+      feedforward: nominal_id
       gain_fraction: 0.005
-      gain_overrides: {torso_pitch: 0.02}
+      gain_overrides: {torso_pitch: 0.06, 'right_*': 0.10}
+      mass_scale: 3.0
+      inertia_scale: 3.0
       motion: motions/tennis_swing.yaml
       missing: zero
     inputs: {motion: PRIMARY}

@@ -23,8 +23,15 @@ class EigenTechnique(SimulatedRobotStage):
     is cached in ``cache_dir`` by a hash of the trajectory, the model fingerprint and the params.
 
     Adding the mean back leaves a constant torque that would shift low-gain joints before the
-    motion starts; ``start: equilibrium`` starts the simulation at the rest pose of the first
-    projected torque (``primary``: at the primary pose; then it drifts there at once).
+    motion starts. ``start`` says how the run begins:
+
+    - ``equilibrium`` (default): the simulation starts at the rest pose of the first projected
+      torque (plus the PD pulling to the primary pose); the driver ramps the robot there.
+    - ``ramp``: the simulation starts at the primary pose and the feedforward blends from the
+      unprojected inverse-dynamics torque (which holds that pose exactly) into the projected one
+      over ``ramp_s`` seconds (smoothstep), so the offset builds up smoothly instead of at once.
+      Put the ramp in the primary motion's initial rest.
+    - ``primary``: at the primary pose with the projected torque at once (it drifts at once).
     """
 
     SCHEMA = {
@@ -35,7 +42,11 @@ class EigenTechnique(SimulatedRobotStage):
             "energy": {"type": "number", "exclusiveMinimum": 0, "maximum": 1,
                        "description": "for split: energy"},
             "cache_dir": {"type": "string", "default": "~/.cache/secact/eigen"},
-            "start": {"enum": ["equilibrium", "primary"], "default": "equilibrium"},
+            "start": {"enum": ["equilibrium", "ramp", "primary"], "default": "equilibrium",
+                      "description": "how the constant offset of the projection is entered"},
+            "ramp_s": {"type": "number", "exclusiveMinimum": 0, "default": 0.3,
+                       "description": "for start: ramp, blend time from the inverse-dynamics "
+                                      "to the projected torque [s]"},
             **gain_params(),
             **COMMON_PARAMS,
         },
@@ -93,7 +104,18 @@ class EigenTechnique(SimulatedRobotStage):
         self.ctx.counters["eigen_cache_hit" if self.cache_hit else "eigen_cache_miss"] += 1
 
     def _ff(self, k):
-        return self.tau_proj[min(k, len(self.tau_proj) - 1)]
+        i = min(k, len(self.tau_proj) - 1)
+        if self.params["start"] == "ramp":
+            w = self.ramp_weight(k)
+            if w < 1.0:
+                return (1.0 - w) * self.tau[i] + w * self.tau_proj[i]
+        return self.tau_proj[i]
+
+    def ramp_weight(self, k) -> float:
+        """Weight of the projected torque at tick ``k`` for ``start: ramp`` (smoothstep 0 -> 1
+        over ``ramp_s``)."""
+        u = min(max(k * self.ctx.dt / float(self.params.get("ramp_s", 0.3)), 0.0), 1.0)
+        return u * u * (3.0 - 2.0 * u)
 
     def initial_state(self, q, qd):
         if self.params["start"] != "equilibrium":
@@ -132,6 +154,9 @@ class EigenTechnique(SimulatedRobotStage):
     def summary(self):
         lines = super().summary() + [self.split_report(),
                                      f"cache {'hit' if self.cache_hit else 'miss'}"]
+        if self.params["start"] == "ramp":
+            lines.append(f"start: ramp from the inverse-dynamics to the projected torque over "
+                         f"{float(self.params.get('ramp_s', 0.3)):g} s")
         if hasattr(self, "start_offset"):
             lines.append(f"equilibrium start offset max {np.abs(self.start_offset).max():.4f} rad")
         return lines

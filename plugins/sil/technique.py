@@ -1,18 +1,39 @@
 """Simulation-in-the-loop (SIL): chosen DOFs passive in simulation, the rest at hardware gains."""
 from __future__ import annotations
 
+from typing import Mapping
+
 import numpy as np
 
-from secact.plugins.technique_common import COMMON_PARAMS, SimulatedRobotStage, match_joints
+from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params,
+                                             low_gains, match_joints)
+
+_DAMPING = {"oneOf": [{"type": "number", "minimum": 0},
+                      {"type": "object", "additionalProperties": {"type": "number",
+                                                                  "minimum": 0}}],
+            "default": 0.0}
 
 
 class SilTechnique(SimulatedRobotStage):
     """SIL (paper Sec. IV-1). The ``passive`` joints (names or fnmatch patterns) are simulated as
     frictionless motors without rotor inertia and without PD: they move only by what reaches
     them through the body. Every other joint tracks the primary motion at the hardware gains
-    (with rotor inertia, so the hardware loop's damping is kept). The simulated positions go to
-    the driver. Passive joints get no feedforward; ``gravity_hold`` optionally gives them
-    gravity compensation at their simulated pose (off: they hang as the physics says)."""
+    (with rotor inertia, so the hardware loop's damping is kept); ``gain_fraction`` /
+    ``gain_overrides`` scale them as in F&F and eigen (default 1: the paper's SIL). The
+    simulated positions go to the driver.
+
+    Passive joints get no feedforward except, optionally:
+
+    - ``passive_damping`` [N m s/rad] (a number or {joint pattern: value}): viscous damping of
+      the bare mechanism (bearings, seals, cables), *not* of the motor and gearbox that the
+      paper removes. Default 0 (the paper's passive joint). It is applied as a torque
+      ``-c qd`` from the simulated velocity at the start of each step.
+    - ``gravity_hold``: gravity compensation of the passive joints at their simulated pose
+      (off: they hang as the physics says).
+
+    SIL prepares nothing before the run, so it has no ``cache_dir`` (eigen has one for its
+    projection).
+    """
 
     ROTOR_INERTIA_DEFAULT = True
 
@@ -21,8 +42,12 @@ class SilTechnique(SimulatedRobotStage):
         "properties": {
             "passive": {"type": "array", "items": {"type": "string"}, "minItems": 1,
                         "description": "passive joints: names or fnmatch patterns"},
+            "passive_damping": {**_DAMPING, "description": "viscous damping of the passive "
+                                "joints' bare mechanism, N m s/rad (number or {pattern: "
+                                "value}); 0 = the paper's passive joint"},
             "gravity_hold": {"type": "boolean", "default": False,
                              "description": "gravity-compensate the passive joints"},
+            **gain_params(default_fraction=1.0),
             **COMMON_PARAMS,
         },
     }
@@ -33,24 +58,44 @@ class SilTechnique(SimulatedRobotStage):
         return []
 
     def configure(self):
-        self.passive = match_joints(self.names, self.params["passive"], "passive")
-        self.kp = np.asarray(self.model.hw_kp, dtype=float).copy()
-        self.kd = np.asarray(self.model.hw_kd, dtype=float).copy()
+        p = self.params
+        self.passive = match_joints(self.names, p["passive"], "passive")
+        self.kp, self.kd = low_gains(self.model, p.get("gain_fraction", 1.0),
+                                     p.get("kd_rule", "sqrt"), p.get("kd_fraction"),
+                                     p.get("gain_overrides"))
+        self.kp[self.passive] = 0.0
+        self.kd[self.passive] = 0.0
+        self.damping = self._damping(p.get("passive_damping", 0.0))
+
+    def _damping(self, spec) -> np.ndarray:
+        c = np.zeros(self.n)
+        if isinstance(spec, Mapping):
+            for pat, v in spec.items():
+                c[match_joints(self.names, [pat], "passive_damping")] = float(v)
+        else:
+            c[:] = float(spec)
+        c[~self.passive] = 0.0
+        return c
 
     def control(self, k, q, qd, qdd, inputs):
         tau = np.zeros(self.n)
         if self.params.get("gravity_hold"):
             g = self.sim.gravity_torques(self.sim.q)
             tau[self.passive] = g[self.passive]
+        if np.any(self.damping):
+            tau -= self.damping * self.sim.qd
         # Passive joints start (and are targeted) wherever the primary motion says; the target
         # is ignored by the simulator for them.
         return q, qd, tau
 
-    def initial_state(self, q, qd):
-        q0 = q.copy()
-        q0[self.passive] = q[self.passive]
-        return q0, qd
-
     def summary(self):
+        names = [n for n, p in zip(self.names, self.passive) if p]
+        c = self.damping[self.passive]
+        damp = ("none" if not np.any(c) else
+                ", ".join(f"{n} {v:g}" for n, v in zip(names, c) if v))
+        p = self.params
         return super().summary() + [
-            "passive: " + ", ".join(n for n, p in zip(self.names, self.passive) if p)]
+            "passive: " + ", ".join(names),
+            f"passive damping [N m s/rad]: {damp}",
+            f"active joints: Kp fraction {p.get('gain_fraction', 1.0):g} "
+            f"(overrides {p.get('gain_overrides') or {}})"]
