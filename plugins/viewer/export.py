@@ -34,17 +34,27 @@ def render_frames(model: RobotModel, tracks: dict[str, Track], fps: float = 20.0
         times, n = np.linspace(0.0, t_end, max_frames), max_frames
     dpi = 80
     fig = plt.figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
-    ax = fig.add_subplot(projection="3d", proj_type="ortho")
-    lines = {}
-    for role in tracks:
-        segs = world_segments(kin, prims, tracks[role].q[0])
-        c = np.array(COLORS.get(role, (200, 0, 200))) / 255.0
-        lines[role] = [ax.plot(*np.c_[a, b], color=c, lw=max(1.5, 260 * r), solid_capstyle="round",
-                               label=LABELS.get(role, role))[0] for a, b, r in segs]
+    # Draw in the order given (measured under simulated), not by matplotlib's depth sort.
+    ax = fig.add_subplot(projection="3d", proj_type="ortho", computed_zorder=False)
     # Fixed limits from the first pose: a moving frame would make the motion unreadable.
     pts = np.vstack([np.r_[a, b].reshape(2, 3) for a, b, r in
                      world_segments(kin, prims, np.zeros(model.dof))])
     centre, half = (pts.max(0) + pts.min(0)) / 2, max(np.ptp(pts, axis=0).max() / 2, 0.3) * 1.1
+    pt_per_m = 0.8 * size[1] / dpi * 72 / (2 * half)
+    # The measured robot as thick strokes, the simulated one as thin strokes on top, so both
+    # show where they agree (the web view uses a wire cage for the same reason).
+    thin = {"measured": 1.0, "simulated": 0.4, "primary": 1.6}
+    lines = {}
+    for z, role in enumerate(tracks):
+        segs = world_segments(kin, prims, tracks[role].q[0])
+        c = np.array(COLORS.get(role, (200, 0, 200))) / 255.0
+        lines[role] = []
+        for k, (a, b, r) in enumerate(segs):
+            lw = float(np.clip(2 * r * pt_per_m, 2.0, 14.0)) * thin.get(role, 1.0)
+            (ln,) = ax.plot(*np.c_[a, b], color=c, lw=lw, solid_capstyle="round", zorder=2 + z,
+                            alpha=0.35 if role == "primary" else 1.0,
+                            label=LABELS.get(role, role) if k == 0 else None)
+            lines[role].append(ln)
     for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):
         setter(centre[k] - half, centre[k] + half)
     ax.set_box_aspect((1, 1, 1))
