@@ -326,3 +326,35 @@ def test_substeps_converge():
     fine = run(64)
     e1, e8 = np.abs(run(1) - fine).max(), np.abs(run(8) - fine).max()
     assert e8 < 0.2 * e1
+
+
+def test_everything_else_works_without_mujoco():
+    """With ``mujoco`` unimportable, the plugin still registers (unavailable, with the install
+    hint), exudyn graphs check fine and a mujoco graph is refused (exit 2) with the hint."""
+    import subprocess
+    import sys
+    code = r"""
+import sys, io, contextlib
+sys.modules['mujoco'] = None  # import mujoco -> ImportError, find_spec -> None
+from secact.host import Host
+from secact.cli import main
+be = Host().registry.simulator_backend('mujoco')
+assert not be.available() and "secact[mujoco]" in be.why_unavailable
+out = io.StringIO()
+with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+    ok = main(['check', sys.argv[1]])
+    refused = main(['check', sys.argv[1], '--set', 'defaults.simulator=mujoco'])
+assert ok in (0, 3), out.getvalue()
+assert refused == 2 and "secact[mujoco]" in out.getvalue(), out.getvalue()
+try:
+    be.create(None)
+except ImportError as e:
+    assert "secact[mujoco]" in str(e)
+else:
+    raise AssertionError("create without mujoco did not raise")
+assert 'mujoco' not in [m for m in sys.modules if sys.modules[m] is not None]
+print("OK")
+"""
+    graph = os.path.join(os.path.dirname(SIMON), "..", "hold_push.yaml")
+    r = subprocess.run([sys.executable, "-c", code, graph], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "OK" in r.stdout, r.stdout + r.stderr
