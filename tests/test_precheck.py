@@ -1,6 +1,10 @@
 """secact check / run / tune with the stability check of the loops a graph's nodes declare."""
 from __future__ import annotations
 
+import json
+
+import yaml
+
 from conftest import CONFIGS, run_cli
 
 TENNIS_FF = str(CONFIGS / "tennis_ff.yaml")
@@ -30,11 +34,17 @@ def test_skip_checks_runs_anyway_and_logs_it(tmp_path):
     assert "running anyway because of --skip-checks" in res.err
 
 
-def test_tune_prints_gains_that_pass(tmp_path):
+def test_tune_prints_gains_that_paste_in_and_pass(tmp_path):
     res = run_cli("tune", TENNIS_FF, *TOO_LOW)
     assert res.code == 0, res.err
     assert "paste under nodes.technique.params" in res.out and "torso_pitch:" in res.out
     assert "PASS" in res.err
+    snippet = yaml.safe_load(res.out)
+    sets = [f"nodes.technique.params.{key}={json.dumps(snippet[key])}" for key in ("kp", "kd")]
+    args = [a for s in sets for a in ("--set", s)]
+    check = run_cli("check", TENNIS_FF, *TOO_LOW, *args)
+    assert check.code == 0, check.out[-2000:]
+    assert "stability check: PASS" in check.out
 
 
 def test_disabled_stability_check_is_skipped():

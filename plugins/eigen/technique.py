@@ -7,8 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params,
-                                             low_gains)
+from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params, gains_from_params)
 
 from .projection import SPLITS, EigenBasis, analyse, project
 
@@ -65,8 +64,7 @@ class EigenTechnique(SimulatedRobotStage):
 
     def configure(self):
         p = self.params
-        self.kp, self.kd = low_gains(self.model, p["gain_fraction"], p["kd_rule"],
-                                     p.get("kd_fraction"), p.get("gain_overrides"))
+        self.kp, self.kd = gains_from_params(self.model, p, default_fraction=0.005)
 
     def cache_key(self, traj) -> str:
         """Hash of the trajectory, the model and every param that changes the preparation."""

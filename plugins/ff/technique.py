@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params,
-                                             low_gains, match_joints)
+from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params, gains_from_params,
+                                             match_joints)
 
 #: Which feedforward sources produce what (see the node doc).
 FEEDFORWARD_SOURCES = ("nominal_id", "reduced", "channel", "gravity", "none")
@@ -52,8 +52,7 @@ class FfTechnique(SimulatedRobotStage):
 
     def configure(self):
         p = self.params
-        self.kp, self.kd = low_gains(self.model, p["gain_fraction"], p["kd_rule"],
-                                     p.get("kd_fraction"), p.get("gain_overrides"))
+        self.kp, self.kd = gains_from_params(self.model, p, default_fraction=0.005)
         self.primary = (match_joints(self.names, p.get("primary_joints"), "primary_joints")
                         if p.get("primary_joints") else np.ones(self.n, dtype=bool))
 

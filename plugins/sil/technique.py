@@ -5,8 +5,8 @@ from typing import Mapping
 
 import numpy as np
 
-from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params,
-                                             low_gains, match_joints)
+from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params, gains_from_params,
+                                             match_joints)
 
 _DAMPING = {"oneOf": [{"type": "number", "minimum": 0},
                       {"type": "object", "additionalProperties": {"type": "number",
@@ -60,9 +60,7 @@ class SilTechnique(SimulatedRobotStage):
     def configure(self):
         p = self.params
         self.passive = match_joints(self.names, p["passive"], "passive")
-        self.kp, self.kd = low_gains(self.model, p.get("gain_fraction", 1.0),
-                                     p.get("kd_rule", "sqrt"), p.get("kd_fraction"),
-                                     p.get("gain_overrides"))
+        self.kp, self.kd = gains_from_params(self.model, p, default_fraction=1.0)
         self.kp[self.passive] = 0.0
         self.kd[self.passive] = 0.0
         self.damping = self._damping(p.get("passive_damping", 0.0))

@@ -123,6 +123,20 @@ def low_gains(model, fraction: float, kd_rule: str = "sqrt", kd_fraction: float 
     return kp, kd
 
 
+def gains_from_params(model, params: Mapping, default_fraction: float = 0.005):
+    """(kp, kd) from a technique's gain params (:func:`gain_params`): fractions of the hardware
+    gains (:func:`low_gains`), then absolute per-joint ``kp`` / ``kd`` values, which win (this is
+    the form ``secact tune`` prints, so its output pastes in as it is)."""
+    kp, kd = low_gains(model, params.get("gain_fraction", default_fraction),
+                       params.get("kd_rule", "sqrt"), params.get("kd_fraction"),
+                       params.get("gain_overrides"))
+    names = model.joint_names
+    for key, gains in (("kp", kp), ("kd", kd)):
+        for pat, value in (params.get(key) or {}).items():
+            gains[match_joints(names, [pat], key)] = float(value)
+    return kp, kd
+
+
 class SimulatedRobotStage(Node):
     """Base class of the technique nodes: one scaled simulated robot stepped per tick.
 
@@ -311,4 +325,11 @@ def gain_params(default_fraction: float = 0.005):
                            "default": {},
                            "description": "{joint name or pattern: Kp fraction}; e.g. torso "
                                           "pitch needs more than 0.5 % to hold the upper body"},
+        "kp": {"type": "object", "additionalProperties": {"type": "number", "minimum": 0},
+               "default": {},
+               "description": "{joint name or pattern: Kp in N m/rad}: absolute gains that win "
+                              "over the fractions (what `secact tune` prints)"},
+        "kd": {"type": "object", "additionalProperties": {"type": "number", "minimum": 0},
+               "default": {},
+               "description": "{joint name or pattern: Kd in N m s/rad}, as kp"},
     }
