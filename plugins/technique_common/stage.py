@@ -63,8 +63,6 @@ COMMON_PARAMS = {
                       "description": "N m s/rad, acts while a passive joint is beyond a limit"},
     "command_gains": {"type": "boolean", "default": False,
                       "description": "also send the hardware gains in the command"},
-    "loop_poses": {"type": "integer", "minimum": 1, "default": 8,
-                   "description": "poses along the trajectory for the stability check"},
     "motion": {"type": "string", "description": "the primary motion's file (the source's path, "
                                                 "relative to the graph): whole trajectory for "
                                                 "preparation and stability poses"},
@@ -284,12 +282,15 @@ class SimulatedRobotStage(Node):
 
     def loop_poses(self):
         """Poses sampled along the primary trajectory (``motion`` param) for the stability
-        check; None (zero pose) without it."""
+        check, as a callable ``poses(n)`` so that the graph's ``checks.stability.n_poses``
+        decides how many; None (zero pose) without a trajectory."""
         traj = self.trajectory()
         if traj is None:
             return None
-        m = int(self.params.get("loop_poses", 8))
-        return traj.q[np.linspace(0, len(traj.t) - 1, m).round().astype(int)]
+
+        def poses(n: int = 50):
+            return traj.q[np.linspace(0, len(traj.t) - 1, int(n)).round().astype(int)]
+        return poses
 
     def control_loops(self):
         """The technique's simulated low-gain loop (PD inside the integrator: continuous)."""
