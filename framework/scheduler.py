@@ -201,6 +201,9 @@ class Runner:
         """Run the graph for its duration; always stops every node, also after a fault."""
         g = self.graph
         bus = Bus(self.bus_url, g.channel_prefix)
+        # memq is shared by everything in this process: drop what an earlier run left queued
+        # (a final hold, a status) before subscribing, so it cannot pass for this run's ticks.
+        bus.handle(0.0)
         writer = None
         if self.record:
             Path(self.record).parent.mkdir(parents=True, exist_ok=True)
@@ -235,6 +238,7 @@ class Runner:
                 self._publish_status(bus, nodes, self._last_tick, node_status_t.DONE)
             if writer is not None:
                 writer.close()
+            bus.handle(0.0)  # deliver (and so drop) what is still queued for this run
             bus.close()
         wall = time.perf_counter() - t0
         result = RunResult(g.name, self.mode, self.ticks, wall, late_ticks,

@@ -32,6 +32,22 @@ def _data(log, prefix=""):
     return out
 
 
+def _first_difference(split_states, single_states, split_cmds, single_cmds) -> str:
+    """Where the split run's states first differ from the single run's, for the failure
+    message (and whether the commands already differed before)."""
+    for i, (a, b) in enumerate(zip(split_states, single_states)):
+        if a != b:
+            sa, sb = joint_state_t.decode(a), joint_state_t.decode(b)
+            dq = np.abs(np.array(sa.q) - np.array(sb.q))
+            cmd = next((j for j, (x, y) in enumerate(zip(split_cmds, single_cmds)) if x != y),
+                       None)
+            return (f"states differ first at message {i} (ticks {sa.tick}/{sb.tick}), max |dq| "
+                    f"{dq.max():.3g} at joint {int(dq.argmax())}; first differing command: "
+                    f"{cmd}; counts {len(split_states)}/{len(single_states)} states, "
+                    f"{len(split_cmds)}/{len(single_cmds)} commands")
+    return f"counts differ: {len(split_states)} vs {len(single_states)}"
+
+
 def test_emulator_in_its_own_process_over_udpm_matches_one_process(tmp_path):
     registry = Host().registry
     one = tmp_path / "one.lcmlog"
@@ -80,7 +96,9 @@ def test_emulator_in_its_own_process_over_udpm_matches_one_process(tmp_path):
     n = int(float(DURATION) * 1000)
     assert len(single["SIMON_STATE"]) == n
     # Byte-identical: same sensor noise, same simulation, same commands.
-    assert split_emu["SIMON_STATE"] == single["SIMON_STATE"]
+    assert split_emu["SIMON_STATE"] == single["SIMON_STATE"], _first_difference(
+        split_emu["SIMON_STATE"], single["SIMON_STATE"], split_drv["SIMON_COMMAND"],
+        single["SIMON_COMMAND"])
     assert split_emu["SIMON_PUSH_TRUTH"] == single["SIMON_PUSH_TRUTH"]
     assert split_drv["SIMON_COMMAND"] == single["SIMON_COMMAND"]
     assert split_drv["MEASURED"] == single["MEASURED"]

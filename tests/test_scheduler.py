@@ -259,3 +259,16 @@ def test_latest_binding_does_not_wait_and_stop_publishes_final_outputs(tmp_path)
         assert "nodes.source.outputs: bind the 'motion' output" in str(exc)
     else:
         raise AssertionError("wiring check did not run")
+
+
+def test_runs_in_one_process_do_not_see_each_others_messages(tmp_path, registry):
+    """Two lockstep runs in one process: the second must not read the first's leftovers (its
+    final status, a node's final output) as messages of its own ticks."""
+    graph = load_graph(DEMO, registry, sets=[f"nodes.sink.params.path={tmp_path}/a.npz",
+                                             "duration=0.05"])
+    Runner(graph, registry, record="").run()
+    graph = load_graph(DEMO, registry, sets=[f"nodes.sink.params.path={tmp_path}/b.npz",
+                                             "duration=0.1", "nodes.source.params.amplitude=2"])
+    Runner(graph, registry, record="").run()
+    b = np.load(tmp_path / "b.npz")
+    assert len(b["motion_tick"]) == 100 and list(b["motion_tick"]) == list(range(100))
