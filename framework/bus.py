@@ -65,10 +65,8 @@ def warn_if_leaves_host(url: str) -> bool:
     return False
 
 
-def open_lcm(url: str, private: bool = False) -> lcm.LCM:
-    """The ``lcm.LCM`` instance for ``url``; memq instances are shared within the process unless
-    ``private`` (a graph run gets its own, so no message of an earlier run in the same process
-    can reach it)."""
+def open_lcm(url: str) -> lcm.LCM:
+    """The ``lcm.LCM`` instance for ``url``; memq instances are shared within the process."""
     problem = check_url(url)
     if problem:
         raise BusError(problem)
@@ -80,8 +78,6 @@ def open_lcm(url: str, private: bool = False) -> lcm.LCM:
             raise BusError(f"cannot open LCM at {url}: {exc}; for udpm on one host route "
                            f"multicast over loopback: ip link set lo multicast on; "
                            f"ip route add 239.255.76.0/24 dev lo") from None
-    if private:
-        return lcm.LCM(url)
     with _shared_lock:
         if url not in _shared:
             _shared[url] = lcm.LCM(url)
@@ -96,10 +92,10 @@ class Bus:
     Only one thread may call :meth:`handle`.
     """
 
-    def __init__(self, url: str = DEFAULT_URL, prefix: str = "", private: bool = False):
+    def __init__(self, url: str = DEFAULT_URL, prefix: str = ""):
         self.url = url
         self.prefix = prefix
-        self.lc = open_lcm(url, private)
+        self.lc = open_lcm(url)
         #: Packets that failed to decode, by (graph-local) channel.
         self.decode_errors: Counter[str] = Counter()
         #: Messages published, by channel.
