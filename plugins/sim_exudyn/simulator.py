@@ -19,15 +19,15 @@ How the interface maps to exudyn (see README.md for the reasoning and the timing
 """
 from __future__ import annotations
 
-import math
 import sys
-from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
-from secact.model import Kinematics, RobotModel, RobotModelError, combine_inertial
-from secact.simulator import Payload, SimOverrides, SimState, SimulationDiverged, Simulator
+from secact.model import Kinematics, RobotModel
+from secact.simulator import SimOverrides, SimState, SimulationDiverged
+from secact.simulator_base import (TINY_INERTIA, TINY_MASS, SimulatorBase, as_vector as _vec, body_inertials,
+                                   divergence_message, diverged_index, linearised_coulomb)
 
 _exu = None
 
@@ -64,24 +64,7 @@ def _axis_frame(axis) -> tuple:
     return 2, R
 
 
-@dataclass
-class _Inertial:
-    mass: float
-    com: np.ndarray
-    inertia: np.ndarray
-
-
-def _vec(x, n, what):
-    a = np.asarray(x, dtype=float)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    a = a.reshape(-1)
-    if a.shape != (n,):
-        raise ValueError(f"{what}: expected {n} values, got shape {np.shape(x)}")
-    return a.copy()
-
-
-class ExudynSimulator(Simulator):
+class ExudynSimulator(SimulatorBase):
     """exudyn backend. Parameters beyond the interface:
 
     ``dt``: nominal step [s] (``step(dt)`` may use another). ``spectral_radius``: of
@@ -120,32 +103,13 @@ class ExudynSimulator(Simulator):
         # common case: tree order == model order and no mimic joints -> no index shuffling
         self._identity = nt == n and bool(np.array_equal(self._ti, np.arange(n)))
 
-        # commands (model order)
-        self._kp = model.hw_kp.copy()
-        self._kd = model.hw_kd.copy()
-        self._qt = np.zeros(n)
-        self._qdt = np.zeros(n)
-        self._ff = np.zeros(n)
-        self._gext = np.zeros(n)
-        self._passive = np.zeros(n, dtype=bool)
-        self._forces = {}  # body -> (force, point_body, torque)
+        # commands (model order); _forces: body -> (force, point in the exudyn link frame, torque)
+        self._init_commands()
         self._loads = {}  # body -> (marker, force load, torque load)
-        self._tau_motor = np.zeros(n)
-        self._tau_fric = np.zeros(n)
-        self._sat = np.zeros(n, dtype=bool)
-        self._diverged = None
-        self._t = 0.0
-        self._dirty = True
-        self._sat_step = None
-        self._sat_tau_step = None
 
         ov = self.overrides
         self._gravity = _vec(ov.gravity, 3, "SimOverrides.gravity")
-        self._inertials = self._body_inertials()
-        self._rotor = model.rotor_inertia.copy() if ov.rotor_inertia else np.zeros(n)
-        self._fc = model.coulomb_friction.copy() if ov.friction else np.zeros(n)
-        self._fv = model.viscous_friction.copy() if ov.friction else np.zeros(n)
-        self._vs = float(ov.coulomb_velocity)
+        self._inertials = body_inertials(model, ov)
 
         # generalized-alpha coefficients (same formulas exudyn uses for a given spectral radius)
         rho = self._rho
@@ -159,41 +123,13 @@ class ExudynSimulator(Simulator):
         self._build_model_system()
         # mimic coupling: stiff PD to master, damping critical for the mimic's own inertia
         M0 = self._tree_mass(np.zeros(nt))
-        self._mimic_kd = {k: 2.0 * math.sqrt(mimic_stiffness * max(M0[k, k], 1e-9)) for k, _, _, _ in self._mimic}
+        self._mimic_kd = self._mimic_damping(M0, self._mimic, mimic_stiffness)
         self._mimic_kp = float(mimic_stiffness)
         self._build_main_system()
-        q0 = np.zeros(n) if q0 is None else _vec(q0, n, "q0")
-        qd0 = np.zeros(n) if qd0 is None else _vec(qd0, n, "qd0")
+        q0, qd0 = self._initial_state(q0, qd0)
         self._reinit(q0, qd0, None, None, 0.0)
 
     # ================================================================ construction
-    def _body_inertials(self) -> dict:
-        m, ov = self.model, self.overrides
-        names = m.link_names
-        fm = ov.link_factor("mass_scale", names, ov.mass_scale)
-        fi = ov.link_factor("inertia_scale", names, ov.inertia_scale)
-        out = {}
-        for body, parts in m.parts.items():
-            M, c, I = 0.0, np.zeros(3), np.zeros((3, 3))
-            for p in parts:
-                # mass_scale: same shape, other density (inertia scales with mass);
-                # inertia_scale: additionally scales the rotational inertia about the COM.
-                M, c, I = combine_inertial(M, c, I, p.mass * fm[p.name], p.com,
-                                           p.inertia * fm[p.name] * fi[p.name])
-            out[body] = _Inertial(M, c, I)
-        for pl in ov.payloads:
-            if not isinstance(pl, Payload):
-                raise TypeError(f"SimOverrides.payloads: expected Payload, got {type(pl).__name__}")
-            body, Rb, pb = m.resolve_link(pl.link)
-            if body == m.base_link:
-                continue  # a payload on the fixed base changes nothing
-            b = out[body]
-            Ip = np.asarray(pl.inertia, dtype=float).reshape(3, 3)
-            M, c, I = combine_inertial(b.mass, b.com, b.inertia, float(pl.mass),
-                                       Rb @ np.asarray(pl.com, dtype=float) + pb, Rb @ Ip @ Rb.T)
-            out[body] = _Inertial(M, c, I)
-        return out
-
     def _tree_params(self):
         """exudyn tree arrays (joint types, parents, frames, inertials) for the overridden model."""
         exu = _exudyn()
@@ -217,7 +153,7 @@ class ExudynSimulator(Simulator):
             mass, com, I = b.mass, b.com, b.inertia
             if mass <= 0.0 and not np.any(I):
                 # A massless leaf would make M singular; a tiny body keeps the physics intact.
-                mass, I = 1e-9, np.eye(3) * 1e-12
+                mass, I = TINY_MASS, np.eye(3) * TINY_INERTIA
             masses.append(float(mass))
             coms.append(Ra[k].T @ com)
             inertias.append(Ra[k].T @ I @ Ra[k])
@@ -299,7 +235,7 @@ class ExudynSimulator(Simulator):
 
     def _rotor_tree(self) -> np.ndarray:
         r = np.zeros(self._nt)
-        r[self._ti] = np.where(self._passive, 0.0, self._rotor)
+        r[self._ti] = self._rotor_active()
         return r
 
     # ================================================================ solver plumbing
@@ -343,16 +279,9 @@ class ExudynSimulator(Simulator):
         self._after_step()
 
     def _refresh_effective(self):
-        """Per-joint effective gains/friction (zero on passive joints); recomputed only when
-        gains or the passive mask change, to keep the per-step Python cost small."""
-        act = ~self._passive
-        self._kp_e = np.where(act, self._kp, 0.0)
-        self._kd_e = np.where(act, self._kd, 0.0)
-        self._fv_e = np.where(act, self._fv, 0.0)
-        self._fc_e = np.where(act, self._fc, 0.0)
-        self._any_fc = bool(np.any(self._fc_e))
+        """The shared effective gains/friction plus the joint law's base damping ``kd + fv``."""
+        SimulatorBase._refresh_effective(self)
         self._D_base = self._kd_e + self._fv_e
-        self._dirty = False
 
     def _update_forces(self, q, qd):
         """Joint law arrays P, D, F (tree size) for the coming step, from commands and state."""
@@ -367,21 +296,14 @@ class ExudynSimulator(Simulator):
             # Saturation is decided at the start of the step (explicitly): a joint whose PD + ff
             # torque would exceed its effort limit is torque-driven at the limit for this step.
             pred = ff + kp * (self._qt - q) + kd * (self._qdt - qd)
-            lim = self.model.effort_limit
-            sat = (~self._passive) & (np.abs(pred) > lim)
-            self._sat = sat
-            if sat.any():
-                self._sat_tau = np.clip(pred, -lim, lim)
+            if self._decide_saturation(pred):
+                sat = self._sat
                 F_i = np.where(sat, self._sat_tau, F_i)
                 P_i = np.where(sat, 0.0, P_i)
                 D_i = np.where(sat, self._fv_e, D_i)
         if self._any_fc:
-            # Smooth Coulomb friction -fc tanh(qd/vs), linearised about the current velocity so
-            # that its (large) slope at rest enters the implicit damping, not an explicit force.
-            th = np.tanh(qd * (1.0 / self._vs))
-            slope = self._fc_e * (1.0 / self._vs) * (1.0 - th * th)
-            F_i = F_i + slope * qd - self._fc_e * th
-            D_i = D_i + slope
+            # its (large) slope at rest enters the implicit damping D, not an explicit force
+            F_i, D_i = linearised_coulomb(F_i, D_i, self._fc_e, self._vs, qd)
         F_i = F_i + self._gext
         if self._identity:
             self._P, self._D, self._F = P_i, D_i, F_i
@@ -417,56 +339,27 @@ class ExudynSimulator(Simulator):
         self._sat_tau_step = getattr(self, "_sat_tau", None)
 
     def _check(self, qt, qdt):
-        bad = ~np.isfinite(qt) | (np.abs(qt) > self._div_q) | ~np.isfinite(qdt) | (np.abs(qdt) > self._div_qd)
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            j = self._tree[k]
-            self._diverged = (f"simulation diverged at t = {self._t:.6f} s: joint {j.name!r} has "
-                              f"q = {qt[k]!r}, qd = {qdt[k]!r} (limits |q| <= {self._div_q:g}, "
-                              f"|qd| <= {self._div_qd:g}); check gains, time step and masses")
+        k = diverged_index(qt, qdt, self._div_q, self._div_qd)
+        if k is not None:
+            self._diverged = divergence_message(self._t, self._tree[k].name, qt[k], qdt[k],
+                                                self._div_q, self._div_qd)
             raise SimulationDiverged(self._diverged)
 
     # ================================================================ interface
-    @property
-    def time(self) -> float:
-        """Simulated time [s]."""
-        return self._t
-
-    def set_gains(self, kp, kd) -> None:
-        """PD gains per joint (scalars broadcast)."""
-        self._kp = _vec(kp, self.dof, "kp")
-        self._kd = _vec(kd, self.dof, "kd")
-        self._dirty = True
-
-    def set_targets(self, q, qd=None) -> None:
-        """Position and velocity targets."""
-        self._qt = _vec(q, self.dof, "q target")
-        self._qdt = np.zeros(self.dof) if qd is None else _vec(qd, self.dof, "qd target")
-
-    def set_feedforward(self, tau) -> None:
-        """Feedforward actuator torque."""
-        self._ff = _vec(tau, self.dof, "feedforward")
-
-    def set_passive(self, mask) -> None:
-        """Passive joints: no PD, no rotor inertia, no friction."""
-        m = np.asarray(mask, dtype=bool).reshape(-1)
-        if m.shape != (self.dof,):
-            raise ValueError(f"passive mask: expected {self.dof} values, got {m.shape}")
-        if np.array_equal(m, self._passive):
-            return
-        self._passive = m.copy()
-        self._dirty = True
+    def _passive_changed(self):
+        """The rotor inertia of a joint that became passive (or active) changes in the system."""
         if self._rotor_obj is not None:
             exu = _exudyn()
             self._mbs.SetObjectParameter(self._rotor_obj, "massMatrix", exu.MatrixContainer(np.diag(self._rotor_tree())))
 
     def set_external_force(self, link, force, point=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0)) -> None:
         """World-frame force at a point of a link (link frame) plus a world-frame torque."""
-        body, Rb, pb = self.model.resolve_link(link)
-        if body == self.model.base_link:
+        at = self._external_force_point(link, point)
+        if at is None:
             return  # the base is fixed: a force on it moves nothing
+        body, p = at
         k = {j.child: k for k, j in enumerate(self._tree)}[body]
-        pe = self._Ra[k].T @ (Rb @ _vec(point, 3, "point") + pb)  # exudyn link frame
+        pe = self._Ra[k].T @ p  # exudyn link frame
         F = _vec(force, 3, "force")
         T = _vec(torque, 3, "torque")
         if body not in self._loads:
@@ -497,17 +390,9 @@ class ExudynSimulator(Simulator):
             self._mbs.SetLoadParameter(lt, "loadVector", [0.0, 0.0, 0.0])
         self._forces = {}
 
-    def set_generalized_force(self, tau_ext) -> None:
-        """Extra joint-space torque until changed."""
-        self._gext = _vec(tau_ext, self.dof, "generalized force")
-
     def step(self, dt: float = None) -> None:
         """Advance exactly one generalized-alpha step of ``dt`` (default: the nominal dt)."""
-        if self._diverged:
-            raise SimulationDiverged(self._diverged + " (call set_state or restore_state first)")
-        dt = self._dt if dt is None else float(dt)
-        if not dt > 0:
-            raise ValueError(f"step: dt must be > 0, got {dt}")
+        dt = self._step_dt(dt)
         self._update_forces(self._q, self._qd)
         self._push_forces()
         t1 = self._t + dt
@@ -536,63 +421,18 @@ class ExudynSimulator(Simulator):
         self._after_step()
 
     @property
-    def q(self) -> np.ndarray:
-        """Joint positions (copy)."""
-        return self._q.copy()
-
-    @property
-    def qd(self) -> np.ndarray:
-        """Joint velocities (copy)."""
-        return self._qd.copy()
-
-    @property
     def qdd(self) -> np.ndarray:
         """Joint accelerations at the end of the last step (copy)."""
         return np.asarray(self._mbs.systemData.GetODE2Coordinates_tt())[self._ti]
 
-    @property
-    def tau_motor(self) -> np.ndarray:
-        """PD + feedforward (saturated if enabled) at the end-of-step state (copy)."""
-        if self._dirty:
-            self._refresh_effective()
-        q, qd = self._q, self._qd
-        tm = self._ff + self._kp_e * (self._qt - q) + self._kd_e * (self._qdt - qd)
-        if self._sat_step is not None and self._sat_step.any():
-            tm = np.where(self._sat_step, self._sat_tau_step, tm)
-        return tm
-
-    @property
-    def tau_friction(self) -> np.ndarray:
-        """Joint friction torque at the end-of-step velocity (copy; zero for passive joints)."""
-        if self._dirty:
-            self._refresh_effective()
-        qd = self._qd
-        return -self._fc_e * np.tanh(qd / self._vs) - self._fv_e * qd
-
-    @property
-    def tau_applied(self) -> np.ndarray:
-        """``tau_motor + tau_friction`` (copy)."""
-        return self.tau_motor + self.tau_friction
-
-    @property
-    def saturated(self) -> np.ndarray:
-        """Joints whose actuator torque was clipped at the effort limit in the last step."""
-        return self._sat.copy()
-
-    def set_state(self, q, qd=None) -> None:
-        """Set q and qd; accelerations are recomputed consistently; time is kept."""
-        q = _vec(q, self.dof, "q")
-        qd = np.zeros(self.dof) if qd is None else _vec(qd, self.dof, "qd")
+    def _set_state(self, q, qd) -> None:
         self._reinit(q, qd, None, None, self._t)
 
     def save_state(self) -> SimState:
         """Full state (time, q, qd, accelerations, integrator history, commands)."""
         sd = self._mbs.systemData
         data = dict(qdd=sd.GetODE2Coordinates_tt().copy(), a_alg=self._solver.GetAAlgorithmic().copy(),
-                    kp=self._kp.copy(), kd=self._kd.copy(), qt=self._qt.copy(), qdt=self._qdt.copy(),
-                    ff=self._ff.copy(), gext=self._gext.copy(), passive=self._passive.copy(),
-                    forces={b: tuple(np.copy(x) for x in v) for b, v in self._forces.items()},
-                    q_tree=sd.GetODE2Coordinates().copy(), qd_tree=sd.GetODE2Coordinates_t().copy())
+                    **self._command_data(), q_tree=sd.GetODE2Coordinates().copy(), qd_tree=sd.GetODE2Coordinates_t().copy())
         return SimState(self._t, self._q.copy(), self._qd.copy(), data)
 
     def restore_state(self, state: SimState) -> None:
@@ -600,8 +440,7 @@ class ExudynSimulator(Simulator):
         d = state.data
         if not isinstance(d, dict) or "a_alg" not in d:
             raise ValueError("restore_state: not a state saved by the exudyn backend")
-        self._kp, self._kd, self._qt, self._qdt = d["kp"].copy(), d["kd"].copy(), d["qt"].copy(), d["qdt"].copy()
-        self._ff, self._gext = d["ff"].copy(), d["gext"].copy()
+        self._restore_commands(d)
         self.set_passive(d["passive"])
         self.clear_external_forces()
         for body, (F, pe, T) in d["forces"].items():
@@ -632,18 +471,7 @@ class ExudynSimulator(Simulator):
         self._diverged = None
         self._after_step()
 
-    # ---------------------------------------------------------------- kinematics / dynamics
-    def _poses_q(self):
-        return self._q
-
-    def link_pose(self, link: str) -> tuple:
-        """World (R, p) of a link at the current state."""
-        return self._kin.link_pose(link, self._q)
-
-    def link_jacobian(self, link: str, point=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """World-frame (6, dof) Jacobian of a point of a link."""
-        return self._kin.jacobian(link, self._q, point)
-
+    # ---------------------------------------------------------------- dynamics
     def _tree_mass(self, qt) -> np.ndarray:
         exu = _exudyn()
         sd = self._mbs_m.systemData
@@ -656,7 +484,7 @@ class ExudynSimulator(Simulator):
         q = self._q if q is None else _vec(q, self.dof, "q")
         Mt = self._tree_mass(self._G @ q + self._c)
         M = self._G.T @ Mt @ self._G
-        M[np.diag_indices(self.dof)] += np.where(self._passive, 0.0, self._rotor)
+        M[np.diag_indices(self.dof)] += self._rotor_active()
         return 0.5 * (M + M.T)
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
@@ -675,7 +503,7 @@ class ExudynSimulator(Simulator):
         s.ComputeODE2RHS(self._mbs_m)
         h = -np.asarray(s.GetSystemResidual())[: self._nt]
         tau = G.T @ (Mt @ (G @ qdd) + h)
-        return tau + np.where(self._passive, 0.0, self._rotor) * qdd
+        return tau + self._rotor_active() * qdd
 
 
 def create_simulator(model: RobotModel, overrides: Optional[SimOverrides] = None, **options) -> ExudynSimulator:

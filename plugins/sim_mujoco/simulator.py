@@ -35,8 +35,11 @@ from typing import Optional
 
 import numpy as np
 
-from secact.model import Kinematics, RobotModel, combine_inertial
-from secact.simulator import Payload, SimOverrides, SimState, SimulationDiverged, Simulator
+from secact.model import Kinematics, RobotModel
+from secact.simulator import SimOverrides, SimState, SimulationDiverged
+from secact.simulator_base import (TINY_INERTIA as _TINY_INERTIA, TINY_MASS as _TINY_MASS, SimulatorBase,
+                                   as_vector as _vec, body_inertials, divergence_message, diverged_index,
+                                   linearised_coulomb)
 
 _mujoco = None
 
@@ -55,16 +58,6 @@ def _mj():
             raise ImportError("the mujoco simulator backend needs MuJoCo: pip install 'secact[mujoco]'") from e
         _mujoco = mujoco
     return _mujoco
-
-
-def _vec(x, n, what):
-    a = np.asarray(x, dtype=float)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    a = a.reshape(-1)
-    if a.shape != (n,):
-        raise ValueError(f"{what}: expected {n} values, got shape {np.shape(x)}")
-    return a.copy()
 
 
 def _f(x) -> str:
@@ -92,37 +85,10 @@ def _quat(R) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def body_inertials(model: RobotModel, overrides: SimOverrides) -> dict:
-    """``{body: (mass, com, inertia)}`` of the overridden model, body frames, inertia about the
-    COM. Same rules as the exudyn backend (so both simulate the same bodies): ``mass_scale``
-    scales mass and inertia of each source link about its own COM, ``inertia_scale`` additionally
-    the inertia; payloads are folded into the body they are attached to."""
-    m, ov = model, overrides
-    names = m.link_names
-    fm = ov.link_factor("mass_scale", names, ov.mass_scale)
-    fi = ov.link_factor("inertia_scale", names, ov.inertia_scale)
-    out = {}
-    for body, parts in m.parts.items():
-        M, c, I = 0.0, np.zeros(3), np.zeros((3, 3))
-        for p in parts:
-            M, c, I = combine_inertial(M, c, I, p.mass * fm[p.name], p.com, p.inertia * fm[p.name] * fi[p.name])
-        out[body] = (M, c, I)
-    for pl in ov.payloads:
-        if not isinstance(pl, Payload):
-            raise TypeError(f"SimOverrides.payloads: expected Payload, got {type(pl).__name__}")
-        body, Rb, pb = m.resolve_link(pl.link)
-        if body == m.base_link:
-            continue  # a payload on the fixed base changes nothing
-        bm, bc, bI = out[body]
-        Ip = np.asarray(pl.inertia, dtype=float).reshape(3, 3)
-        out[body] = combine_inertial(bm, bc, bI, float(pl.mass), Rb @ np.asarray(pl.com, dtype=float) + pb,
-                                     Rb @ Ip @ Rb.T)
-    return out
-
-
+# body_inertials (secact.simulator_base, re-exported here) folds the mass/inertia overrides and
+# payloads into the bodies exactly as the exudyn backend does, so both simulate the same bodies.
 # A massless leaf would make M singular, and MuJoCo refuses moving bodies without mass or
-# inertia: the same tiny body the exudyn backend uses keeps the physics intact.
-_TINY_MASS, _TINY_INERTIA = 1e-9, 1e-12
+# inertia: the shared tiny body (TINY_MASS, TINY_INERTIA) keeps the physics intact.
 
 
 def robot_to_mjcf(model: RobotModel, overrides: Optional[SimOverrides] = None, *, dt: float = 1e-3,
@@ -175,7 +141,7 @@ def robot_to_mjcf(model: RobotModel, overrides: Optional[SimOverrides] = None, *
 _BAD = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 
 
-class MujocoSimulator(Simulator):
+class MujocoSimulator(SimulatorBase):
     """MuJoCo backend. Parameters beyond the interface:
 
     ``dt``: nominal step [s] (``step(dt)`` may use another). ``integrator``: ``implicitfast``
@@ -249,34 +215,16 @@ class MujocoSimulator(Simulator):
         self._wnum = d.warning.number  # a view: reading it costs ~0.1 us
         self._warn0 = self._warn_count()
 
-        # commands (model order)
-        self._kp = model.hw_kp.copy()
-        self._kd = model.hw_kd.copy()
-        self._qt = np.zeros(n)
-        self._qdt = np.zeros(n)
-        self._ff = np.zeros(n)
-        self._gext = np.zeros(n)
-        self._passive = np.zeros(n, dtype=bool)
-        self._forces = {}  # body id -> (force, point in body frame, torque)
-        self._sat = np.zeros(n, dtype=bool)
+        # commands (model order); _forces: body id -> (force, point in body frame, torque)
+        self._init_commands()
         self._sat_tau = np.zeros(n)
-        self._sat_step = None
-        self._sat_tau_step = None
-        self._diverged = None
-        self._t = 0.0
-        self._dirty = True
-        self._rotor = model.rotor_inertia.copy() if ov.rotor_inertia else np.zeros(n)
-        self._fc = model.coulomb_friction.copy() if ov.friction else np.zeros(n)
-        self._fv = model.viscous_friction.copy() if ov.friction else np.zeros(n)
-        self._vs = float(ov.coulomb_velocity)
         self._apply_armature()
         # mimic coupling: stiff PD to the master, critically damped for the mimic's own inertia
         # (tree mass matrix at q_tree = 0, like the exudyn backend)
         M0 = self._tree_mass(np.zeros(nv))
         self._mimic_kp = float(mimic_stiffness)
-        self._mimic_kd = {k: 2.0 * math.sqrt(self._mimic_kp * max(M0[k, k], 1e-9)) for k, _, _, _ in self._mimic}
-        q0 = np.zeros(n) if q0 is None else _vec(q0, n, "q0")
-        qd0 = np.zeros(n) if qd0 is None else _vec(qd0, n, "qd0")
+        self._mimic_kd = self._mimic_damping(M0, self._mimic, self._mimic_kp)
+        q0, qd0 = self._initial_state(q0, qd0)
         self._set(q0, qd0)
 
     # ================================================================ plumbing
@@ -287,19 +235,10 @@ class MujocoSimulator(Simulator):
 
     def _apply_armature(self):
         arm = np.zeros(self._nv)
-        arm[self._ti] = np.where(self._passive, 0.0, self._rotor)
+        arm[self._ti] = self._rotor_active()
         self._armature[:] = arm
 
-    def _refresh_effective(self):
-        """Per-joint effective gains/friction (zero on passive joints); recomputed only when
-        gains or the passive mask change, to keep the per-step Python cost small."""
-        act = ~self._passive
-        self._kp_e = np.where(act, self._kp, 0.0)
-        self._kd_e = np.where(act, self._kd, 0.0)
-        self._fv_e = np.where(act, self._fv, 0.0)
-        self._fc_e = np.where(act, self._fc, 0.0)
-        self._any_fc = bool(np.any(self._fc_e))
-        self._dirty = False
+    _passive_changed = _apply_armature  # rotor inertia is joint armature, zero when passive
 
     def _law(self) -> tuple:
         """The commanded joint law ``tau = F - P q - D qd + ff + tau_ext`` (model order) as
@@ -323,22 +262,15 @@ class MujocoSimulator(Simulator):
             # Decided at the start of the step, as in the exudyn backend: a joint whose PD + ff
             # torque would exceed its effort limit is torque-driven at the limit for this step.
             pred = Fpd + ff - P * q - KV * qd
-            lim = self.model.effort_limit
-            sat = (~self._passive) & (np.abs(pred) > lim)
-            self._sat = sat
-            if sat.any():
-                self._sat_tau = np.clip(pred, -lim, lim)
+            if self._decide_saturation(pred):
+                sat = self._sat
                 F = np.where(sat, self._sat_tau + gext, F)
                 Fpd = np.where(sat, 0.0, Fpd)
                 P = np.where(sat, 0.0, P)
                 KV = np.where(sat, 0.0, KV)
         if self._any_fc:
-            # Smooth Coulomb friction -fc tanh(qd/vs), linearised about the current velocity so
-            # that its (large) slope at rest is integrated implicitly as joint damping.
-            th = np.tanh(qd * (1.0 / self._vs))
-            slope = self._fc_e * (1.0 / self._vs) * (1.0 - th * th)
-            F = F + slope * qd - self._fc_e * th
-            damp = damp + slope
+            # its (large) slope at rest is integrated implicitly as joint damping
+            F, damp = linearised_coulomb(F, damp, self._fc_e, self._vs, qd)
         if self._implicit_k:
             # backward Euler on the PD: kp (q* - q1) - kd qd1 with q1 = q0 + h qd1
             KV = KV + h * P
@@ -386,17 +318,13 @@ class MujocoSimulator(Simulator):
         # NaN fails every comparison, so "not (max <= limit)" also catches non-finite values.
         if not warned and np.abs(qp).max(initial=0.0) <= self._div_q and np.abs(qv).max(initial=0.0) <= self._div_qd:
             return
-        bad = ~np.isfinite(qp) | (np.abs(qp) > self._div_q) | ~np.isfinite(qv) | (np.abs(qv) > self._div_qd)
         names = [self._m.joint(int(self._m.dof_jntid[k])).name for k in range(self._nv)]
-        if np.any(bad):
-            k = int(np.argmax(bad))
-        else:
+        k = diverged_index(qp, qv, self._div_q, self._div_qd)
+        if k is None:
             k = int(self._d.warning[self._warn_ids[2]].lastinfo) if warned else 0
             k = min(max(k, 0), self._nv - 1)
         why = " (MuJoCo flagged a non-finite or huge acceleration)" if warned else ""
-        self._diverged = (f"simulation diverged at t = {t:.6f} s{why}: joint {names[k]!r} has "
-                          f"q = {qp[k]!r}, qd = {qv[k]!r} (limits |q| <= {self._div_q:g}, "
-                          f"|qd| <= {self._div_qd:g}); check gains, time step and masses")
+        self._diverged = divergence_message(t, names[k], qp[k], qv[k], self._div_q, self._div_qd, why)
         raise SimulationDiverged(self._diverged)
 
     def _set(self, q, qd):
@@ -422,45 +350,14 @@ class MujocoSimulator(Simulator):
         self._sat_tau_step = self._sat_tau.copy()
 
     # ================================================================ interface
-    @property
-    def time(self) -> float:
-        """Simulated time [s]."""
-        return self._t
-
-    def set_gains(self, kp, kd) -> None:
-        """PD gains per joint (scalars broadcast). Passive joints ignore them."""
-        self._kp = _vec(kp, self.dof, "kp")
-        self._kd = _vec(kd, self.dof, "kd")
-        self._dirty = True
-
-    def set_targets(self, q, qd=None) -> None:
-        """Position and velocity targets (qd defaults to zeros)."""
-        self._qt = _vec(q, self.dof, "q target")
-        self._qdt = np.zeros(self.dof) if qd is None else _vec(qd, self.dof, "qd target")
-
-    def set_feedforward(self, tau) -> None:
-        """Feedforward actuator torque per joint."""
-        self._ff = _vec(tau, self.dof, "feedforward")
-
-    def set_passive(self, mask) -> None:
-        """Passive joints: no PD, no rotor inertia (armature), no friction."""
-        m = np.asarray(mask, dtype=bool).reshape(-1)
-        if m.shape != (self.dof,):
-            raise ValueError(f"passive mask: expected {self.dof} values, got {m.shape}")
-        if np.array_equal(m, self._passive):
-            return
-        self._passive = m.copy()
-        self._dirty = True
-        self._apply_armature()
-
     def set_external_force(self, link, force, point=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0)) -> None:
         """World-frame ``force`` at ``point`` (link frame) plus a world-frame ``torque``;
         replaces any previous external force on that link's body."""
-        body, Rb, pb = self.model.resolve_link(link)
-        if body == self.model.base_link:
+        at = self._external_force_point(link, point)
+        if at is None:
             return  # the base is fixed: a force on it moves nothing
+        body, p = at  # MuJoCo body frame = model body frame
         b = self._body[body]
-        p = Rb @ _vec(point, 3, "point") + pb  # MuJoCo body frame = model body frame
         self._forces[b] = (_vec(force, 3, "force"), p, _vec(torque, 3, "torque"))
 
     def clear_external_forces(self) -> None:
@@ -468,19 +365,11 @@ class MujocoSimulator(Simulator):
         self._forces = {}
         self._xfrc[:] = 0.0
 
-    def set_generalized_force(self, tau_ext) -> None:
-        """Extra joint-space torque until changed."""
-        self._gext = _vec(tau_ext, self.dof, "generalized force")
-
     def step(self, dt: float = None) -> None:
         """Advance exactly one step of ``dt`` (default: the nominal dt) as ``substeps`` MuJoCo
         steps. Raises :class:`SimulationDiverged` on a blow-up (and on every call after it until
         ``set_state`` / ``restore_state``)."""
-        if self._diverged:
-            raise SimulationDiverged(self._diverged + " (call set_state or restore_state first)")
-        dt = self._dt if dt is None else float(dt)
-        if not dt > 0:
-            raise ValueError(f"step: dt must be > 0, got {dt}")
+        dt = self._step_dt(dt)
         mj = _mj()
         m, d = self._m, self._d
         ns = self._substeps
@@ -518,64 +407,20 @@ class MujocoSimulator(Simulator):
         self._sat_tau_step = self._sat_tau.copy()
 
     @property
-    def q(self) -> np.ndarray:
-        """Joint positions (copy)."""
-        return self._q.copy()
-
-    @property
-    def qd(self) -> np.ndarray:
-        """Joint velocities (copy)."""
-        return self._qd.copy()
-
-    @property
     def qdd(self) -> np.ndarray:
         """Joint accelerations of the last step: ``(qd_end - qd_start) / dt``, i.e. the
         acceleration the integrator applied (after ``set_state``: the forward-dynamics
         acceleration at that state) (copy)."""
         return self._qdd.copy()
 
-    @property
-    def tau_motor(self) -> np.ndarray:
-        """PD + feedforward (saturated if enabled) at the end-of-step state (copy)."""
-        if self._dirty:
-            self._refresh_effective()
-        tm = self._ff + self._kp_e * (self._qt - self._q) + self._kd_e * (self._qdt - self._qd)
-        if self._sat_step is not None and self._sat_step.any():
-            tm = np.where(self._sat_step, self._sat_tau_step, tm)
-        return tm
-
-    @property
-    def tau_friction(self) -> np.ndarray:
-        """Joint friction torque at the end-of-step velocity (copy; zero for passive joints)."""
-        if self._dirty:
-            self._refresh_effective()
-        qd = self._qd
-        return -self._fc_e * np.tanh(qd / self._vs) - self._fv_e * qd
-
-    @property
-    def tau_applied(self) -> np.ndarray:
-        """``tau_motor + tau_friction`` (copy)."""
-        return self.tau_motor + self.tau_friction
-
-    @property
-    def saturated(self) -> np.ndarray:
-        """Joints whose actuator torque was clipped at the effort limit in the last step."""
-        return self._sat.copy()
-
-    def set_state(self, q, qd=None) -> None:
-        """Set q and qd; accelerations are recomputed from the commands in force; time is kept."""
-        q = _vec(q, self.dof, "q")
-        qd = np.zeros(self.dof) if qd is None else _vec(qd, self.dof, "qd")
+    def _set_state(self, q, qd) -> None:
         self._set(q, qd)
 
     def save_state(self) -> SimState:
         """Full state (time, MuJoCo state, last-step outputs, commands)."""
         d = self._d
         data = dict(backend="mujoco", qpos=d.qpos.copy(), qvel=d.qvel.copy(), qacc=d.qacc.copy(),
-                    qacc_warmstart=d.qacc_warmstart.copy(), qdd=self._qdd.copy(),
-                    kp=self._kp.copy(), kd=self._kd.copy(), qt=self._qt.copy(), qdt=self._qdt.copy(),
-                    ff=self._ff.copy(), gext=self._gext.copy(), passive=self._passive.copy(),
-                    forces={b: tuple(np.copy(x) for x in v) for b, v in self._forces.items()},
+                    qacc_warmstart=d.qacc_warmstart.copy(), qdd=self._qdd.copy(), **self._command_data(),
                     sat=self._sat.copy(), sat_tau=self._sat_tau.copy(),
                     sat_step=None if self._sat_step is None else self._sat_step.copy(),
                     sat_tau_step=self._sat_tau_step.copy(),
@@ -588,8 +433,7 @@ class MujocoSimulator(Simulator):
         dd = state.data
         if not isinstance(dd, dict) or dd.get("backend") != "mujoco":
             raise ValueError("restore_state: not a state saved by the mujoco backend")
-        self._kp, self._kd, self._qt, self._qdt = dd["kp"].copy(), dd["kd"].copy(), dd["qt"].copy(), dd["qdt"].copy()
-        self._ff, self._gext = dd["ff"].copy(), dd["gext"].copy()
+        self._restore_commands(dd)
         self._dirty = True
         self.set_passive(dd["passive"])
         self.clear_external_forces()
@@ -610,15 +454,7 @@ class MujocoSimulator(Simulator):
         self._warn0 = self._warn_count()
         self._read_state()
 
-    # ---------------------------------------------------------------- kinematics / dynamics
-    def link_pose(self, link: str) -> tuple:
-        """World (R, p) of a link at the current state (backend-neutral kinematics)."""
-        return self._kin.link_pose(link, self._q)
-
-    def link_jacobian(self, link: str, point=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """World-frame (6, dof) Jacobian of a point of a link (backend-neutral kinematics)."""
-        return self._kin.jacobian(link, self._q, point)
-
+    # ---------------------------------------------------------------- dynamics
     def _tree_mass(self, q_mj) -> np.ndarray:
         """Mass matrix of the model-only twin (no armature) at MuJoCo coordinates ``q_mj``."""
         mj = _mj()
@@ -636,7 +472,7 @@ class MujocoSimulator(Simulator):
         q = self._q if q is None else _vec(q, self.dof, "q")
         Mt = self._tree_mass(self._G @ q + self._c)
         M = Mt if self._identity else self._G.T @ Mt @ self._G
-        M[np.diag_indices(self.dof)] += np.where(self._passive, 0.0, self._rotor)
+        M[np.diag_indices(self.dof)] += self._rotor_active()
         return 0.5 * (M + M.T)
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
@@ -653,7 +489,7 @@ class MujocoSimulator(Simulator):
         dm.qacc[:] = G @ qdd
         mj.mj_inverse(self._mm, dm)
         tau = dm.qfrc_inverse.copy() if self._identity else G.T @ dm.qfrc_inverse
-        return tau + np.where(self._passive, 0.0, self._rotor) * qdd
+        return tau + self._rotor_active() * qdd
 
 
 __all__ = ["INTEGRATORS", "MujocoSimulator", "body_inertials", "robot_to_mjcf"]

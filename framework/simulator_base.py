@@ -1,0 +1,320 @@
+"""Backend-neutral pieces shared by the :class:`~secact.simulator.Simulator` backends.
+
+Every backend (exudyn, MuJoCo) simulates the same robot under the same control law (see
+:mod:`secact.simulator`), so whatever does not depend on the physics engine lives here once:
+argument checks, the command state and its setters, the bodies' inertials with the
+:class:`~secact.simulator.SimOverrides` applied, the friction law, the saturation decision, the
+divergence message and the end-of-step torque outputs. Integration, the joint-law plumbing into
+the engine and the engine's state stay in the plugins.
+
+This module must stay free of plugin and simulator-library imports: the framework is usable
+(and importable) without any backend installed.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from secact.model import RobotModel, combine_inertial
+from secact.simulator import Payload, SimOverrides, SimulationDiverged, Simulator
+
+#: Mass [kg] and rotational inertia [kg m^2] given to a massless body: a massless leaf would make
+#: the mass matrix singular (and MuJoCo refuses moving bodies without mass); this tiny body keeps
+#: the physics intact. Both backends must use the same values to simulate the same robot.
+TINY_MASS, TINY_INERTIA = 1e-9, 1e-12
+
+
+def as_vector(x, n: int, what: str) -> np.ndarray:
+    """``x`` as a new float array of shape ``(n,)`` (a scalar broadcasts); anything else is a
+    ``ValueError`` naming ``what``."""
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    a = a.reshape(-1)
+    if a.shape != (n,):
+        raise ValueError(f"{what}: expected {n} values, got shape {np.shape(x)}")
+    # a copy even when x already is a float array: the simulator must not alias caller buffers
+    return a.copy()
+
+
+class BodyInertial(NamedTuple):
+    """Inertial of one model body in its body frame: ``mass`` [kg], ``com`` (3,), ``inertia``
+    (3x3) about the COM. A tuple, so ``mass, com, inertia = b`` works as well."""
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+def body_inertials(model: RobotModel, overrides: SimOverrides) -> dict:
+    """``{body: BodyInertial}`` of the overridden model, body frames, inertia about the COM.
+
+    ``mass_scale`` scales mass and inertia of each source link about its own COM (same shape,
+    other density), ``inertia_scale`` additionally the inertia; payloads are folded into the
+    body they are attached to (a payload on the fixed base changes nothing). Every backend
+    builds its bodies from this, so all of them simulate the same robot."""
+    m, ov = model, overrides
+    names = m.link_names
+    fm = ov.link_factor("mass_scale", names, ov.mass_scale)
+    fi = ov.link_factor("inertia_scale", names, ov.inertia_scale)
+    out = {}
+    for body, parts in m.parts.items():
+        M, c, I = 0.0, np.zeros(3), np.zeros((3, 3))
+        for p in parts:
+            M, c, I = combine_inertial(M, c, I, p.mass * fm[p.name], p.com, p.inertia * fm[p.name] * fi[p.name])
+        out[body] = BodyInertial(M, c, I)
+    for pl in ov.payloads:
+        if not isinstance(pl, Payload):
+            raise TypeError(f"SimOverrides.payloads: expected Payload, got {type(pl).__name__}")
+        body, Rb, pb = m.resolve_link(pl.link)
+        if body == m.base_link:
+            continue  # a payload on the fixed base changes nothing
+        b = out[body]
+        Ip = np.asarray(pl.inertia, dtype=float).reshape(3, 3)
+        out[body] = BodyInertial(*combine_inertial(b.mass, b.com, b.inertia, float(pl.mass),
+                                                   Rb @ np.asarray(pl.com, dtype=float) + pb, Rb @ Ip @ Rb.T))
+    return out
+
+
+def linearised_coulomb(F, D, fc, vs: float, qd):
+    """Add smooth Coulomb friction ``-fc tanh(qd/vs)``, linearised about the velocity ``qd`` at
+    the start of the step, to a joint law ``F - D qd``: returns ``(F', D')``.
+
+    The slope at rest (``fc / vs``) is huge; putting it into the damping ``D`` lets the backend
+    integrate it implicitly, only the remainder is an explicit force."""
+    th = np.tanh(qd * (1.0 / vs))
+    slope = fc * (1.0 / vs) * (1.0 - th * th)
+    # kept as one expression, in this order: the backends' results are compared bit for bit
+    return F + slope * qd - fc * th, D + slope
+
+
+def divergence_message(t: float, joint: str, q, qd, div_q: float, div_qd: float, why: str = "") -> str:
+    """The :class:`SimulationDiverged` message for ``joint`` at time ``t`` with state ``q``,
+    ``qd`` against the limits (``why``: a backend's extra reason, with a leading space)."""
+    return (f"simulation diverged at t = {t:.6f} s{why}: joint {joint!r} has "
+            f"q = {q!r}, qd = {qd!r} (limits |q| <= {div_q:g}, "
+            f"|qd| <= {div_qd:g}); check gains, time step and masses")
+
+
+def diverged_index(q, qd, div_q: float, div_qd: float) -> Optional[int]:
+    """Index of the first coordinate that is non-finite or beyond its limit, or ``None``.
+
+    The slow path: backends first test ``max |q| <= div_q`` inline (that also fails on NaN) and
+    call this only when that test fails, to keep the per-step cost small."""
+    bad = ~np.isfinite(q) | (np.abs(q) > div_q) | ~np.isfinite(qd) | (np.abs(qd) > div_qd)
+    if np.any(bad):
+        return int(np.argmax(bad))
+    return None
+
+
+class SimulatorBase(Simulator):
+    """Command state and engine-independent behaviour of a :class:`Simulator` backend.
+
+    A backend calls :meth:`_init_commands` in its constructor, implements the engine side
+    (stepping, state, dynamics) and the hook :meth:`_passive_changed`, and reads the effective
+    per-joint arrays ``_kp_e``, ``_kd_e``, ``_fv_e``, ``_fc_e`` (zero on passive joints; see
+    :meth:`_refresh_effective`) when it builds its joint law. It must keep ``_q``, ``_qd`` (model
+    order, end of the last step), ``_sat_step`` / ``_sat_tau_step`` (saturation of the last step)
+    and ``_kin`` (a :class:`secact.model.Kinematics`) current.
+    """
+
+    # ---------------------------------------------------------------- construction helpers
+    def _init_commands(self) -> None:
+        """Default commands (hardware gains, zero targets/feedforward, nothing passive), the
+        drive-train parameters the overrides switch on, and the bookkeeping around them."""
+        model, ov = self.model, self.overrides
+        n = model.dof
+        self._kp = model.hw_kp.copy()
+        self._kd = model.hw_kd.copy()
+        self._qt = np.zeros(n)
+        self._qdt = np.zeros(n)
+        self._ff = np.zeros(n)
+        self._gext = np.zeros(n)
+        self._passive = np.zeros(n, dtype=bool)
+        self._forces = {}  # backend's body key -> (force, point in its body frame, torque)
+        self._sat = np.zeros(n, dtype=bool)
+        self._sat_step = None
+        self._sat_tau_step = None
+        self._diverged = None  # message of the divergence that stopped the simulator, if any
+        self._t = 0.0
+        self._dirty = True  # effective gains/friction need recomputing
+        self._rotor = model.rotor_inertia.copy() if ov.rotor_inertia else np.zeros(n)
+        self._fc = model.coulomb_friction.copy() if ov.friction else np.zeros(n)
+        self._fv = model.viscous_friction.copy() if ov.friction else np.zeros(n)
+        self._vs = float(ov.coulomb_velocity)
+
+    def _initial_state(self, q0, qd0) -> tuple:
+        """The constructor's ``q0``, ``qd0`` arguments as checked vectors (default zeros)."""
+        n = self.model.dof
+        q0 = np.zeros(n) if q0 is None else as_vector(q0, n, "q0")
+        qd0 = np.zeros(n) if qd0 is None else as_vector(qd0, n, "qd0")
+        return q0, qd0
+
+    @staticmethod
+    def _mimic_damping(M0, mimic, stiffness: float) -> dict:
+        """``{tree index: kd}`` for the stiff PD that ties each mimic joint to its master:
+        critically damped for the mimic's own inertia ``M0[k, k]`` (tree mass matrix at 0)."""
+        return {k: 2.0 * math.sqrt(stiffness * max(M0[k, k], 1e-9)) for k, _, _, _ in mimic}
+
+    def _refresh_effective(self) -> None:
+        """Per-joint effective gains/friction (zero on passive joints); recomputed only when
+        gains or the passive mask change, to keep the per-step Python cost small."""
+        act = ~self._passive
+        self._kp_e = np.where(act, self._kp, 0.0)
+        self._kd_e = np.where(act, self._kd, 0.0)
+        self._fv_e = np.where(act, self._fv, 0.0)
+        self._fc_e = np.where(act, self._fc, 0.0)
+        self._any_fc = bool(np.any(self._fc_e))
+        self._dirty = False
+
+    def _rotor_active(self) -> np.ndarray:
+        """Reflected rotor inertia per joint, zero on passive joints (model order)."""
+        return np.where(self._passive, 0.0, self._rotor)
+
+    # ---------------------------------------------------------------- per-step helpers
+    def _step_dt(self, dt) -> float:
+        """Start of ``step``: refuse to continue after a divergence and check ``dt`` (default:
+        the nominal ``_dt``)."""
+        if self._diverged:
+            raise SimulationDiverged(self._diverged + " (call set_state or restore_state first)")
+        dt = self._dt if dt is None else float(dt)
+        if not dt > 0:
+            raise ValueError(f"step: dt must be > 0, got {dt}")
+        return dt
+
+    def _decide_saturation(self, pred) -> bool:
+        """Saturation decision for the coming step from the predicted actuator torque ``pred``:
+        sets ``_sat`` (non-passive joints beyond their effort limit) and, if any, ``_sat_tau``
+        (``pred`` clipped at the limit); returns whether any joint saturates. Decided explicitly
+        at the start of the step; the backend then drives those joints at ``_sat_tau``."""
+        lim = self.model.effort_limit
+        sat = (~self._passive) & (np.abs(pred) > lim)
+        self._sat = sat
+        if sat.any():
+            self._sat_tau = np.clip(pred, -lim, lim)
+            return True
+        return False
+
+    def _external_force_point(self, link, point):
+        """``(body, point in the body frame)`` for an external force on ``link`` at ``point``
+        (link frame), or ``None`` for the fixed base, where a force moves nothing."""
+        body, Rb, pb = self.model.resolve_link(link)
+        if body == self.model.base_link:
+            return None
+        return body, Rb @ as_vector(point, 3, "point") + pb
+
+    def _command_data(self) -> dict:
+        """Copies of the commands for ``save_state`` (restored by :meth:`_restore_commands`)."""
+        return dict(kp=self._kp.copy(), kd=self._kd.copy(), qt=self._qt.copy(), qdt=self._qdt.copy(),
+                    ff=self._ff.copy(), gext=self._gext.copy(), passive=self._passive.copy(),
+                    forces={b: tuple(np.copy(x) for x in v) for b, v in self._forces.items()})
+
+    def _restore_commands(self, d: dict) -> None:
+        """Gains, targets, feedforward and generalized force from :meth:`_command_data` (the
+        passive mask and external forces need the backend and are restored by it)."""
+        self._kp, self._kd, self._qt, self._qdt = d["kp"].copy(), d["kd"].copy(), d["qt"].copy(), d["qdt"].copy()
+        self._ff, self._gext = d["ff"].copy(), d["gext"].copy()
+
+    # ---------------------------------------------------------------- interface: commands
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self._t
+
+    def set_gains(self, kp, kd) -> None:
+        """PD gains per joint (scalars broadcast). Passive joints ignore them."""
+        self._kp = as_vector(kp, self.dof, "kp")
+        self._kd = as_vector(kd, self.dof, "kd")
+        self._dirty = True
+
+    def set_targets(self, q, qd=None) -> None:
+        """Position and velocity targets (qd defaults to zeros)."""
+        self._qt = as_vector(q, self.dof, "q target")
+        self._qdt = np.zeros(self.dof) if qd is None else as_vector(qd, self.dof, "qd target")
+
+    def set_feedforward(self, tau) -> None:
+        """Feedforward actuator torque per joint."""
+        self._ff = as_vector(tau, self.dof, "feedforward")
+
+    def set_passive(self, mask) -> None:
+        """Passive joints: no PD, no rotor inertia, no friction (feedforward and generalized
+        forces still act)."""
+        m = np.asarray(mask, dtype=bool).reshape(-1)
+        if m.shape != (self.dof,):
+            raise ValueError(f"passive mask: expected {self.dof} values, got {m.shape}")
+        if np.array_equal(m, self._passive):
+            return
+        self._passive = m.copy()
+        self._dirty = True
+        self._passive_changed()
+
+    def _passive_changed(self) -> None:
+        """Hook: the passive mask changed; the backend updates its rotor inertia."""
+
+    def set_generalized_force(self, tau_ext) -> None:
+        """Extra joint-space torque until changed."""
+        self._gext = as_vector(tau_ext, self.dof, "generalized force")
+
+    # ---------------------------------------------------------------- interface: state and outputs
+    @property
+    def q(self) -> np.ndarray:
+        """Joint positions (copy)."""
+        return self._q.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Joint velocities (copy)."""
+        return self._qd.copy()
+
+    @property
+    def tau_motor(self) -> np.ndarray:
+        """PD + feedforward (saturated if enabled) at the end-of-step state (copy)."""
+        if self._dirty:
+            self._refresh_effective()
+        tm = self._ff + self._kp_e * (self._qt - self._q) + self._kd_e * (self._qdt - self._qd)
+        if self._sat_step is not None and self._sat_step.any():
+            tm = np.where(self._sat_step, self._sat_tau_step, tm)
+        return tm
+
+    @property
+    def tau_friction(self) -> np.ndarray:
+        """Joint friction torque at the end-of-step velocity (copy; zero for passive joints)."""
+        if self._dirty:
+            self._refresh_effective()
+        qd = self._qd
+        return -self._fc_e * np.tanh(qd / self._vs) - self._fv_e * qd
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """``tau_motor + tau_friction`` (copy)."""
+        return self.tau_motor + self.tau_friction
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Joints whose actuator torque was clipped at the effort limit in the last step."""
+        return self._sat.copy()
+
+    def set_state(self, q, qd=None) -> None:
+        """Set q and qd; accelerations are recomputed from the commands in force; time is kept."""
+        q = as_vector(q, self.dof, "q")
+        qd = np.zeros(self.dof) if qd is None else as_vector(qd, self.dof, "qd")
+        self._set_state(q, qd)
+
+    def _set_state(self, q, qd) -> None:
+        """Backend part of :meth:`set_state` (checked vectors in)."""
+        raise NotImplementedError
+
+    # ---------------------------------------------------------------- interface: kinematics
+    def link_pose(self, link: str) -> tuple:
+        """World (R, p) of a link at the current state (backend-neutral kinematics)."""
+        return self._kin.link_pose(link, self._q)
+
+    def link_jacobian(self, link: str, point=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """World-frame (6, dof) Jacobian of a point of a link (backend-neutral kinematics)."""
+        return self._kin.jacobian(link, self._q, point)
+
+
+__all__ = ["BodyInertial", "SimulatorBase", "TINY_INERTIA", "TINY_MASS", "as_vector", "body_inertials",
+           "divergence_message", "diverged_index", "linearised_coulomb"]
