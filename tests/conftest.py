@@ -10,6 +10,13 @@ from pathlib import Path
 
 import pytest
 
+# The exudyn backend loads exudyn's fast build; a test module that imported exudyn first would
+# get the regular build in this process, whose last bits differ from the fast build that the
+# `secact` subprocesses of the split-process tests load. Load it the backend's way, first.
+from secact.plugins.sim_exudyn.simulator import _exudyn  # noqa: E402
+
+_exudyn()
+
 REPO = Path(__file__).resolve().parent.parent
 CONFIGS = REPO / "configs"
 UDPM_URL = "udpm://239.255.76.67:7667?ttl=0"

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("exudyn")
 
 from secact.model import load_robot  # noqa: E402
 from secact.plugins.sim_exudyn import create_simulator  # noqa: E402
