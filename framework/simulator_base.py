@@ -216,6 +216,7 @@ class SimulatorBase(Simulator):
         passive mask and external forces need the backend and are restored by it)."""
         self._kp, self._kd, self._qt, self._qdt = d["kp"].copy(), d["kd"].copy(), d["qt"].copy(), d["qdt"].copy()
         self._ff, self._gext = d["ff"].copy(), d["gext"].copy()
+        self._dirty = True  # the restored gains, not the last ones set, must act
 
     # ---------------------------------------------------------------- interface: commands
     @property

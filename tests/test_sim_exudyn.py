@@ -351,3 +351,28 @@ def test_mimic_joint_follows_master():
     # M and ID of the reduced (mimic) model stay consistent
     M = sim.mass_matrix()
     assert np.linalg.eigvalsh(M).min() > 0
+
+
+def test_restore_brings_back_the_saved_gains():
+    """Gains changed after save_state must not survive restore_state."""
+    model = load_robot(SIMON)
+    sim = create_simulator(model)
+    sim.set_targets(np.full(model.dof, 0.2))
+    for _ in range(10):
+        sim.step(1e-3)
+    st = sim.save_state()
+
+    def cont():
+        out = []
+        for _ in range(20):
+            sim.step(1e-3)
+            out.append(sim.q.copy())
+        return np.array(out)
+
+    ref = cont()
+    sim.set_gains(0.01 * model.hw_kp, 0.1 * model.hw_kd)   # changed after the save
+    sim.step(1e-3)
+    sim.restore_state(st)
+    # Before the fix the newer gains stayed in force (0.057 rad off after 20 ms). The solver's
+    # re-initialisation after a step taken in between leaves ulp-level differences (1e-16).
+    np.testing.assert_allclose(cont(), ref, rtol=0, atol=1e-12)
