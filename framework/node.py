@@ -119,6 +119,13 @@ class Node:
         """Lines for the end-of-run summary (beside the counters)."""
         return []
 
+    def primary_poses(self, n: int):
+        """Up to ``n`` poses (rows in the robot's joint order) that this node's motion goes
+        through, or ``None``. Sources of a known trajectory give them, so that the stability
+        check of a loop that follows the motion (the hardware's) samples it along the motion
+        even where no technique declares poses. Default: ``None``."""
+        return None
+
     def control_loops(self) -> list:
         """Feedback loops this node closes, as :class:`secact.stability.LoopSpec` records, for
         the pre-deployment stability check. Default: none."""

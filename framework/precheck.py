@@ -3,11 +3,14 @@ graph's nodes declare (:meth:`secact.node.Node.control_loops`)."""
 from __future__ import annotations
 
 import dataclasses
+
+import numpy as np
 from dataclasses import dataclass
 
 from .errors import ConfigError
 from .graph import Graph
 from .host import Registry
+from .node import Node
 from .scheduler import Runner
 from .stability import CheckReport, Thresholds, check_loops, tune_loops
 
@@ -45,22 +48,31 @@ def collect_loops(graph: Graph, registry: Registry) -> tuple[list, Runner]:
     runner = Runner(graph, registry, record="")
     nodes = runner.build_nodes()
     loops = [loop for node in nodes.values() for loop in node.control_loops()]
-    return _share_poses(loops), runner
+    sources = [node for node in nodes.values() if type(node).primary_poses is not Node.primary_poses]
+    return _share_poses(loops, sources), runner
 
 
-def _share_poses(loops: list) -> list:
+def _share_poses(loops: list, sources: list) -> list:
     """Give loops that declare no poses (a driver does not know the trajectory) the poses of a
-    loop on the same robot that does: the hardware follows the simulated primary motion, so its
-    loop must be checked along it too, not only at the zero pose."""
-    donors = [lp for lp in loops if lp.poses is not None]
+    loop on the same robot that does, else those of a source's motion: the hardware follows the
+    primary motion, so its loop must be checked along it too, not only at the zero pose."""
+    donors = [lp.poses for lp in loops if lp.poses is not None]
+    donors += [src.primary_poses for src in sources]
     out = []
     for lp in loops:
         if lp.poses is None:
-            donor = next((d for d in donors if d.joint_names == lp.joint_names), None)
-            if donor is not None:
-                lp = dataclasses.replace(lp, poses=donor.poses)
+            for poses in donors:
+                if _fits(poses, lp):
+                    lp = dataclasses.replace(lp, poses=poses)
+                    break
         out.append(lp)
     return out
+
+
+def _fits(poses, loop) -> bool:
+    """Whether ``poses`` (an array or a callable ``poses(n)``) gives rows for ``loop``'s robot."""
+    sample = poses(2) if callable(poses) else poses
+    return sample is not None and np.ndim(sample) == 2 and np.shape(sample)[1] == loop.model.dof
 
 
 def stability_check(graph: Graph, registry: Registry) -> PreCheck:

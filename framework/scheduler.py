@@ -86,7 +86,7 @@ class RunResult:
         for node, extra in self.summaries.items():
             lines += [f"  {node}: {line}" for line in extra]
         if self.record:
-            lines.append(f"  recorded: {self.record}")
+            lines.append(f"  recorded: {self.record} (look at it: secact report {self.record})")
         return "\n".join(lines)
 
 
@@ -112,13 +112,14 @@ class _Mailbox:
 
 
 class _Progress:
-    """A plain progress bar on stderr for offline runs."""
+    """A plain progress bar on stderr (with the late-tick count in realtime)."""
 
-    def __init__(self, total: int, enabled: bool):
+    def __init__(self, total: int, enabled: bool, realtime: bool):
         self.total, self.enabled, self.last = total, enabled and total > 0, -1
+        self.realtime = realtime
         self.t0 = time.perf_counter()
 
-    def update(self, k: int) -> None:
+    def update(self, k: int, late_ticks: int = 0) -> None:
         if not self.enabled:
             return
         pct = (100 * (k + 1)) // self.total
@@ -126,7 +127,8 @@ class _Progress:
             return
         self.last = pct
         bar = "#" * (pct // 4)
-        sys.stderr.write(f"\r[{bar:<25}] {pct:3d}% {k + 1}/{self.total} ticks "
+        late = f", {late_ticks} late" if self.realtime else ""
+        sys.stderr.write(f"\r[{bar:<25}] {pct:3d}% {k + 1}/{self.total} ticks{late} "
                          f"{time.perf_counter() - self.t0:6.1f} s")
         if k + 1 >= self.total:
             sys.stderr.write("\n")
@@ -212,6 +214,7 @@ class Runner:
             bus.add_publish_tap(lambda ch, data: writer.write_event(self._now_us, ch, data))
         nodes: dict[str, Node] = {}
         self._late_inputs: Counter[str] = Counter()
+        self._late_ticks = 0
         started: list[str] = []
         t0 = time.perf_counter()
         late_ticks = 0
@@ -339,7 +342,7 @@ class Runner:
     def _loop(self, bus: Bus, nodes: dict[str, Node]) -> int:
         g = self.graph
         status_every = max(1, int(round(g.rate_hz / g.status_hz)))
-        progress = _Progress(self.ticks, self.progress and self.mode == "lockstep")
+        progress = _Progress(self.ticks, self.progress, realtime=self.mode == "realtime")
         lockstep = self.mode == "lockstep"
         if self.remote and lockstep:
             self._publish_sync(bus, -1)
@@ -348,7 +351,7 @@ class Runner:
                        ", ".join(sorted(self.remote)) + ")")
         self._publish_status(bus, nodes, -1, node_status_t.READY)
         t_start = time.perf_counter()
-        late_ticks = 0
+        self._late_ticks = 0
         dt = 1.0 / g.rate_hz
         for k in range(self.ticks):
             if lockstep:
@@ -381,12 +384,12 @@ class Runner:
                 self._publish_sync(bus, k)
             if (k + 1) % status_every == 0:
                 self._publish_status(bus, nodes, k, node_status_t.RUNNING)
-            progress.update(k)
+            progress.update(k, self._late_ticks)
             if not lockstep:
                 deadline = t_start + (k + 1) * dt
                 now = time.perf_counter()
                 if now > deadline:
-                    late_ticks += 1
+                    self._late_ticks += 1
                 else:
                     if deadline - now > 0.0005:
                         time.sleep(deadline - now - 0.0003)
@@ -394,7 +397,7 @@ class Runner:
                         pass
         if self.remote and lockstep:
             self._publish_sync(bus, self.ticks)
-        return late_ticks
+        return self._late_ticks
 
     def _gather(self, bus: Bus, name: str, k: int, lockstep: bool) -> dict[str, Any]:
         spec = self.graph.nodes[name]
@@ -440,6 +443,8 @@ class Runner:
         for name, node in nodes.items():
             counts = dict(node.ctx.counters)
             counts["late_inputs"] = self._late_inputs[name]
+            if self.mode == "realtime":
+                counts["late_ticks"] = self._late_ticks  # of the process running the node
             for b in g.nodes[name].inputs.values():
                 if bus.decode_errors.get(b.channel):
                     counts[f"decode_errors:{b.channel}"] = bus.decode_errors[b.channel]

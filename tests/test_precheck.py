@@ -50,3 +50,10 @@ def test_tune_prints_gains_that_paste_in_and_pass(tmp_path):
 def test_disabled_stability_check_is_skipped():
     res = run_cli("check", TENNIS_FF, *TOO_LOW, "--set", "checks.stability.enabled=false")
     assert res.code == 0 and "no feedback loops declared (or checks.stability.enabled" in res.out
+
+
+def test_hardware_loop_is_checked_along_the_source_motion_without_a_technique():
+    res = run_cli("check", str(CONFIGS / "tennis_baseline.yaml"))
+    assert res.code == 0
+    line = next(ln for ln in res.out.splitlines() if ln.startswith("loop 'driver.hardware'"))
+    assert "50 poses" in line

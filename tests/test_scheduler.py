@@ -74,14 +74,21 @@ def test_log_plays_with_lcm_logplayer(tmp_path):
 
 def test_realtime_counts_late_ticks(tmp_path):
     proc = run_cli_process("run", str(DEMO), "--mode", "realtime", "--duration", "2",
-                           "--no-record", "--set", f"nodes.sink.params.path={tmp_path}/rt.npz",
-                           cwd=tmp_path)
+                           "--record", str(tmp_path / "rt.lcmlog"), "--set",
+                           f"nodes.sink.params.path={tmp_path}/rt.npz", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "(realtime)" in proc.stdout and "late ticks:" in proc.stdout
     wall = float(proc.stdout.split(" in ")[1].split(" s wall")[0])
     assert 1.9 < wall < 4.0
     data = np.load(tmp_path / "rt.npz")
     assert len(data["motion_tick"]) == 2000
+    # The late-tick count is published in every node's status too.
+    from secact.msgs import node_status_t
+    final = [node_status_t.decode(d) for _, c, d in _events(tmp_path / "rt.lcmlog")
+             if c == "SECACT_STATUS"][-1]
+    counts = dict(zip(final.counter_names, final.counter_values))
+    printed = int(proc.stdout.split("late ticks: ")[1].split()[0])
+    assert counts["late_ticks"] == printed
 
 
 def test_split_over_udpm_matches_one_process(tmp_path):

@@ -1,6 +1,8 @@
 """Keyframe source: joint values at key times, interpolated C2-continuously."""
 from __future__ import annotations
 
+import numpy as np
+
 from secact.msgtools import motion_sample
 from secact.node import Node
 
@@ -21,6 +23,18 @@ class FileMotionSource(Node):
     def summary(self):
         return [f"{self.traj.source}: {len(self.traj.names)} joints, "
                 f"{self.traj.t[-1]:.3f} s at {self.traj.rate_hz:g} Hz"]
+
+
+    def primary_poses(self, n):
+        """``n`` poses evenly spaced in time along the file's motion, in the robot's joint
+        order (``None`` without a robot model)."""
+        if self.ctx._robot_loader is None:
+            return None
+        traj = getattr(self, "traj", None) or load_for_node(self)
+        names = list(self.ctx.robot.joint_names)
+        if list(traj.names) != names:
+            return None
+        return traj.q[np.linspace(0, len(traj.t) - 1, int(n)).round().astype(int)]
 
 
 class KeyframesSource(FileMotionSource):

@@ -67,6 +67,13 @@ class HoldSource(Node):
         return [(("pose", name), f"joint '{name}' is not in 'joints'")
                 for name in params.get("pose", {}) if name not in joints]
 
+    def primary_poses(self, n):
+        """The held pose (one row in the robot's joint order), for the stability check."""
+        if self.ctx._robot_loader is None:
+            return None
+        names = list(self.ctx.robot.joint_names)
+        return np.array([[self.params["pose"].get(j, 0.0) for j in names]])
+
     def start(self):
         self.names = _joint_names(self)
         unknown = [j for j in self.params["pose"] if j not in self.names]
