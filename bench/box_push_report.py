@@ -10,6 +10,10 @@ virtual box, and again with the box at its real 0.5 kg), or reads the ``.npz`` l
   oscillations (hw_simon's push_response), the wrist/elbow angles for SIL, the change of the
   distance between the hands relative to the primary motion's (the box is held if it stays
   within ``--grip-tolerance``);
+- per technique again, the push's own effect: the same graph run without the push (the
+  technique's no-push control) subtracted, so that what the technique does to the primary
+  motion anyway (eigen's projection, SIL's passive joints during the lift) is not counted as a
+  response to the push ("push arm", "push torso");
 - the mean sag of the arms (deviation from the primary motion, 1-2 s) with the box simulated
   heavy and at its real mass.
 
@@ -62,10 +66,20 @@ def hand_separation(names, q) -> np.ndarray:
                      for qi in q[::5]])
 
 
-def push_figures(npz: Path, push_start: float, push_end: float, window: float = 1.5):
-    """Figures of one box-push run (see the module doc) as a dict."""
+def push_figures(npz: Path, push_start: float, push_end: float, window: float = 1.5,
+                 control: Path | None = None):
+    """Figures of one box-push run (see the module doc) as a dict; with ``control`` (the same
+    graph without the push) also the push's own effect, ``push_torso`` and ``push_arm`` [deg]."""
     from secact.plugins.hw_simon.analysis import push_response
     t, names, q, m = load_run(npz)
+    extra = {}
+    if control is not None:
+        _, cn, qc, _ = load_run(control)
+        n = min(len(q), len(qc))
+        dc = np.degrees(q[:n] - qc[:n][:, [cn.index(x) for x in names]])
+        sel = (t[:n] >= push_start) & (t[:n] < push_start + window)
+        pk = {x: float(dc[sel, i][np.argmax(np.abs(dc[sel, i]))]) for i, x in enumerate(names)}
+        extra = {"push_torso": pk["torso_pitch"], "push_arm": float(sum(abs(pk[x]) for x in ARMS))}
     dev = np.degrees(q - m)
     pre = (t >= push_start - 0.3) & (t < push_start)
     post = (t >= push_start) & (t < push_start + window)
@@ -87,7 +101,7 @@ def push_figures(npz: Path, push_start: float, push_end: float, window: float = 
             "osc": resp.oscillations, "damp_ms": 1e3 * resp.damp_time, "peak": peak,
             "arm_sum": arm, "left_arm": sum(abs(peak[n]) for n in ARMS[:3]),
             "right_arm": sum(abs(peak[n]) for n in ARMS[3:]), "sep_dev_cm": 100 * sep_dev,
-            "angles": ang, "t": t, "d": d, "names": names}
+            "angles": ang, "t": t, "d": d, "names": names, **extra}
 
 
 def sag(npz: Path, t0: float = 1.0, t1: float = 2.0):
@@ -113,25 +127,30 @@ def main(argv=None) -> int:
     push = build_pushes(load_push_file(CONFIGS / "pushes" / "box_torso_push.yaml"))[0]
     dur = [f"duration={args.duration}"] if args.duration else []
     runs = {n: out / f"box_push_{n}.npz" for n in TECHNIQUES}
+    controls = {n: out / f"box_push_{n}_nopush.npz" for n in TECHNIQUES}
     heavy = {"heavy (3 kg simulated)": out / "box_heavy.npz",
              "real mass (0.5 kg)": out / "box_real.npz"}
     if not args.no_run:
         for n, npz in runs.items():
             run_graph(CONFIGS / f"box_push_{n}.yaml", [f"nodes.log.params.path={npz}", *dur])
+            run_graph(CONFIGS / f"box_push_{n}.yaml", [f"nodes.log.params.path={controls[n]}",
+                                                        "nodes.emulator.params.pushes_file=null", *dur])
         run_graph(CONFIGS / "box_heavy.yaml", [f"nodes.log.params.path={heavy['heavy (3 kg simulated)']}"])
         run_graph(CONFIGS / "box_heavy.yaml", [f"nodes.log.params.path={heavy['real mass (0.5 kg)']}",
                                                "nodes.technique.params.virtual_objects[0].mass=0.5"])
-    figs = {n: push_figures(npz, push.start, push.end) for n, npz in runs.items()}
+    figs = {n: push_figures(npz, push.start, push.end, control=controls[n]) for n, npz in runs.items()}
 
     print(f"fore/aft chest push {push.force:g} N, {push.start:g} .. {push.end:g} s; deviation "
           f"from the primary motion after the push [deg]")
     print(f"{'technique':<10} {'torso pitch':>11} {'osc.':>5} {'damped':>8} {'L arm':>7} "
-          f"{'R arm':>7} {'arm sum':>8} {'hands':>9}  box")
+          f"{'R arm':>7} {'arm sum':>8} {'hands':>9}  box   {'push torso':>10} {'push arm':>8}")
     for n, f in figs.items():
         held = f["sep_dev_cm"] <= args.grip_tolerance
         print(f"{n:<10} {f['torso']:+11.2f} {f['osc']:5.1f} {f['damp_ms']:6.0f}ms "
               f"{f['left_arm']:7.2f} {f['right_arm']:7.2f} {f['arm_sum']:8.2f} "
-              f"{f['sep_dev_cm']:7.2f}cm  {'held' if held else 'DROPPED'}")
+              f"{f['sep_dev_cm']:7.2f}cm  {'held' if held else 'DROPPED':<7} "
+              f"{f['push_torso']:+10.2f} {f['push_arm']:8.2f}")
+    print("(push torso / push arm: the same graph without the push subtracted)")
     s = figs["sil"]["angles"]
     print("SIL passive joints [deg] (before the push; max, min in the 1.5 s after):")
     for j, (pre, hi, lo) in s.items():
@@ -160,6 +179,11 @@ def main(argv=None) -> int:
          f"{ei['torso']:+.2f} deg"),
         ("Eigen: less arm motion than F&F", ei["arm_sum"] < ff["arm_sum"],
          f"{ei['arm_sum']:.2f} vs {ff['arm_sum']:.2f} deg"),
+        ("Eigen: largest push-induced torso deviation, by > 0.1 deg (no-push control "
+         "subtracted)", abs(ei["push_torso"]) > max(abs(f["push_torso"]) for f in (b, si, ff)) + 0.1,
+         f"{ei['push_torso']:+.2f} vs F&F {ff['push_torso']:+.2f} deg"),
+        ("Eigen: less push-induced arm motion than F&F (no-push control subtracted)",
+         ei["push_arm"] < ff["push_arm"], f"{ei['push_arm']:.2f} vs {ff['push_arm']:.2f} deg"),
     ]
     sags = {k: sag(v) for k, v in heavy.items()}
     hk, rk = list(sags)

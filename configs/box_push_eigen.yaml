@@ -30,7 +30,11 @@ nodes:
       external_scale: 0.25
       # the box the hands hold, at its real mass (box_heavy.yaml simulates it heavy)
       virtual_objects: [{name: box, links: [left_hand, right_hand], mass: 0.5,
-                         com: [0.0, 0.0, -0.08]}]
+                         com: [0.0, 0.0, -0.08],
+                         # a rigid box between the hands closes a kinematic loop: the grasp
+                         # points keep their relative position (in the torso), the hands may
+                         # turn against the box (limp clutch); without it the hands were free
+                         closed_loop: {stiffness: 20000.0, damping: 100.0, frame: torso}}]
     inputs: {motion: PRIMARY, external: {channel: EST_EXTERNAL, delay: 1}}
     outputs: {command: TECH_COMMAND, sim_state: TECH_SIM_STATE}
   driver:

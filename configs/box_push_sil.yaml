@@ -1,6 +1,12 @@
 # Box-moving motion with a fore/aft chest push (paper Sec. VI-B, Figs. 4-6) -- SIL: elbows and wrist flexion passive in the technique's
 # simulation (gravity-held at their simulated pose, a stop spring at their joint limits), the
 # rest at hardware gains; the estimated push, x external_scale, acts on the simulated robot.
+# The box closes the loop between the hands (closed_loop): the active shoulders then carry the
+# passive elbows through the lift and keep the grasp; without it the free forearms counter-
+# rotated against the shoulder lift (elbows 58 -> 25 deg) and the hands separated 6.4 cm.
+# The passive joints are the paper's (no damping): the gravity-held elbow/wrist mode the loop
+# leaves free is neutral, so after the push it runs to the wrists' upper stop. Any small
+# passive_damping (0.02 .. 1 N m s/rad) stops that, but then the wrists rise only ~3 deg.
 #
 #   keyframes --PRIMARY--> technique --TECH_COMMAND--> driver --SIMON_COMMAND--> emulator
 #   emulator --SIMON_STATE--> driver --MEASURED--> estimator (+ SIMON_COMMAND)
@@ -29,7 +35,11 @@ nodes:
       external_scale: 0.5
       # the box the hands hold, at its real mass (box_heavy.yaml simulates it heavy)
       virtual_objects: [{name: box, links: [left_hand, right_hand], mass: 0.5,
-                         com: [0.0, 0.0, -0.08]}]
+                         com: [0.0, 0.0, -0.08],
+                         # a rigid box between the hands closes a kinematic loop: the grasp
+                         # points keep their relative position (in the torso), the hands may
+                         # turn against the box (limp clutch); without it the hands were free
+                         closed_loop: {stiffness: 20000.0, damping: 100.0, frame: torso}}]
     inputs: {motion: PRIMARY, external: {channel: EST_EXTERNAL, delay: 1}}
     outputs: {command: TECH_COMMAND, sim_state: TECH_SIM_STATE}
   driver:

@@ -59,3 +59,23 @@ def test_heavy_virtual_box_sags_the_arms_more(tmp_path):
                            duration=1.0), 0.5, 1.0)
     for j in ("left_shoulder_x", "right_shoulder_x", "left_elbow_x", "right_elbow_x"):
         assert heavy[j] < real[j] - 2.0, (j, heavy[j], real[j])
+
+
+def test_primary_box_carry_keeps_the_box_width(tmp_path):
+    """The primary motion itself must not squeeze or stretch the rigid box (it did by 3 cm)."""
+    t, names, q, m = report.load_run(_run("box_push_baseline", tmp_path, "w", duration=2.5))
+    sep = report.hand_separation(names, m)
+    assert np.ptp(sep) < 0.005
+
+
+def test_sil_box_closes_the_loop_between_the_hands(tmp_path):
+    """SIL's passive elbows and wrists hold the box: the closed loop keeps the hands the box's
+    width apart (they separated 6.4 cm without it) and the passive elbows follow the lift."""
+    npz = _run("box_push_sil", tmp_path, "loop", duration=2.3)
+    f = report.push_figures(npz, *PUSH)
+    assert f["sep_dev_cm"] < 2.0
+    free = report.push_figures(_run("box_push_sil", tmp_path, "free",
+                                    "nodes.technique.params.virtual_objects=[{name: box, links: [left_hand, "
+                                    "right_hand], mass: 0.5, com: [0.0, 0.0, -0.08]}]",
+                                    duration=2.3), *PUSH)
+    assert free["sep_dev_cm"] > f["sep_dev_cm"]

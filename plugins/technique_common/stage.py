@@ -54,7 +54,25 @@ COMMON_PARAMS = {
                               "description": "m, in each link's frame"},
                       "inertia": {"type": "array", "items": {"type": "number"}, "minItems": 3,
                                   "maxItems": 3, "default": [0.0, 0.0, 0.0],
-                                  "description": "principal inertia of each share, kg m^2"}}}},
+                                  "description": "principal inertia of each share, kg m^2"},
+                      "closed_loop": {
+                          "type": "object", "additionalProperties": False,
+                          "description": "an object held between exactly two links (a box "
+                                         "between the hands) closes a kinematic loop: a stiff "
+                                         "spring-damper holds the two grasp points (``com`` in "
+                                         "each link) at their relative position of the first "
+                                         "tick, expressed in ``frame``. Position only: the "
+                                         "links may turn against the object (a limp clutch). "
+                                         "Absent = the shares are independent payloads.",
+                          "properties": {
+                              "stiffness": {"type": "number", "exclusiveMinimum": 0,
+                                            "default": 2.0e4, "description": "N/m"},
+                              "damping": {"type": "number", "minimum": 0, "default": 100.0,
+                                          "description": "N s/m"},
+                              "frame": {"type": "string",
+                                        "description": "link the relative position is held "
+                                                       "in (default: the deepest common "
+                                                       "ancestor body of the two links)"}}}}}},
     "limit_stiffness": {"type": "number", "minimum": 0, "default": 0.0,
                         "description": "N m/rad: one-sided spring at the robot's joint limits "
                                        "for passive joints (a passive wrist rests on its stop); "
@@ -201,6 +219,66 @@ class SimulatedRobotStage(Node):
             self.ctx.counters["limit_ticks"] += 1
         return tau
 
+    def closed_loops(self) -> list:
+        """``(link_a, link_b, point, frame, k, c)`` per ``virtual_objects`` entry with
+        ``closed_loop`` (two links each); the held relative positions are set at the first tick."""
+        out = []
+        for obj in self.params.get("virtual_objects") or ():
+            cl = obj.get("closed_loop")
+            if cl is None:
+                continue
+            links = list(obj["links"])
+            if len(links) != 2:
+                raise ValueError(f"virtual object {obj.get('name', '')!r}: closed_loop needs "
+                                 f"exactly two links, got {links}")
+            frame = cl.get("frame") or self._common_ancestor(*links)
+            out.append((links[0], links[1], tuple(obj.get("com", (0, 0, 0))), frame,
+                        float(cl.get("stiffness", 2.0e4)), float(cl.get("damping", 100.0))))
+        return out
+
+    def _common_ancestor(self, a: str, b: str) -> str:
+        """Deepest body that is an ancestor of (or is) the bodies of links ``a`` and ``b``."""
+        parent = {j.child: j.parent for j in self.model.joints}
+
+        def chain(link):
+            body, out = self.model.resolve_link(link)[0], []
+            while body is not None:
+                out.append(body)
+                body = parent.get(body)
+            return out
+        cb = set(chain(b))
+        return next(x for x in chain(a) if x in cb)
+
+    def loop_torque(self) -> np.ndarray:
+        """Generalized force of the ``closed_loop`` objects from the simulated state at the start
+        of the step: f = -k (R_F^T d - d0) - c (relative velocity seen in F), +f on the first
+        link's grasp point, -f on the second's, and the couple -d x f on the frame link so that
+        the loop force is internal (no net moment). d = p_a - p_b (world); d0 is d at the
+        first tick, in the frame F."""
+        loops = getattr(self, "_loops", None)
+        if loops is None:
+            loops = self._loops = [list(x) + [None] for x in self.closed_loops()]
+        tau = np.zeros(self.n)
+        if not loops:
+            return tau
+        qd = self.sim.qd
+        for lp in loops:
+            a, b, pt, frame, k, c, d0 = lp
+            Ra, pa = self.sim.link_pose(a)
+            Rb, pb = self.sim.link_pose(b)
+            RF, _ = self.sim.link_pose(frame)
+            d = (Ra @ np.asarray(pt) + pa) - (Rb @ np.asarray(pt) + pb)
+            if d0 is None:
+                lp[6] = d0 = RF.T @ d
+            Ja, Jb = self.sim.link_jacobian(a, pt), self.sim.link_jacobian(b, pt)
+            JF = self.sim.link_jacobian(frame)
+            w = JF[3:] @ qd
+            v_rel = (Ja[:3] - Jb[:3]) @ qd - np.cross(w, d)
+            f = -k * (RF @ (RF.T @ d - d0)) - c * v_rel
+            tau += Ja[:3].T @ f - Jb[:3].T @ f + JF[3:].T @ (-np.cross(d, f))
+        self.ctx.counters["loop_ticks"] += 1
+        return tau
+
     def nominal_overrides(self) -> SimOverrides:
         """The nominal robot (no scaling) with the same rotor-inertia/friction switches: what the
         feedforward of F&F and eigen is computed on."""
@@ -219,6 +297,7 @@ class SimulatedRobotStage(Node):
         self.sim.set_passive(self.passive)
         self.sim.set_gains(self.kp, self.kd)
         self.tau_ext = np.zeros(self.n)
+        self._loops = None          # closed-loop objects: held positions taken at the first tick
         self.started = False
         self.prepare()
 
@@ -259,7 +338,7 @@ class SimulatedRobotStage(Node):
                 if nm in idx:
                     self.tau_ext[idx[nm]] = ext.tau_ext[j] * self.params.get("external_scale", 1.0)
             self.ctx.counters["external_samples"] += 1
-        self.sim.set_generalized_force(self.tau_ext + self.limit_torque())
+        self.sim.set_generalized_force(self.tau_ext + self.limit_torque() + self.loop_torque())
         qt, qdt, tau_ff = self.control(k, q, qd, qdd, inputs)
         self.sim.set_targets(qt, qdt)
         self.sim.set_feedforward(tau_ff)
