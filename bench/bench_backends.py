@@ -26,38 +26,12 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
-from bench_sim import tree_model  # noqa: E402  (same generated trees as the exudyn bench)
+from bench_sim import bench, tree_model  # noqa: E402  (same trees and loop as the exudyn bench)
 
 from secact.host import Host  # noqa: E402
 from secact.model import load_robot  # noqa: E402
 
 TABLE_I = ("left_shoulder_x", "left_elbow_x", "left_wrist_x")
-
-
-def bench_model(create, model, steps: int):
-    """(median us per step, p95 us per step, median us per inverse dynamics)."""
-    sim = create(model)
-    rng = np.random.default_rng(0)
-    n = model.dof
-    targets = rng.uniform(-0.3, 0.3, (steps, n))
-    kp, kd = model.hw_kp, model.hw_kd
-    for k in range(50):  # warm-up
-        sim.set_targets(targets[k])
-        sim.step(1e-3)
-    times = np.empty(steps)
-    for k in range(steps):
-        t0 = time.perf_counter()
-        sim.set_gains(kp * (1.0 + 1e-3 * (k % 2)), kd)
-        sim.set_targets(targets[k])
-        sim.step(1e-3)
-        times[k] = time.perf_counter() - t0
-    q, qd, qdd = sim.q, sim.qd, sim.qdd
-    id_t = np.empty(max(steps // 2, 1))
-    for k in range(len(id_t)):
-        t0 = time.perf_counter()
-        sim.inverse_dynamics(q, qd, qdd)
-        id_t[k] = time.perf_counter() - t0
-    return np.median(times) * 1e6, np.percentile(times, 95) * 1e6, np.median(id_t) * 1e6
 
 
 def run_graph(path: Path, backend: str, out: Path):
@@ -107,7 +81,7 @@ def main():
     for label, model in rows:
         line = f"{label:<16}"
         for name, create in backends:
-            med, p95, idt = bench_model(create, model, a.steps)
+            med, p95, idt = bench(model, a.steps, create)
             line += f" | {med:>16.1f} ({p95:>5.1f}) {1000 / med:>4.0f}x {idt:>6.1f}"
         print(line)
     graphs = sorted((ROOT / "configs").glob("tennis_*.yaml"))

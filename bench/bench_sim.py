@@ -37,8 +37,10 @@ def tree_model(dof: int):
     return build_model(f"tree{dof}", links, raws)
 
 
-def bench(model, steps: int):
-    sim = create_simulator(model)
+def bench(model, steps: int, create=None):
+    """(median us per step, p95 us per step, median us per inverse dynamics) of a backend's
+    ``create(model)`` (default: exudyn), gains and targets changed every step."""
+    sim = (create or create_simulator)(model)
     rng = np.random.default_rng(0)
     n = model.dof
     targets = rng.uniform(-0.3, 0.3, (steps, n))
@@ -54,7 +56,7 @@ def bench(model, steps: int):
         sim.step(1e-3)
         times[k] = time.perf_counter() - t0
     q, qd, qdd = sim.q, sim.qd, sim.qdd
-    id_t = np.empty(steps // 2)
+    id_t = np.empty(max(steps // 2, 1))
     for k in range(len(id_t)):
         t0 = time.perf_counter()
         sim.inverse_dynamics(q, qd, qdd)
