@@ -1,4 +1,5 @@
-"""Shared helpers for the model and exudyn-simulator tests (owned by the simulator tests)."""
+"""Shared helpers for the model and simulator tests (owned by the simulator tests: the backend
+conformance suite and the exudyn and MuJoCo backend files)."""
 from __future__ import annotations
 
 import os
@@ -7,11 +8,15 @@ import numpy as np
 import pytest
 
 from secact.model import Joint, JointHardware, Link, RawJoint, build_model, rpy_to_matrix
+from secact.simulator import SimOverrides, SimulationDiverged
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 URDF_DIR = os.path.join(HERE, "urdf")
 SIMON = os.path.join(ROOT, "configs", "robots", "simon.yaml")
+
+# the ideal rigid-body robot: no reflected rotor inertia, no friction (for closed forms)
+PASSIVE = SimOverrides(rotor_inertia=False, friction=False)
 
 
 def urdf(name: str) -> str:
@@ -63,3 +68,36 @@ def no_cwd_writes(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     yield tmp_path
     assert os.listdir(tmp_path) == [], f"files written into the working directory: {os.listdir(tmp_path)}"
+
+
+def diverge_then_recover(sim, match, q_bound=None):
+    """Drive a planar2 simulator (q0 = [0.1, 0]) into exponential blow-up with an absurd negative
+    stiffness: ``step`` must raise :class:`SimulationDiverged` (message matching ``match``) while
+    every q it returned before was finite (and within ``q_bound`` if given); it stays diverged
+    until ``set_state``, after which it steps finitely again."""
+    sim.set_gains([-1e7, -1e7], [0.0, 0.0])  # absurd negative stiffness: exponential blow-up
+    with pytest.raises(SimulationDiverged, match=match):
+        for _ in range(10000):
+            sim.step(1e-3)
+            assert np.all(np.isfinite(sim.q))
+            if q_bound is not None:
+                assert np.abs(sim.q).max() <= q_bound
+    with pytest.raises(SimulationDiverged):
+        sim.step(1e-3)  # stays diverged until the state is reset
+    sim.set_gains(100.0, 10.0)
+    sim.set_state([0.0, 0.0])
+    sim.step(1e-3)
+    assert np.all(np.isfinite(sim.q))
+
+
+def drive_mimic_master(sim, model) -> int:
+    """Drive branching.urdf's mimic master finger to 0.03 for 0.5 s under stiff PD; return its
+    model index."""
+    i = model.joint_index("finger_left_joint")
+    q = np.zeros(model.dof)
+    q[i] = 0.03
+    sim.set_targets(q)
+    sim.set_gains(np.full(model.dof, 500.0), np.full(model.dof, 20.0))
+    for _ in range(500):
+        sim.step(1e-3)
+    return i
