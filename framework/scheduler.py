@@ -217,16 +217,13 @@ class Runner:
         self._late_ticks = 0
         started: list[str] = []
         t0 = time.perf_counter()
-        late_ticks = 0
         try:
             self._subscribe(bus)
             nodes = self.build_nodes()
             for name, node in nodes.items():
                 node.start()
                 started.append(name)
-            late_ticks = self._loop(bus, nodes)
-        except KeyboardInterrupt:
-            raise
+            self._loop(bus, nodes)
         finally:
             for name in reversed(started):
                 try:
@@ -244,14 +241,13 @@ class Runner:
             bus.handle(0.0)  # deliver (and so drop) what is still queued for this run
             bus.close()
         wall = time.perf_counter() - t0
-        result = RunResult(g.name, self.mode, self.ticks, wall, late_ticks,
-                           late_inputs={n: self._late_inputs[n] for n in self.local},
-                           decode_errors=dict(bus.decode_errors),
-                           counters={n: dict(nodes[n].ctx.counters) for n in nodes},
-                           summaries={n: nodes[n].summary() for n in nodes
-                                      if nodes[n].summary()},
-                           record=self.record, rate_hz=g.rate_hz)
-        return result
+        summaries = {n: node.summary() for n, node in nodes.items()}
+        return RunResult(g.name, self.mode, self.ticks, wall, self._late_ticks,
+                         late_inputs={n: self._late_inputs[n] for n in self.local},
+                         decode_errors=dict(bus.decode_errors),
+                         counters={n: dict(node.ctx.counters) for n, node in nodes.items()},
+                         summaries={n: lines for n, lines in summaries.items() if lines},
+                         record=self.record, rate_hz=g.rate_hz)
 
     def _graph_info(self) -> graph_info_t:
         g = self.graph
@@ -339,7 +335,7 @@ class Runner:
         return f" (written by node '{w}')"
 
     # ------------------------------------------------------------------ the loop
-    def _loop(self, bus: Bus, nodes: dict[str, Node]) -> int:
+    def _loop(self, bus: Bus, nodes: dict[str, Node]) -> None:
         g = self.graph
         status_every = max(1, int(round(g.rate_hz / g.status_hz)))
         progress = _Progress(self.ticks, self.progress, realtime=self.mode == "realtime")
@@ -351,7 +347,6 @@ class Runner:
                        ", ".join(sorted(self.remote)) + ")")
         self._publish_status(bus, nodes, -1, node_status_t.READY)
         t_start = time.perf_counter()
-        self._late_ticks = 0
         dt = 1.0 / g.rate_hz
         for k in range(self.ticks):
             if lockstep:
@@ -397,7 +392,6 @@ class Runner:
                         pass
         if self.remote and lockstep:
             self._publish_sync(bus, self.ticks)
-        return self._late_ticks
 
     def _gather(self, bus: Bus, name: str, k: int, lockstep: bool) -> dict[str, Any]:
         spec = self.graph.nodes[name]
