@@ -98,8 +98,6 @@ class Bus:
         self.lc = open_lcm(url)
         #: Packets that failed to decode, by (graph-local) channel.
         self.decode_errors: Counter[str] = Counter()
-        #: Messages published, by channel.
-        self.published: Counter[str] = Counter()
         self._taps: list[Callable[[str, bytes], None]] = []
         self._subs: list[Any] = []
 
@@ -121,7 +119,6 @@ class Bus:
         """Publish already encoded bytes on ``channel``."""
         wire = self.prefix + channel
         self.lc.publish(wire, data)
-        self.published[channel] += 1
         for tap in self._taps:
             tap(wire, data)
 

@@ -171,9 +171,7 @@ def _cmd_run(host: Host, args) -> int:
         note = "secact: stability check failed; running anyway because of --skip-checks"
         print(note, file=sys.stderr)
         logging.getLogger("secact").warning("%s (%s)", note, check.report.verdict())
-    record = None if args.no_record else args.record
-    if args.no_record:
-        graph.record = None
+    record = "" if args.no_record else args.record  # "" records nothing; None: the graph's
     runner = Runner(graph, host.registry, only=args.only, record=record, bus_url=args.bus,
                     mode=args.mode, duration=args.duration,
                     progress=not args.no_progress and sys.stderr.isatty())

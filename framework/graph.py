@@ -157,11 +157,6 @@ class Graph:
         robot = self.defaults.get("robot")
         return None if robot is None else _resolve(self.base_dir, robot)
 
-    def readers(self, channel: str) -> list[tuple[str, InputBinding]]:
-        """(node, binding) pairs that read ``channel``."""
-        return [(n.name, b) for n in self.nodes.values() for b in n.inputs.values()
-                if b.channel == channel]
-
 
 def _resolve(base: Path, p: str) -> Path:
     path = Path(p).expanduser()
@@ -379,14 +374,11 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
             channel_types[channel] = nt.outputs[port].msg_type
             outputs[port] = channel
         if not perrs:
-            validate = getattr(nt.cls, "validate_params", None)
-            if validate is not None:
-                for subpath, message in validate(params, base_dir, defaults) or []:
-                    errors.append(lines.error(path + ("params",) + tuple(subpath), message))
-        validate_wiring = getattr(nt.cls, "validate_wiring", None)
-        if validate_wiring is not None and not bad_ports:
+            for subpath, message in nt.cls.validate_params(params, base_dir, defaults) or []:
+                errors.append(lines.error(path + ("params",) + tuple(subpath), message))
+        if not bad_ports:
             bound_in = {p: b.channel for p, b in inputs.items()}
-            for subpath, message in validate_wiring(bound_in, dict(outputs)) or []:
+            for subpath, message in nt.cls.validate_wiring(bound_in, dict(outputs)) or []:
                 errors.append(lines.error(path + tuple(subpath), message))
         nodes[name] = NodeSpec(name, tname, nt, params, inputs, outputs)
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
-#: Kinds of node; used for listing and for checks (a graph may hold at most one ``driver`` per
-#: robot channel prefix, for example).
+#: Kinds of node, shown by ``secact plugins``; ``secact replay`` replaces the ``source`` nodes
+#: by default.
 NODE_KINDS = ("source", "technique", "estimator", "driver", "sink", "filter", "emulator")
 
 
