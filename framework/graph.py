@@ -8,6 +8,7 @@ checked against the schema its plugin declares.
 from __future__ import annotations
 
 import copy
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -298,12 +299,26 @@ def _topological_order(names: list[str], edges: dict[str, set[str]]) -> list[str
     return order
 
 
+def _nan_paths(value: Any, path: tuple = ()):
+    """Key paths of NaN values: JSON schema bounds never reject NaN (every comparison with it is
+    false), so a ``.nan`` would pass any ``minimum`` and reach a node."""
+    if isinstance(value, float) and math.isnan(value):
+        yield path
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            yield from _nan_paths(v, path + (k,))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            yield from _nan_paths(v, path + (i,))
+
+
 def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Graph:
     """Validate raw graph ``data`` completely; raise :class:`ConfigErrors` listing every error."""
     if not isinstance(data, dict):
         raise ConfigError("a graph file must be a mapping with 'nodes' and 'duration'",
                           file, lines.line(()))
-    errors = _schema_errors(data, GRAPH_SCHEMA, (), lines)
+    errors = [lines.error(p, "NaN is not a valid value") for p in _nan_paths(data)]
+    errors += _schema_errors(data, GRAPH_SCHEMA, (), lines)
     if errors:
         raise ConfigErrors(errors)
 

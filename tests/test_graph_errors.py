@@ -25,6 +25,7 @@ EXPECTED = {
     "invalid_yaml.yaml": (6, None, "invalid YAML"),
     "missing_duration.yaml": (1, None, "missing required key 'duration'"),
     "missing_robot_file.yaml": (3, "defaults.robot", "robot file not found"),
+    "nan_param.yaml": (7, "nodes.source.params.amplitude", "NaN is not a valid value"),
     "negative_duration.yaml": (1, "duration", "minimum of 0"),
     "param_wrong_type.yaml": (7, "nodes.source.params.frequency_hz", "not of type 'number'"),
     "two_writers.yaml": (10, "nodes.b.outputs.motion", "already written by node 'a'"),

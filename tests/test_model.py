@@ -200,6 +200,7 @@ def test_yaml_good(tmp_path):
     ("type: revolute", "type: ball", r"robot.yaml:\d+: joint 'shoulder': type 'ball'"),
     ("limits: {lower: -1, upper: 1}", "limits: {lower: 1, upper: -1}", r"joint 'shoulder': lower limit"),
     ("lower: -1", "lower: minus one", r"robot.yaml:11: joint 'shoulder' limits.lower"),
+    ("lower: -1", "lower: .nan", r"robot.yaml:11: joint 'shoulder' limits.lower: NaN is not"),
 ])
 def test_yaml_errors_name_file_element_line(tmp_path, old, new, pattern):
     assert old in _GOOD

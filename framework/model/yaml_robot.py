@@ -68,7 +68,14 @@ class _Ctx:
 
 
 def _num(ctx, v, what, node=None, key=None, angle=False) -> float:
-    """A number, or a string ``"<number> deg"``/``"<number> rad"``/``inf``."""
+    """A number, or a string ``"<number> deg"``/``"<number> rad"``/``inf``; never NaN."""
+    x = _parse_num(ctx, v, what, node, key)
+    if math.isnan(x):
+        raise ctx.err(f"{what}: NaN is not a valid value", node, key)
+    return x
+
+
+def _parse_num(ctx, v, what, node, key) -> float:
     if isinstance(v, bool) or v is None:
         raise ctx.err(f"{what}: expected a number, got {v!r}", node, key)
     if isinstance(v, (int, float)):
