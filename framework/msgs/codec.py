@@ -73,12 +73,96 @@ class _StringArrayCache:
         return list(names), off
 
 
+def _build_encoder(cls, env: dict) -> list[str]:
+    """Source of ``encode_one(msg) -> list[bytes]``.
+
+    Consecutive numeric fields (scalars and numeric arrays, whatever their count fields) go
+    through one precompiled ``struct.Struct`` per distinct tuple of counts, so a 16-joint state
+    is three ``pack`` calls (head, names, the three arrays) instead of five. Each array is
+    sliced to its count as lcm-gen does, so a short array still fails as it does in lcm-gen."""
+    slots, types, dims = cls.__slots__, cls.__typenames__, cls.__dimensions__
+    enc = ["def encode_one(m):", "    parts = []"]
+    run: list[tuple[str, str, str | None]] = []  # (format char, field, count expr or None)
+    runs = [0]
+
+    def flush():
+        if not run:
+            return
+        i = runs[0]
+        runs[0] += 1
+        counts = [c for _, _, c in run if c is not None]
+        if not counts:
+            env[f"st_{i}"] = struct.Struct(">" + "".join(ch for ch, _, _ in run))
+            enc.append(f"    parts.append(st_{i}.pack(" + ", ".join(f"m.{f}" for _, f, _ in run)
+                       + "))")
+        else:
+            # the format of this run for a tuple of counts, compiled once per tuple
+            chars = [(ch, c is not None) for ch, _, c in run]
+
+            def make(key, chars=chars):
+                it = iter(key)
+                fmt = ">" + "".join((f"{int(next(it))}{ch}" if arr else ch) for ch, arr in chars)
+                return struct.Struct(fmt)
+            env[f"make_{i}"] = make
+            env[f"structs_{i}"] = {}
+            enc.append("    _k = (" + ", ".join(counts) + ",)")
+            enc.append(f"    _s = structs_{i}.get(_k)")
+            enc.append("    if _s is None:")
+            enc.append(f"        if len(structs_{i}) > 64: structs_{i}.clear()")
+            enc.append(f"        _s = structs_{i}[_k] = make_{i}(_k)")
+            pieces = []
+            a = 0
+            for ch, f, c in run:
+                if c is None:
+                    pieces.append(f"m.{f}")
+                else:
+                    pieces.append(f"*m.{f}[:_k[{a}]]")
+                    a += 1
+            enc.append("    parts.append(_s.pack(" + ", ".join(pieces) + "))")
+        run.clear()
+
+    for i, (field, typ, dim) in enumerate(zip(slots, types, dims)):
+        if dim is None and typ in _PRIMITIVE:
+            run.append((_PRIMITIVE[typ], field, None))
+            continue
+        if dim is not None and len(dim) == 1 and typ in _PRIMITIVE and typ != "byte":
+            d = dim[0]
+            count = f"m.{d}" if isinstance(d, str) and not d.isdigit() else str(int(d))
+            run.append((_PRIMITIVE[typ], field, count))
+            continue
+        flush()
+        if dim is None:
+            if typ == "string":
+                enc.append(f"    _b = m.{field}.encode('utf-8')")
+                enc.append("    parts.append(pack('>I', len(_b) + 1)); parts.append(_b); "
+                           "parts.append(b'\\0')")
+            else:  # a nested struct
+                env[f"sub_{i}"] = _resolve(cls, typ)
+                enc.append(f"    parts += sub_{i}._secact_encode_one(m.{field})")
+            continue
+        if len(dim) != 1:
+            raise NotImplementedError(f"{cls.__name__}.{field}: multi-dimensional arrays")
+        d = dim[0]
+        count = f"m.{d}" if isinstance(d, str) and not d.isdigit() else str(int(d))
+        if typ == "byte":  # lcm-gen writes byte arrays as raw bytes
+            enc.append(f"    parts.append(bytes(bytearray(m.{field}[:{count}])))")
+        elif typ == "string":
+            env[f"cache_{i}"] = _StringArrayCache()
+            enc.append(f"    parts.append(cache_{i}.encode(m.{field}[:{count}]))")
+        else:
+            env[f"sub_{i}"] = _resolve(cls, typ)
+            enc.append(f"    for _x in m.{field}[:{count}]:")
+            enc.append(f"        parts += sub_{i}._secact_encode_one(_x)")
+    flush()
+    enc.append("    return parts")
+    return enc
+
+
 def _build(cls) -> tuple[Any, Any]:
     """Generate ``(encode_one(msg) -> list[bytes], decode_one(data, off) -> (msg, off))``."""
     slots, types, dims = cls.__slots__, cls.__typenames__, cls.__dimensions__
     env: dict[str, Any] = {"struct": struct, "cls": cls, "pack": struct.pack,
                            "unpack_from": struct.unpack_from}
-    enc = ["def encode_one(m):", "    parts = []"]
     dec = ["def decode_one(data, off):", "    m = cls.__new__(cls)"]
     pending: list[tuple[str, str]] = []  # consecutive scalars: (format char, field)
 
@@ -87,7 +171,6 @@ def _build(cls) -> tuple[Any, Any]:
             return
         fmt = ">" + "".join(c for c, _ in pending)
         fields = [f for _, f in pending]
-        enc.append(f"    parts.append(pack({fmt!r}, " + ", ".join(f"m.{f}" for f in fields) + "))")
         size = struct.calcsize(fmt)
         lhs = ", ".join(f"m.{f}" for f in fields) + ("," if len(fields) == 1 else "")
         dec.append(f"    {lhs} = unpack_from({fmt!r}, data, off)")
@@ -101,9 +184,6 @@ def _build(cls) -> tuple[Any, Any]:
                 continue
             flush()
             if typ == "string":
-                enc.append(f"    _b = m.{field}.encode('utf-8')")
-                enc.append("    parts.append(pack('>I', len(_b) + 1)); parts.append(_b); "
-                           "parts.append(b'\\0')")
                 dec.append("    (_n,) = unpack_from('>I', data, off); off += 4")
                 dec.append("    if _n < 1 or off + _n > len(data): raise ValueError('Decode error')")
                 dec.append(f"    m.{field} = data[off:off + _n - 1].decode('utf-8', 'replace'); "
@@ -111,7 +191,6 @@ def _build(cls) -> tuple[Any, Any]:
             else:  # a nested struct
                 sub = _resolve(cls, typ)
                 env[f"sub_{i}"] = sub
-                enc.append(f"    parts += sub_{i}._secact_encode_one(m.{field})")
                 dec.append(f"    m.{field}, off = sub_{i}._secact_decode_one(data, off)")
             continue
         flush()
@@ -120,16 +199,12 @@ def _build(cls) -> tuple[Any, Any]:
         d = dim[0]
         count = f"m.{d}" if isinstance(d, str) and not d.isdigit() else str(int(d))
         if typ == "byte":  # lcm-gen writes and reads byte arrays as raw bytes
-            enc.append(f"    _c = {count}")
-            enc.append(f"    parts.append(bytes(bytearray(m.{field}[:_c])))")
             dec.append(f"    _c = {count}")
             dec.append(f"    if _c < 0 or off + _c > len(data): raise ValueError('Decode error')")
             dec.append(f"    m.{field} = bytes(data[off:off + _c])")
             dec.append("    off += _c")
         elif typ in _PRIMITIVE:
             c = _PRIMITIVE[typ]
-            enc.append(f"    _c = {count}")
-            enc.append(f"    parts.append(pack('>%d{c}' % _c, *m.{field}[:_c]))")
             dec.append(f"    _c = {count}")
             dec.append(f"    m.{field} = unpack_from('>%d{c}' % _c, data, off)")
             dec.append(f"    off += _c * {struct.calcsize('>' + c)}")
@@ -137,21 +212,17 @@ def _build(cls) -> tuple[Any, Any]:
                 dec.append(f"    m.{field} = [bool(x) for x in m.{field}]")
         elif typ == "string":
             env[f"cache_{i}"] = _StringArrayCache()
-            enc.append(f"    _c = {count}")
-            enc.append(f"    parts.append(cache_{i}.encode(m.{field}[:_c]))")
             dec.append(f"    m.{field}, off = cache_{i}.decode(data, off, {count})")
         else:
             sub = _resolve(cls, typ)
             env[f"sub_{i}"] = sub
-            enc.append(f"    for _x in m.{field}[:{count}]:")
-            enc.append(f"        parts += sub_{i}._secact_encode_one(_x)")
             dec.append(f"    m.{field} = []")
             dec.append(f"    for _ in range({count}):")
             dec.append(f"        _x, off = sub_{i}._secact_decode_one(data, off)")
             dec.append(f"        m.{field}.append(_x)")
     flush()
-    enc.append("    return parts")
     dec.append("    return m, off")
+    enc = _build_encoder(cls, env)
     exec(compile("\n".join(enc) + "\n\n" + "\n".join(dec) + "\n", f"<codec {cls.__name__}>",
                  "exec"), env)
     return env["encode_one"], env["decode_one"]
