@@ -12,7 +12,9 @@ included) for ``--duration`` seconds of wall time in realtime mode, the motion s
 
 Each process asks for SCHED_FIFO (``--priority``) and one CPU of its own where the OS grants
 them (reported). Prints per run: late ticks (% of ticks), worst lateness, late episodes, skipped
-ticks, the driver's watchdog holds, CPU share, and the load average of the machine; exits 1 when a
+ticks, the driver's watchdog holds, CPU share, the late ticks by cause (from each process's
+``--trace-ticks`` trace: woke late, after a late tick, one node's spike, between nodes, spread)
+and the load average of the machine; exits 1 when a
 target is missed: late ticks < 0.1 %, worst lateness < 2 ms, watchdog holds 0 in the split.
 
     python bench/bench_realtime.py [--duration 60] [--backends exudyn mujoco] [--layouts one split]
@@ -47,7 +49,8 @@ def _common(backend: str, duration: float, scale: float, tmp: Path, tag: str) ->
             "--set", f"nodes.technique.params.time_scale={scale}",
             "--set", f"defaults.simulator={backend}",
             "--set", f"nodes.log.params.path={tmp}/{tag}.npz",
-            "--record", str(tmp / f"{tag}.lcmlog"), "--no-progress"]
+            "--record", str(tmp / f"{tag}.lcmlog"), "--no-progress",
+            "--trace-ticks", str(tmp / f"{tag}_trace.npz")]
 
 
 def _rt(priority: int, cpu: int | None) -> list[str]:
@@ -139,7 +142,7 @@ def main() -> int:
                           f"watchdog {_watchdog(s)}  CPU {100 * s['cpu_share']:.0f} %  "
                           + ("jitter p99 %.0f us" % s["clock_jitter_us"]["p99"]
                              if s.get("clock_jitter_us") else ""), flush=True)
-                    for line in s["realtime_setup"]:
+                    for line in s["realtime_setup"] + s.get("trace_lines", [])[1:]:
                         print(f"{'':31s}{line}")
     load1 = os.getloadavg()
     print(f"machine: {os.cpu_count()} CPUs, load average before {load0[0]:.2f}, after "

@@ -83,6 +83,9 @@ def _parser(extra_commands=None) -> argparse.ArgumentParser:
                    help="override duration (seconds; finite, positive, at most a day)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--summary-json", metavar="PATH", help="write the run summary as JSON")
+    p.add_argument("--trace-ticks", metavar="PATH.npz",
+                   help="write a per-tick trace (start, per-node time, end vs deadline) and "
+                        "print the late ticks by cause")
     p.add_argument("--skip-checks", action="store_true",
                    help="run even if a pre-run check fails (logged)")
 
@@ -230,7 +233,7 @@ def _cmd_run(host: Host, args) -> int:
     record = "" if args.no_record else args.record  # "" records nothing; None: the graph's
     runner = Runner(graph, host.registry, only=args.only, record=record, bus_url=args.bus,
                     mode=mode, duration=args.duration, wire=args.wire,
-                    clock_channel=clock_channel,
+                    clock_channel=clock_channel, trace_ticks=args.trace_ticks,
                     progress=not args.no_progress and sys.stderr.isatty())
     try:
         result = runner.run()

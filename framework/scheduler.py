@@ -43,6 +43,7 @@ from .graph import Graph
 from .host import Registry
 from .msgs import graph_info_t, node_status_t
 from .node import Node, NodeContext
+from .ticktrace import EXTRA_GC, EXTRA_PRUNE, EXTRA_STATUS, TickTrace, explain, format_explanation
 from .timing import DurationStats, Lateness
 
 log = logging.getLogger("secact.scheduler")
@@ -118,6 +119,8 @@ class RunResult:
     gc_collections: int = 0
     #: CPU time of the process over its wall time while the loop ran.
     cpu_share: float = 0.0
+    #: ``--trace-ticks``: where the trace went and its late ticks by cause (ticktrace.py).
+    trace_lines: list[str] = field(default_factory=list)
 
     @property
     def realtime_factor(self) -> float:
@@ -164,6 +167,7 @@ class RunResult:
         for node, reasons in self.faults.items():
             for reason in reasons:
                 lines.append(f"  FAULT {node} ({self.origins.get(node, '?')}): {reason}")
+        lines += [f"  {line}" for line in self.trace_lines]
         if self.record:
             lines.append(f"  recorded: {self.record} (look at it: secact report {self.record})")
         return "\n".join(lines)
@@ -297,7 +301,7 @@ class Runner:
                  record: str | None = None, bus_url: str | None = None, mode: str | None = None,
                  progress: bool = False, replay: tuple[str, Iterable[str]] | None = None,
                  duration: float | None = None, wire: str = "all",
-                 clock_channel: str | None = None):
+                 clock_channel: str | None = None, trace_ticks: str | None = None):
         self.graph = graph
         self.registry = registry
         self.mode = mode or graph.mode
@@ -313,6 +317,9 @@ class Runner:
         self.progress = progress
         self.wire = wire
         self.clock_channel = clock_channel
+        #: where to write the per-tick trace (ticktrace.py), or None
+        self.trace_ticks = trace_ticks
+        self._trace: TickTrace | None = None
         self.label = "+".join(self.local) if self.remote else "main"
         self._robot = None
         self._now_us = 0
@@ -435,6 +442,13 @@ class Runner:
             bus.close()
         wall = time.perf_counter() - t0
         result = self._result(nodes, bus, wall, time.process_time() - cpu0, fault)
+        if self._trace is not None:
+            path = self._trace.save(self.trace_ticks)
+            result.trace_lines = [f"tick trace: {path}"] + format_explanation(
+                explain({"nodes": self._trace.nodes, "period_us": self._trace.period_us,
+                         "start": self._trace.start, "node": self._trace.node,
+                         "total": self._trace.total, "end": self._trace.end,
+                         "extra": self._trace.extra, "ran": self._trace.ran}))
         if fault is not None:
             fault.result = result
             raise fault
@@ -586,6 +600,8 @@ class Runner:
         self._deliver = (lambda: bus.handle(0.0)) if self.remote else bus.dispatch_local
         self._entries = [(name, node, self._timing[name].add, g.nodes[name].outputs)
                          for name, node in nodes.items()]
+        if self.trace_ticks:
+            self._trace = TickTrace(self.ticks, nodes, 1.0 / g.rate_hz)
         if self.remote:
             self._start_with_remotes(bus)
         self._publish_status(bus, nodes, -1, node_status_t.READY)
@@ -632,12 +648,15 @@ class Runner:
             bus.handle(min(SYNC_REPEAT_S, start - now))
         self._epoch_wall = start
 
-    def _after_gc_check(self, slack_s: float) -> None:
+    def _after_gc_check(self, slack_s: float) -> bool:
         """Collect young garbage only when there is some and time to spare (the collector is
-        off in the loop; the hot paths free nearly everything by reference counting)."""
+        off in the loop; the hot paths free nearly everything by reference counting). True if
+        it collected."""
         if slack_s > GC_SLACK_S and gc.get_count()[0] > GC_BACKLOG:
             gc.collect(0 if gc.get_count()[1] < 10 else 1)
             self._gc_runs += 1
+            return True
+        return False
 
     def _run_tick(self, bus: Bus, nodes: dict[str, Node], k: int, lockstep: bool) -> None:
         """Every local node's tick ``k``, in graph order, with the outputs delivered between."""
@@ -648,7 +667,9 @@ class Runner:
         perf = time.perf_counter
         gather = self._gather
         deliver = self._deliver
-        for name, node, add_time, outputs in self._entries:
+        trace = self._trace
+        row = trace.node[k] if trace is not None and k < len(trace.node) else None
+        for i, (name, node, add_time, outputs) in enumerate(self._entries):
             inputs = gather(bus, name, k, lockstep)
             t = perf()
             try:
@@ -657,17 +678,26 @@ class Runner:
                 raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed at tick {k} "
                                    f"(t = {k / self.graph.rate_hz:.3f} s): "
                                    f"{type(exc).__name__}: {exc}", node=name) from exc
-            add_time(perf() - t)
+            d = perf() - t
+            add_time(d)
+            if row is not None:
+                row[i] = d * 1e6
             if out:
                 self._publish_outputs(bus, node, name, outputs, out, k)
                 deliver()
+        extra = 0
         if (k & PRUNE_EVERY) == 0:
             for box in self.mailboxes.values():
                 box.prune(k)
+            extra |= EXTRA_PRUNE
         self._last_tick = k
         self._ticks_run += 1
         if (self._ticks_run % self._status_every) == 0:
             self._publish_status(bus, nodes, k, node_status_t.RUNNING)
+            extra |= EXTRA_STATUS
+        if row is not None:
+            trace.extra[k] |= extra
+            trace.ran[k] = 1
         if self._progress.enabled:
             self._progress.update(min(self._ticks_run, self.ticks) - 1, self._lateness.late)
 
@@ -689,7 +719,12 @@ class Runner:
                            f"the other processes to reach tick {lo}")
             else:
                 bus.handle(0.0)
-            self._run_tick(bus, nodes, k, True)
+            if self._trace is not None:
+                began = time.perf_counter()
+                self._run_tick(bus, nodes, k, True)
+                self._trace.mark(k, 0.0, time.perf_counter() - began, None)
+            else:
+                self._run_tick(bus, nodes, k, True)
             if remote:
                 self._publish_sync(bus, k)
             if gc.get_count()[0] > GC_BACKLOG_LOCKSTEP:
@@ -710,12 +745,16 @@ class Runner:
         spin = SPIN_MAX_S
         k = max(0, int((perf() - epoch) / dt))  # > 0 when joining a graph that runs already
         late.skipped += min(k, self.ticks)
+        trace = self._trace
         while k < self.ticks:
+            began = perf()
             self._now_us = int(time.time() * 1e6)
             bus.handle(0.0)
             self._run_tick(bus, nodes, k, False)
             deadline = epoch + (k + 1) * dt
             now = perf()
+            if trace is not None:
+                trace.mark(k, began - (deadline - dt), now - began, now - deadline)
             if now > deadline:
                 late.overran(now - deadline)
                 current = min(int((now - epoch) / dt), self.ticks)
@@ -726,7 +765,8 @@ class Runner:
                     k += 1
                 continue
             late.on_time()
-            self._after_gc_check(deadline - now)
+            if self._after_gc_check(deadline - now) and trace is not None:
+                trace.extra[k] |= EXTRA_GC
             if self.remote and k % SYNC_EVERY_TICKS == 0:  # a restarted peer sees us running
                 self._publish_sync(bus, k)
             spin = self._wait_until(bus, deadline, spin)
@@ -790,14 +830,18 @@ class Runner:
                     late.skipped += k - last_k - 1
             last_k, last_t = k, arrived
             self._now_us = int(time.time() * 1e6)
+            began = perf()
             self._run_tick(bus, nodes, k, False)
             # Late: the robot's next sample is already here (or due) before this tick is done.
             done = perf()
+            if self._trace is not None:
+                self._trace.mark(k, began - arrived, done - began, done - arrived - dt)
             if done - arrived > dt:
                 late.overran(done - arrived - dt)
             else:
                 late.on_time()
-                self._after_gc_check(dt - (done - arrived))
+                if self._after_gc_check(dt - (done - arrived)) and self._trace is not None:
+                    self._trace.extra[k] |= EXTRA_GC
 
     def _input_plan(self, name: str) -> tuple[tuple[str, ...], list]:
         """The node's input ports, and per bound port: (port, mailbox, delay, read the newest,
