@@ -71,8 +71,6 @@ SPIN_MAX_S = 0.0004
 GC_BACKLOG = 2000
 GC_SLACK_S = 0.0005
 GC_BACKLOG_LOCKSTEP = 20000
-#: Mailboxes are pruned every 64 ticks (a bit mask), keeping at most that many extra messages.
-PRUNE_EVERY = 63
 
 
 class RuntimeFault(RuntimeError):
@@ -196,18 +194,26 @@ class _Mailbox:
                 or getattr(msg, "session", 0) != getattr(self.latest, "session", 0)):
             self.latest = msg
 
-    def prune(self, k: int) -> None:
+    def prune(self, k: int) -> bool:
+        """Drop the messages older than the window; True if that took a scan (tick numbers
+        jumped), which a tick trace shows as extra work."""
         limit = k - self.keep
+        low = self.low
+        if limit <= low:
+            return False
         by_tick = self.by_tick
-        if limit - self.low > 4 * len(by_tick) + 8:
+        self.low = limit
+        if limit - low == 1:  # the common case: one tick further
+            by_tick.pop(low, None)
+            return False
+        if limit - low > 4 * len(by_tick) + 8:
             for t in [t for t in by_tick if t < limit]:
                 del by_tick[t]
-        else:
-            pop = by_tick.pop
-            for t in range(self.low, limit):
-                pop(t, None)
-        if limit > self.low:
-            self.low = limit
+            return True
+        pop = by_tick.pop
+        for t in range(low, limit):
+            pop(t, None)
+        return False
 
 
 _FINITE_CHECKS: dict[type, Any] = {}
@@ -595,6 +601,7 @@ class Runner:
         self._status_every = max(1, int(round(g.rate_hz / g.status_hz)))
         self._progress = _Progress(self.ticks, self.progress, realtime=self.mode != "lockstep")
         self._plans = {name: self._input_plan(name) for name in nodes}
+        self._boxes = list(self.mailboxes.values())
         # One process: outputs reach their readers as objects, no LCM in between; a split
         # graph also has to take in what the other processes send.
         self._deliver = (lambda: bus.handle(0.0)) if self.remote else bus.dispatch_local
@@ -686,10 +693,11 @@ class Runner:
                 self._publish_outputs(bus, node, name, outputs, out, k)
                 deliver()
         extra = 0
-        if (k & PRUNE_EVERY) == 0:
-            for box in self.mailboxes.values():
-                box.prune(k)
-            extra |= EXTRA_PRUNE
+        # Every tick: a mailbox drops the one message that fell out of its window, so freeing
+        # old messages costs a few us per tick instead of a ~0.4 ms burst every 64 ticks.
+        for box in self._boxes:
+            if box.prune(k):
+                extra |= EXTRA_PRUNE
         self._last_tick = k
         self._ticks_run += 1
         if (self._ticks_run % self._status_every) == 0:
@@ -804,6 +812,7 @@ class Runner:
         box = self.mailboxes.get(channel)
         if box is None:
             box = self.mailboxes[channel] = _Mailbox(keep=1)
+            self._boxes.append(box)
             bus.subscribe(channel, self.graph.channel_types[channel], box.put)
         perf = time.perf_counter
         dt = 1.0 / self.graph.rate_hz

@@ -20,7 +20,7 @@ import numpy as np
 
 #: What else ran in a tick (bits of ``TickTrace.extra``).
 EXTRA_STATUS, EXTRA_PRUNE, EXTRA_GC = 1, 2, 4
-EXTRA_NAMES = {EXTRA_STATUS: "status messages", EXTRA_PRUNE: "mailbox pruning",
+EXTRA_NAMES = {EXTRA_STATUS: "status messages", EXTRA_PRUNE: "mailbox scan (tick numbers jumped)",
                EXTRA_GC: "young-generation collection"}
 
 

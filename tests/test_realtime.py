@@ -268,14 +268,17 @@ def test_a_process_joining_a_running_realtime_graph_takes_its_epoch_and_ticks(tm
     prefix = f"rt_join_{os.getpid()}/"
     common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
               "--mode", "realtime"]
-    running = _popen("run", str(DEMO), "--only", "source", "filter", "--duration", "3",
+    # 8 s: the joiner starts only after the first sink's process ends, which takes seconds on a
+    # loaded machine; the graph must still be running then (the epoch is shared, so a joiner
+    # arriving after the end would have no tick left to run).
+    running = _popen("run", str(DEMO), "--only", "source", "filter", "--duration", "8",
                      "--record", str(tmp_path / "a.lcmlog"), *common)
     # The running side waits for the sink's process to start; give it one, then stop it.
     first = run_cli_process("run", str(DEMO), "--only", "sink", "--duration", "0.5",
                             "--no-record", "--set", f"nodes.sink.params.path={tmp_path}/f.npz",
                             *common)
     assert first.returncode == 0, first.stderr
-    joiner = run_cli_process("run", str(DEMO), "--only", "sink", "--duration", "3",
+    joiner = run_cli_process("run", str(DEMO), "--only", "sink", "--duration", "8",
                              "--no-record", "--set", f"nodes.sink.params.path={tmp_path}/j.npz",
                              "--summary-json", str(tmp_path / "j.json"), *common)
     out, err = running.communicate(timeout=60)
@@ -286,4 +289,4 @@ def test_a_process_joining_a_running_realtime_graph_takes_its_epoch_and_ticks(tm
     # It joined some time after the first sink's 0.5 s: its first tick is far from 0 and the
     # messages it read carry ticks of the same numbering (within a few ticks of its own).
     assert ticks[0] > 400 and summary["lateness"]["skipped"] >= ticks[0] - 50
-    assert summary["ticks"] + summary["lateness"]["skipped"] == 3000
+    assert summary["ticks"] + summary["lateness"]["skipped"] == 8000
