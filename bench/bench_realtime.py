@@ -122,11 +122,13 @@ def main() -> int:
     ap.add_argument("--backends", nargs="+", default=["exudyn", "mujoco"])
     ap.add_argument("--layouts", nargs="+", default=["one", "split"], choices=["one", "split"])
     ap.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (0: none)")
+    ap.add_argument("--keep", metavar="DIR", help="keep the logs, summaries and tick traces here")
     args = ap.parse_args()
     load0 = os.getloadavg()
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_rt_") as d:
-        tmp = Path(d)
+        tmp = Path(args.keep) if args.keep else Path(d)
+        tmp.mkdir(parents=True, exist_ok=True)
         for backend in args.backends:
             for layout in args.layouts:
                 runs = run_one(backend, args, tmp) if layout == "one" else \

@@ -24,6 +24,7 @@ import ctypes.util
 import gc
 import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 _PR_SET_TIMERSLACK = 29
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
@@ -49,11 +50,14 @@ class RealtimeReport:
 
     granted: list[str] = field(default_factory=list)
     refused: list[str] = field(default_factory=list)
+    #: facts about the machine that bound what the loop can hold (the kernel's preemption)
+    notes: list[str] = field(default_factory=list)
 
     def lines(self) -> list[str]:
-        """One line of what was granted, and one per refusal with its fix."""
+        """One line of what was granted, one per refusal with its fix, one per note."""
         out = ["realtime: " + (", ".join(self.granted) if self.granted else "no OS support asked")]
         out += [f"realtime: not granted: {r}" for r in self.refused]
+        out += [f"realtime: {n}" for n in self.notes]
         return out
 
 
@@ -83,6 +87,8 @@ def apply(request: RealtimeRequest) -> RealtimeReport:
             report.refused.append(f"SCHED_FIFO priority {request.priority} ({exc}); run as root, "
                                   f"give the interpreter CAP_SYS_NICE (setcap cap_sys_nice+ep), "
                                   f"or set an rtprio limit in /etc/security/limits.conf")
+    if request.priority:
+        report.notes.append(kernel_preemption())
     if request.lock_memory:
         if libc is not None and libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
             report.granted.append("memory locked")
@@ -91,6 +97,68 @@ def apply(request: RealtimeRequest) -> RealtimeReport:
             report.refused.append(f"mlockall ({os.strerror(err) if err else 'no libc'}); needs "
                                   f"CAP_IPC_LOCK or a larger memlock limit (ulimit -l)")
     return report
+
+
+def kernel_preemption() -> str:
+    """The kernel's preemption model as text, with what it means for a real-time loop.
+
+    Read from ``/sys/kernel/debug/sched/preempt`` (the current model of a PREEMPT_DYNAMIC kernel,
+    when debugfs is readable), else ``preempt=`` on the kernel command line or the build's
+    configuration (``/proc/config.gz``), else the kernel's version string. Under ``none`` or
+    ``voluntary`` a woken real-time task can wait for another task's system call to finish on
+    its CPU, milliseconds on a busy machine; ``full`` and ``PREEMPT_RT`` preempt it at once."""
+    version = _kernel_version()
+    model = None
+    text = _read("/sys/kernel/debug/sched/preempt")
+    if text:
+        model = next((w.strip("()") for w in text.split() if w.startswith("(")), None)
+    if "PREEMPT_RT" in version:
+        return "kernel preemption PREEMPT_RT"
+    if model is None:
+        model = _preempt_from_boot()
+    if model is None and "PREEMPT" in version.split():
+        model = "full"
+    if model is None:
+        return "kernel preemption unknown (a dynamic kernel without debugfs or config.gz)"
+    if model in ("none", "voluntary"):
+        return (f"kernel preemption '{model}': another task's system call on this CPU can "
+                f"delay a wake-up by milliseconds (boot with preempt=full, use a PREEMPT_RT "
+                f"kernel, or keep the loop's CPU free with isolcpus)")
+    return f"kernel preemption '{model}'"
+
+
+def _kernel_version() -> str:
+    """``uname -v``: the kernel's build string (names PREEMPT, PREEMPT_DYNAMIC, PREEMPT_RT)."""
+    return os.uname().version
+
+
+def _read(path: str) -> str | None:
+    """A kernel file's text (``.gz`` decompressed), or None when it cannot be read."""
+    import gzip
+    try:
+        if path.endswith(".gz"):
+            with gzip.open(path, "rt") as fh:
+                return fh.read()
+        return Path(path).read_text()
+    except OSError:
+        return None
+
+
+def _preempt_from_boot() -> str | None:
+    """A PREEMPT_DYNAMIC kernel's model when debugfs is not readable: ``preempt=`` on the kernel
+    command line, else the build's default from ``/proc/config.gz``."""
+    for word in (_read("/proc/cmdline") or "").split():
+        if word.startswith("preempt="):
+            return word.split("=", 1)[1]
+    config = _read("/proc/config.gz")
+    if not config:
+        return None
+    for option, model in (("CONFIG_PREEMPT_NONE=y", "none"),
+                          ("CONFIG_PREEMPT_VOLUNTARY=y", "voluntary"),
+                          ("CONFIG_PREEMPT=y", "full"), ("CONFIG_PREEMPT_LAZY=y", "lazy")):
+        if option in config:
+            return model
+    return None
 
 
 def current_policy() -> str:

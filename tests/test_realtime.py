@@ -290,3 +290,23 @@ def test_a_process_joining_a_running_realtime_graph_takes_its_epoch_and_ticks(tm
     # messages it read carry ticks of the same numbering (within a few ticks of its own).
     assert ticks[0] > 400 and summary["lateness"]["skipped"] >= ticks[0] - 50
     assert summary["ticks"] + summary["lateness"]["skipped"] == 8000
+
+
+def test_kernel_preemption_is_read_from_debugfs_then_cmdline_then_config(monkeypatch):
+    """The start-of-run note on the kernel's preemption model: the current model when debugfs
+    says it, else preempt= on the command line, else the build's default; 'none' comes with
+    what to do about it."""
+    from secact import rtsetup
+    files = {}
+    monkeypatch.setattr(rtsetup, "_read", lambda path: files.get(path))
+    monkeypatch.setattr(rtsetup, "_kernel_version", lambda: "#1 SMP PREEMPT_DYNAMIC")
+    assert "unknown" in rtsetup.kernel_preemption()
+    files["/proc/config.gz"] = "CONFIG_PREEMPT_BUILD=y\nCONFIG_PREEMPT_NONE=y\n"
+    note = rtsetup.kernel_preemption()
+    assert "'none'" in note and "preempt=full" in note and "isolcpus" in note
+    files["/proc/cmdline"] = "quiet preempt=full"
+    assert rtsetup.kernel_preemption() == "kernel preemption 'full'"
+    files["/sys/kernel/debug/sched/preempt"] = "none (voluntary) full lazy\n"
+    assert "'voluntary'" in rtsetup.kernel_preemption()
+    assert any("kernel preemption" in line for line in
+               rtsetup.apply(rtsetup.RealtimeRequest(priority=None)).lines()) is False
