@@ -22,6 +22,7 @@ target is missed: late ticks < 0.1 %, worst lateness < 2 ms, watchdog holds 0 in
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -54,7 +55,8 @@ def _common(backend: str, duration: float, scale: float, tmp: Path, tag: str) ->
 
 
 def _rt(priority: int, cpu: int | None) -> list[str]:
-    out = ["--set", f"clock.priority={priority}"] if priority else []
+    out = ["--set", f"clock.priority={priority}", "--set", "clock.lock_memory=true"] \
+        if priority else []
     if cpu is not None and cpu < (os.cpu_count() or 1):
         out += ["--set", f"clock.cpus=[{cpu}]"]
     return out
@@ -78,7 +80,7 @@ def run_one(backend: str, args, tmp: Path) -> list[dict]:
     cmd = _secact("run", str(GRAPH), "--mode", "realtime",
                   *_common(backend, args.duration, args.time_scale, tmp, tag),
                   *_rt(args.priority, 1), "--summary-json", str(tmp / f"{tag}.json"))
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=args.enter_shield)
     if proc.returncode != 0:
         print(proc.stdout[-2000:], proc.stderr[-2000:], sep="\n")
         raise SystemExit(f"{tag}: secact run exited {proc.returncode}")
@@ -93,7 +95,7 @@ def run_split(backend: str, args, tmp: Path) -> list[dict]:
         _secact("run", str(GRAPH), "--only", *ROBOT_SIDE, "--mode", "realtime", *bus,
                 *_common(backend, args.duration, args.time_scale, tmp, robot_tag),
                 *_rt(args.priority, 1), "--summary-json", str(tmp / f"{robot_tag}.json")),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=args.enter_shield)
     tech = subprocess.run(
         _secact("run", str(GRAPH), "--only", *TECHNIQUE_SIDE, "--mode", "robot",
                 "--clock-channel", _robot_state_channel(), *bus,
@@ -123,8 +125,49 @@ def main() -> int:
     ap.add_argument("--layouts", nargs="+", default=["one", "split"], choices=["one", "split"])
     ap.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (0: none)")
     ap.add_argument("--keep", metavar="DIR", help="keep the logs, summaries and tick traces here")
+    ap.add_argument("--shield", action="store_true",
+                    help="give CPU 1 to the realtime process alone for the run (root, cpuset; "
+                         "bench/cpushield.py), as a robot PC's isolcpus would")
     args = ap.parse_args()
+    with contextlib.ExitStack() as stack:
+        args.enter_shield = None
+        if args.shield:
+            sys.path.insert(0, str(Path(__file__).resolve().parent))
+            import cpushield
+            why = cpushield.available()
+            if why:
+                raise SystemExit(f"--shield: {why}")
+            args.enter_shield = stack.enter_context(cpushield.shield(1))
+            print("CPU 1 shielded: every other task moved to CPU 0 for the run")
+        return _bench(args)
+
+
+def _cpu_times() -> dict[str, list[int]]:
+    """Per CPU: the jiffies of /proc/stat (user nice system idle iowait irq softirq steal)."""
+    out = {}
+    with open("/proc/stat") as fh:
+        for line in fh:
+            if line.startswith("cpu") and line[3].isdigit():
+                name, *vals = line.split()
+                out[name] = [int(v) for v in vals[:8]]
+    return out
+
+
+def _steal_line(before: dict, after: dict) -> str:
+    """Time the hypervisor took from each virtual CPU during the runs (steal), and how busy
+    each CPU was: a VM whose CPUs are stolen cannot hold a deadline, whatever the loop does."""
+    parts = []
+    for cpu in sorted(after):
+        d = [a - b for a, b in zip(after[cpu], before.get(cpu, after[cpu]))]
+        total = max(sum(d), 1)
+        parts.append(f"{cpu} busy {100 * (total - d[3] - d[4]) / total:.0f} % steal "
+                     f"{100 * d[7] / total:.2f} %")
+    return "CPU time during the runs: " + ", ".join(parts)
+
+
+def _bench(args) -> int:
     load0 = os.getloadavg()
+    cpu0 = _cpu_times()
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_rt_") as d:
         tmp = Path(args.keep) if args.keep else Path(d)
@@ -147,6 +190,7 @@ def main() -> int:
                     for line in s["realtime_setup"] + s.get("trace_lines", [])[1:]:
                         print(f"{'':31s}{line}")
     load1 = os.getloadavg()
+    print(_steal_line(cpu0, _cpu_times()))
     print(f"machine: {os.cpu_count()} CPUs, load average before {load0[0]:.2f}, after "
           f"{load1[0]:.2f} (1 min)")
     print(f"targets: late ticks < {TARGET_LATE_PCT} %, worst lateness < {TARGET_WORST_MS} ms, "
