@@ -63,9 +63,17 @@ def load_key(environ=None) -> bytes | None:
     return key
 
 
+_SEALED_TYPES: dict[type, bool] = {}
+
+
 def sealed(msg) -> bool:
     """True if ``msg`` is of a type that carries a session, sequence number and MAC."""
-    return hasattr(msg, "mac_len")
+    t = type(msg)
+    known = _SEALED_TYPES.get(t)
+    if known is None:
+        known = "mac_len" in getattr(t, "__slots__", ()) or hasattr(msg, "mac_len")
+        _SEALED_TYPES[t] = known
+    return known
 
 
 def compute_mac(msg, key: bytes) -> bytes:
