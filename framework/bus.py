@@ -158,6 +158,10 @@ class Bus:
         self._fd = self.lc.fileno()
         #: Stamps session, sequence number and MAC on command-like messages (msgauth.py).
         self.seal = Sealer(load_key())
+        #: Lockstep across processes: the last ``resend_memory`` ticks of what went on the wire,
+        #: per channel, so a datagram another process lost can be sent again (``resend``).
+        self.resend_memory = 0
+        self._sent: dict[str, dict[int, bytes]] = {}
 
     def wire_name(self, channel: str) -> str:
         """The channel name on the wire (with the prefix)."""
@@ -182,6 +186,8 @@ class Bus:
         data = signed or msg.encode()
         if on_wire:
             self._send(wire, data)
+            if self.resend_memory:
+                self._remember(wire, msg.tick, data)
         for tap in self._taps:
             tap(wire, data)
         return data
@@ -193,6 +199,24 @@ class Bus:
         self.lc.publish(wire, data)
         for tap in self._taps:
             tap(wire, data)
+
+    def _remember(self, wire: str, tick: int, data: bytes) -> None:
+        sent = self._sent.get(wire)
+        if sent is None:
+            sent = self._sent[wire] = {}
+        sent[tick] = data
+        if len(sent) > self.resend_memory:
+            del sent[next(iter(sent))]  # the oldest (dicts keep insertion order)
+
+    def resend(self, channel: str, tick: int) -> bool:
+        """Put the message of ``tick`` on ``channel`` on the wire again (not to the taps: it is
+        recorded once), if it is still remembered. True if it was."""
+        wire = self.prefix + channel
+        data = self._sent.get(wire, {}).get(tick)
+        if data is None:
+            return False
+        self._send(wire, data)
+        return True
 
     def _send(self, wire: str, data: bytes) -> None:
         """Put a message this process also delivered as an object on LCM, remembering it so

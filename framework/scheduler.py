@@ -58,6 +58,12 @@ SYNC_WINDOW = 32
 SYNC_REPEAT_S = 0.02
 #: Realtime split: every this many ticks a process announces itself on the sync channel.
 SYNC_EVERY_TICKS = 20
+#: Lockstep across processes: a reader that has waited this long for a remote message asks its
+#: writer to send it again (a datagram lost on the way), and asks again as often while waiting.
+RESEND_AFTER_S = 0.05
+#: Ticks of sent messages a lockstep writer keeps per channel for such requests (more than the
+#: SYNC_WINDOW a reader can lag behind).
+RESEND_MEMORY = 4 * SYNC_WINDOW
 #: Realtime split: how far ahead of its own start a process proposes the common tick-0 epoch
 #: (and so how long it listens for peers starting with it; it never waits for them longer).
 REALTIME_START_S = 1.0
@@ -119,6 +125,8 @@ class RunResult:
     cpu_share: float = 0.0
     #: ``--trace-ticks``: where the trace went and its late ticks by cause (ticktrace.py).
     trace_lines: list[str] = field(default_factory=list)
+    #: Lockstep split: messages this process asked again after a loss, and sent again.
+    resends: dict[str, int] = field(default_factory=dict)
 
     @property
     def realtime_factor(self) -> float:
@@ -149,6 +157,9 @@ class RunResult:
         late = {k: v for k, v in self.late_inputs.items() if v}
         lines.append("  late inputs: " + (", ".join(f"{k}={v}" for k, v in late.items())
                                            if late else "0"))
+        if any(self.resends.values()):
+            lines.append(f"  lost on the wire: asked again {self.resends.get('asked', 0)} "
+                         f"time(s), sent again {self.resends.get('sent', 0)} message(s)")
         if self.decode_errors:
             lines.append("  decode errors: " + ", ".join(f"{k}={v}" for k, v in
                                                           self.decode_errors.items()))
@@ -490,6 +501,8 @@ class Runner:
                          realtime_setup=self._setup_lines, faults=faults,
                          origins={n: self._origin(n) for n in self.local},
                          gc_collections=self._gc_runs,
+                         resends={"asked": getattr(self, "_resend_requests", 0),
+                                  "sent": getattr(self, "_resent", 0)},
                          cpu_share=cpu / wall if wall > 0 else 0.0)
 
     def _graph_info(self) -> graph_info_t:
@@ -515,6 +528,11 @@ class Runner:
         if self.remote:
             def on_sync(msg):
                 names = msg.message
+                if names.startswith("@resend "):  # "@resend <channel> <tick>": a reader lost it
+                    _, channel, tick = names.split(" ", 2)
+                    if channel in self._written_here and tick.lstrip("-").isdigit():
+                        self._resent += bus.resend(channel, int(tick))
+                    return
                 if names.startswith("@epoch "):
                     names = names.split(" ", 2)[2] if names.count(" ") >= 2 else ""
                 for n in names.split(","):
@@ -534,6 +552,11 @@ class Runner:
         self._last_tick = -1
         self._last_sync = 0.0
         self._last_seen: dict[tuple[str, str], Any] = {}
+        self._written_here = {ch for ch, w in g.writers.items() if w in self.local}
+        self._resent = 0
+        self._resend_requests = 0
+        if self.remote and self.mode == "lockstep":
+            bus.resend_memory = RESEND_MEMORY
 
     def _load_replay(self) -> dict[int, list[tuple[str, bytes]]]:
         """Log events of the replaced nodes' output channels, by tick (relative to the log)."""
@@ -576,15 +599,33 @@ class Runner:
         bus.lc.publish(bus.wire_name(SYNC_CHANNEL), msg.encode())  # not recorded
         self._last_sync = time.perf_counter()
 
-    def _wait(self, bus: Bus, ready, what: str) -> None:
-        """Handle the bus until ``ready()``; keep announcing ourselves; time out with a reason."""
-        deadline = time.perf_counter() + self.graph.timeout_s
+    def _wait(self, bus: Bus, ready, what: str, lost: tuple[str, int] | None = None) -> None:
+        """Handle the bus until ``ready()``; keep announcing ourselves; time out with a reason.
+        ``lost``: the (channel, tick) waited for, asked again from its writer every
+        ``RESEND_AFTER_S`` (udpm does not retransmit a datagram a full buffer dropped)."""
+        start = time.perf_counter()
+        deadline = start + self.graph.timeout_s
+        asked = start
         while not ready():
-            if self.remote and time.perf_counter() - self._last_sync > SYNC_REPEAT_S:
+            now = time.perf_counter()
+            if self.remote and now - self._last_sync > SYNC_REPEAT_S:
                 self._publish_sync(bus, self._last_tick)
+            if lost is not None and now - asked > RESEND_AFTER_S:
+                self._ask_resend(bus, *lost)
+                asked = now
             bus.handle(0.002)
             if time.perf_counter() > deadline:
                 raise RuntimeFault(f"waited {self.graph.timeout_s:g} s for {what}")
+
+    def _ask_resend(self, bus: Bus, channel: str, tick: int) -> None:
+        msg = node_status_t()
+        msg.tick, msg.graph, msg.node = self._last_tick, self.graph.name, self.label
+        msg.process = f"{socket.gethostname()}:{os.getpid()}"
+        msg.state = node_status_t.RUNNING
+        msg.message = f"@resend {channel} {tick}"
+        msg.utime = int(time.time() * 1e6)
+        bus.lc.publish(bus.wire_name(SYNC_CHANNEL), msg.encode())  # not recorded
+        self._resend_requests += 1
 
     def _remote_hint(self, channel: str) -> str:
         w = self.graph.writers.get(channel)
@@ -883,7 +924,7 @@ class Runner:
                     self._late_inputs[name] += 1
                 self._last_seen[key] = msg
             elif msg is None and lockstep:
-                self._wait(bus, lambda: want in box.by_tick,
+                self._wait(bus, lambda: want in box.by_tick, lost=(channel, want), what=
                            f"channel '{channel}' tick {want} for node '{name}'"
                            + self._remote_hint(channel))
                 msg = box.by_tick[want]

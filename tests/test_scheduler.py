@@ -292,3 +292,50 @@ def test_runs_in_one_process_do_not_see_each_others_messages(tmp_path, registry)
     Runner(graph, registry, record="").run()
     b = np.load(tmp_path / "b.npz")
     assert len(b["motion_tick"]) == 100 and list(b["motion_tick"]) == list(range(100))
+
+
+def test_a_datagram_lost_in_a_lockstep_split_is_sent_again(tmp_path, monkeypatch):
+    """udpm does not retransmit: the reader of a lost message asks its writer again, the writer
+    sends it from memory (not recorded twice), and the split still equals one process."""
+    import threading
+    import secact.bus as busmod
+    import secact.scheduler as sched
+    one = run_cli("run", str(DEMO), "--no-record", "--set",
+                  f"nodes.sink.params.path={tmp_path}/one.npz", "--no-progress")
+    assert one.code == 0
+    prefix = f"test_resend_{os.getpid()}/"
+    dropped = []
+
+    class LossyBus(busmod.Bus):
+        """Loses the first datagram of PRIMARY ticks 40 and 41, as a full socket buffer would."""
+
+        def _send(self, wire, data):
+            tick = motion_sample_t.decode(data).tick if wire == prefix + "PRIMARY" else None
+            if tick in (40, 41) and tick not in dropped:
+                dropped.append(tick)
+                return
+            super()._send(wire, data)
+
+    monkeypatch.setattr(sched, "Bus", LossyBus)
+    reg = Host().registry
+    graph = load_graph(DEMO, reg, sets=[f"channel_prefix={prefix}",
+                                        f"nodes.sink.params.path={tmp_path}/two.npz"])
+    writer = Runner(graph, reg, only=["source"], bus_url=UDPM_URL,
+                    record=str(tmp_path / "p1.lcmlog"))
+    # Another spelling of the same bus: buses on one URL in a process share their local
+    # delivery, and the two sides must meet on the wire as two processes do.
+    reader = Runner(graph, reg, only=["filter", "sink"], record="",
+                    bus_url=UDPM_URL + "&recv_buf_size=2097152")
+    results = {}
+    thread = threading.Thread(target=lambda: results.setdefault("w", writer.run()))
+    thread.start()
+    results["r"] = reader.run()
+    thread.join(timeout=60)
+    assert sorted(dropped) == [40, 41]
+    assert reader._resend_requests >= 2 and writer._resent >= 2
+    a, b = np.load(tmp_path / "one.npz"), np.load(tmp_path / "two.npz")
+    for key in a.files:
+        assert np.array_equal(a[key], b[key]), key
+    ticks = [motion_sample_t.decode(d).tick for _, c, d in _events(tmp_path / "p1.lcmlog")
+             if c == prefix + "PRIMARY"]
+    assert ticks == sorted(set(ticks))  # each message recorded once
