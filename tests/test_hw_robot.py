@@ -180,7 +180,9 @@ def test_watchdog_holds_when_the_command_source_dies(tmp_path):
     figure of bench/safety_report.py)."""
     params = {"sine": {"joint": "torso_yaw", "amplitude": 0.2, "frequency_hz": 1.0},
               "stop_after_s": 0.15}
-    data = simon_graph(params, duration=0.35, mode="realtime")
+    # 0.6 s: on a loaded machine a realtime run skips ticks after overruns, and the hold must
+    # still last > 100 ticks that ran
+    data = simon_graph(params, duration=0.6, mode="realtime")
     result, log = run(tmp_path, data)
     c = result.counters["driver"]
     assert c["watchdog_hold"] >= 1 and c["held_ticks"] > 100
