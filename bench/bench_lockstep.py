@@ -2,7 +2,8 @@
 
 For each backend: the graph is loaded and checked exactly as ``secact run`` does (validation,
 then the stability check; a refused graph is not timed), run ``--repeat`` times in lockstep with
-recording on (the median realtime factor is reported), then run once more under ``cProfile`` to
+recording on (the median realtime factor of the whole run is reported, and the loop's own time
+per tick with each node's share), then run once more under ``cProfile`` to
 share the loop's time out by part (the engine's own C calls, the simulator wrappers, the
 technique, driver, emulator, sources, sinks, bus and codec, scheduler, numpy). Targets: >= 6x
 real time with exudyn and >= 10x with MuJoCo; exits 1 on a miss.
@@ -68,11 +69,12 @@ def measure(graph_path: Path, backend: str, repeat: int) -> tuple[float, dict[st
     """Median realtime factor over ``repeat`` runs, profile shares of one more, ticks."""
     from secact.scheduler import Runner
     graph, registry = _load(graph_path, backend)
-    factors = []
+    factors, timings = [], []
     with tempfile.TemporaryDirectory() as d:
         for i in range(repeat):
             res = Runner(graph, registry, record=f"{d}/run{i}.lcmlog").run()
             factors.append(res.realtime_factor)
+            timings.append((res.realtime_factor, res.node_timing, res.loop_s / res.ticks))
         prof = cProfile.Profile()
         runner = Runner(graph, registry, record=f"{d}/prof.lcmlog")
         prof.enable()
@@ -84,7 +86,10 @@ def measure(graph_path: Path, backend: str, repeat: int) -> tuple[float, dict[st
     for (file, _line, name), (_cc, _nc, tottime, _ct, _callers) in stats.stats.items():
         shares[_part(file, name)] += tottime
         total += tottime
-    return statistics.median(factors), {k: v / total for k, v in shares.items()}, res.ticks
+    median = statistics.median(factors)
+    # the median run's own timing: per node, and the loop's time per tick
+    _, nodes, loop_tick = min(timings, key=lambda t: abs(t[0] - median))
+    return median, {k: v / total for k, v in shares.items()}, res.ticks, nodes, loop_tick
 
 
 def main() -> int:
@@ -95,11 +100,19 @@ def main() -> int:
     args = ap.parse_args()
     missed = []
     for backend in args.backends:
-        factor, shares, ticks = measure(Path(args.graph), backend, args.repeat)
+        factor, shares, ticks, nodes, loop_tick = measure(Path(args.graph), backend,
+                                                          args.repeat)
         target = TARGETS.get(backend, 1.0)
         print(f"{Path(args.graph).name} on {backend}, recording on: {factor:.2f}x real time "
               f"({1e6 / (factor * 1000):.0f} us per tick, {ticks} ticks, median of "
               f"{args.repeat}); target >= {target:g}x")
+        in_nodes = sum(t["mean"] for t in nodes.values())
+        print(f"  the loop alone: {loop_tick * 1e6:.0f} us per tick ({1e-3 / loop_tick:.2f}x; the "
+              f"ratio above also counts building, starting and stopping the nodes)")
+        print("  tick time per node (us, mean, the median run's own timing, no profiler): "
+              + ", ".join(f"{n} {t['mean']:.1f}" for n, t in nodes.items())
+              + f"; between the nodes (bus, recorder, scheduler) "
+              f"{loop_tick * 1e6 - in_nodes:.1f}")
         print("  profile (cProfile, share of the run's own time):")
         for part, share in sorted(shares.items(), key=lambda kv: -kv[1]):
             print(f"    {part:28s} {100 * share:5.1f} %")

@@ -44,6 +44,7 @@ from .host import Registry
 from .msgs import graph_info_t, node_status_t
 from .node import Node, NodeContext
 from .ticktrace import EXTRA_GC, EXTRA_PRUNE, EXTRA_STATUS, TickTrace, explain, format_explanation
+from .recorder import LogRecorder, RecordError
 from .timing import DurationStats, Lateness
 
 log = logging.getLogger("secact.scheduler")
@@ -127,6 +128,9 @@ class RunResult:
     trace_lines: list[str] = field(default_factory=list)
     #: Lockstep split: messages this process asked again after a loss, and sent again.
     resends: dict[str, int] = field(default_factory=dict)
+    #: Wall time of the tick loop alone (``wall_s`` also has building, starting and stopping
+    #: the nodes).
+    loop_s: float = 0.0
 
     @property
     def realtime_factor(self) -> float:
@@ -410,9 +414,10 @@ class Runner:
         writer = None
         if self.record:
             Path(self.record).parent.mkdir(parents=True, exist_ok=True)
-            writer = lcm.EventLog(self.record, "w", overwrite=True)
+            writer = LogRecorder(self.record)
             writer.write_event(0, bus.wire_name(GRAPH_CHANNEL), self._graph_info().encode())
             bus.add_publish_tap(lambda ch, data: writer.write_event(self._now_us, ch, data))
+        self._end_tick = writer.end_tick if writer is not None else None
         nodes: dict[str, Node] = {}
         self._late_inputs: Counter[str] = Counter()
         self._last_out: dict[tuple[str, str], Any] = {}
@@ -436,7 +441,11 @@ class Runner:
                     raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed to start: "
                                        f"{type(exc).__name__}: {exc}", node=name) from exc
                 started.append(name)
-            self._loop(bus, nodes)
+            loop_t0 = time.perf_counter()
+            try:
+                self._loop(bus, nodes)
+            finally:
+                self._loop_s = time.perf_counter() - loop_t0
         except RuntimeFault as exc:
             fault = exc
         finally:
@@ -454,7 +463,11 @@ class Runner:
             if started:
                 self._publish_status(bus, nodes, self._last_tick, node_status_t.DONE)
             if writer is not None:
-                writer.close()
+                try:
+                    writer.close()
+                except RecordError as exc:
+                    fault = fault or RuntimeFault(str(exc))
+                self._recorder_backlog = writer.max_backlog
             bus.handle(0.0)  # deliver (and so drop) what is still queued for this run
             bus.close()
         wall = time.perf_counter() - t0
@@ -501,6 +514,7 @@ class Runner:
                          realtime_setup=self._setup_lines, faults=faults,
                          origins={n: self._origin(n) for n in self.local},
                          gc_collections=self._gc_runs,
+                         loop_s=getattr(self, "_loop_s", 0.0),
                          resends={"asked": getattr(self, "_resend_requests", 0),
                                   "sent": getattr(self, "_resent", 0)},
                          cpu_share=cpu / wall if wall > 0 else 0.0)
@@ -744,6 +758,11 @@ class Runner:
         if (self._ticks_run % self._status_every) == 0:
             self._publish_status(bus, nodes, k, node_status_t.RUNNING)
             extra |= EXTRA_STATUS
+        if self._end_tick is not None:
+            try:
+                self._end_tick()  # the tick's log events to the recorder's thread
+            except RecordError as exc:
+                raise RuntimeFault(str(exc)) from exc
         if row is not None:
             trace.extra[k] |= extra
             trace.ran[k] = 1

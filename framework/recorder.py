@@ -1,0 +1,152 @@
+"""The run's recorder: a standard LCM log, written by a helper process so the loop never waits
+on the disk.
+
+``lcm.EventLog`` writes every event with ``fwrite`` from the loop's own thread; when the page
+cache is full of dirty pages (another process writing, a slow disk) a write blocks in the kernel
+for milliseconds, and in a realtime loop that is a late tick. A writer thread would not do: it
+shares the GIL, and a thread preempted while holding it stalls the loop. So the loop only packs
+each event (header, channel, data: the layout of ``lcm_eventlog_write_event``, so the file is
+byte-identical to what ``lcm.EventLog`` writes, event numbers included) and :meth:`LogRecorder.end_tick` puts them,
+64 kB at a time, into a non-blocking pipe (1 MB where the kernel allows) read by a small writer
+process. Nothing is dropped: what the pipe cannot take yet
+waits in memory for the next tick (the largest such backlog is reported), and a writer that
+fails (disk full) is raised at the next tick as :class:`RecordError`, so the run stops and its
+nodes stop safely (the driver's final hold is still published).
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+from collections import deque
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+#: ``LCM_SYNC_WORD`` of lcm/eventlog.c; then event number, timestamp, channel and data lengths
+_HEADER = struct.Struct(">IqqII")
+_SYNC = 0xEDA1DA01
+_PIPE_SIZE = 1 << 20
+#: Events are handed to the pipe in chunks of about this size (a write per ~16 ticks of a
+#: 16-joint graph, not one per tick: each write wakes the writer process).
+_CHUNK = 64 * 1024
+_F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)
+
+#: The writer process: copy standard input to the file; exit 1 with the OS error on failure.
+_WRITER = """
+import os, sys, time
+try:
+    fd = os.open(sys.argv[1], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    while True:
+        chunk = os.read(0, 1 << 20)
+        if not chunk:
+            break
+        view = memoryview(chunk)
+        while view:
+            view = view[os.write(fd, view):]
+        if len(chunk) < 1 << 18:
+            time.sleep(0.02)  # let the pipe fill: fewer, larger writes
+    os.close(fd)
+except OSError as exc:
+    sys.stderr.write(f"{exc}\\n")
+    sys.exit(1)
+"""
+
+
+class RecordError(RuntimeError):
+    """Writing the log failed (the message names the file and the OS error)."""
+
+
+class LogRecorder:
+    """Append events to an LCM log file through a writer process.
+
+    ``write_event`` has the signature of ``lcm.EventLog.write_event``; the events of a tick go
+    to the writer together at ``end_tick`` (and at ``close``)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        read_end, self._fd = os.pipe()
+        try:
+            fcntl.fcntl(self._fd, _F_SETPIPE_SZ, _PIPE_SIZE)
+        except OSError:  # capped by /proc/sys/fs/pipe-max-size: the backlog absorbs the rest
+            pass
+        self._proc = subprocess.Popen([sys.executable, "-I", "-S", "-c", _WRITER, str(self.path)],
+                                      stdin=read_end, stderr=subprocess.PIPE, close_fds=True)
+        os.close(read_end)
+        os.set_blocking(self._fd, False)
+        self._pending: list[bytes] = []
+        self._pending_bytes = 0
+        self._backlog: deque[bytes] = deque()
+        self._backlog_bytes = 0
+        self._channels: dict[str, bytes] = {}
+        self._events = 0
+        #: the most bytes that waited in memory for the pipe at once
+        self.max_backlog = 0
+
+    def write_event(self, utime: int, channel: str, data: bytes) -> None:
+        """Record ``data`` published on ``channel`` at ``utime`` (graph time in lockstep)."""
+        ch = self._channels.get(channel)
+        if ch is None:
+            ch = self._channels[channel] = channel.encode("utf-8")
+        self._pending.append(_HEADER.pack(_SYNC, self._events, utime, len(ch), len(data)))
+        self._pending.append(ch)
+        self._pending.append(data)
+        self._pending_bytes += 28 + len(ch) + len(data)
+        self._events += 1
+
+    def end_tick(self) -> None:
+        """Hand the events so far to the writer once they fill a chunk, without waiting;
+        raises :class:`RecordError` if the writer failed."""
+        if self._pending_bytes >= _CHUNK or self._backlog:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._pending:
+            chunk = b"".join(self._pending)
+            self._pending.clear()
+            self._pending_bytes = 0
+            self._backlog.append(chunk)
+            self._backlog_bytes += len(chunk)
+        backlog = self._backlog
+        try:
+            while backlog:
+                sent = os.write(self._fd, backlog[0])
+                self._backlog_bytes -= sent
+                if sent < len(backlog[0]):
+                    backlog[0] = backlog[0][sent:]
+                    break
+                backlog.popleft()
+        except BlockingIOError:
+            pass
+        except OSError as exc:  # EPIPE: the writer exited
+            raise RecordError(self._failure(exc)) from None
+        if self._backlog_bytes > self.max_backlog:
+            self.max_backlog = self._backlog_bytes
+
+    def _failure(self, exc: BaseException | None = None) -> str:
+        try:
+            self._proc.wait(timeout=5)
+            err = self._proc.stderr.read().decode(errors="replace").strip()
+        except subprocess.TimeoutExpired:
+            err = ""
+        return f"recording to {self.path} failed: {err or exc or 'the writer exited'}"
+
+    def close(self) -> None:
+        """Write what is left, wait for the writer and check it (raises RecordError)."""
+        if self._fd < 0:
+            return
+        self._flush()
+        os.set_blocking(self._fd, True)
+        try:
+            for rest in self._backlog:
+                while rest:
+                    rest = rest[os.write(self._fd, rest):]
+        except OSError as exc:
+            os.close(self._fd)
+            self._fd = -1
+            raise RecordError(self._failure(exc)) from None
+        os.close(self._fd)
+        self._fd = -1
+        if self._proc.wait() != 0:
+            raise RecordError(self._failure())
+        self._proc.stderr.close()

@@ -1,0 +1,46 @@
+"""The recorder writes what lcm.EventLog writes, byte for byte, from a thread; a failed write
+ends the run with a fault naming the file."""
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import lcm
+import pytest
+
+from secact.graph import load_graph
+from secact.host import Host
+from secact.recorder import LogRecorder
+from secact.scheduler import Runner, RuntimeFault
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO = ROOT / "configs" / "demo_pipeline.yaml"
+
+
+def test_log_is_byte_identical_to_lcm_eventlog_and_reads_back(tmp_path):
+    rng = random.Random(3)
+    events = [(rng.randrange(0, 2**62), rng.choice(["A", "ROBOT_STATE", "ü/ß", "x" * 200]),
+               bytes(rng.randrange(256) for _ in range(rng.randrange(0, 3000))))
+              for _ in range(500)]
+    ref = lcm.EventLog(str(tmp_path / "ref.lcmlog"), "w", overwrite=True)
+    rec = LogRecorder(tmp_path / "ours.lcmlog")
+    for i, (t, ch, data) in enumerate(events):
+        ref.write_event(t, ch, data)
+        rec.write_event(t, ch, data)
+        if i % 7 == 0:
+            rec.end_tick()
+    ref.close()
+    rec.close()
+    ours = (tmp_path / "ours.lcmlog").read_bytes()
+    assert ours == (tmp_path / "ref.lcmlog").read_bytes()
+    back = [(e.timestamp, e.channel, e.data) for e in
+            lcm.EventLog(str(tmp_path / "ours.lcmlog"), "r")]
+    assert back == events
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_a_failed_write_is_a_fault_naming_the_file():
+    reg = Host().registry
+    graph = load_graph(DEMO, reg, sets=["duration=0.3"])
+    with pytest.raises(RuntimeFault, match="recording to /dev/full failed"):
+        Runner(graph, reg, record="/dev/full").run()
