@@ -148,7 +148,10 @@ def _build_encoder(cls, env: dict) -> list[str]:
             enc.append(f"    parts.append(bytes(bytearray(m.{field}[:{count}])))")
         elif typ == "string":
             env[f"cache_{i}"] = _StringArrayCache()
-            enc.append(f"    parts.append(cache_{i}.encode(m.{field}[:{count}]))")
+            # the common case inline: the names seen before (one tuple, one dict lookup)
+            enc.append(f"    _key = tuple(m.{field}[:{count}])")
+            enc.append(f"    _b = cache_{i}.encoded.get(_key)")
+            enc.append(f"    parts.append(_b if _b is not None else cache_{i}.encode(_key))")
         else:
             env[f"sub_{i}"] = _resolve(cls, typ)
             enc.append(f"    for _x in m.{field}[:{count}]:")
@@ -161,7 +164,7 @@ def _build_encoder(cls, env: dict) -> list[str]:
 def _build(cls) -> tuple[Any, Any]:
     """Generate ``(encode_one(msg) -> list[bytes], decode_one(data, off) -> (msg, off))``."""
     slots, types, dims = cls.__slots__, cls.__typenames__, cls.__dimensions__
-    env: dict[str, Any] = {"struct": struct, "cls": cls, "pack": struct.pack,
+    env: dict[str, Any] = {"struct": struct, "cls": cls, "pack": struct.pack, "fp": [],
                            "unpack_from": struct.unpack_from}
     dec = ["def decode_one(data, off):", "    m = cls.__new__(cls)"]
     pending: list[tuple[str, str]] = []  # consecutive scalars: (format char, field)
@@ -223,9 +226,13 @@ def _build(cls) -> tuple[Any, Any]:
     flush()
     dec.append("    return m, off")
     enc = _build_encoder(cls, env)
-    exec(compile("\n".join(enc) + "\n\n" + "\n".join(dec) + "\n", f"<codec {cls.__name__}>",
-                 "exec"), env)
-    return env["encode_one"], env["decode_one"]
+    # encode(m): the same body with the fingerprint first and the parts joined (one frame
+    # per message instead of three)
+    top = ["def encode(m):", "    parts = [fp[0] if fp else fingerprint()]"] + enc[2:-1] + \
+        ['    return b"".join(parts)']
+    exec(compile("\n".join(enc) + "\n\n" + "\n".join(top) + "\n\n" + "\n".join(dec) + "\n",
+                 f"<codec {cls.__name__}>", "exec"), env)
+    return env["encode_one"], env["decode_one"], env
 
 
 def _resolve(cls, typename: str):
@@ -244,21 +251,21 @@ def install(cls) -> None:
     """Give ``cls`` the generated codec (nested types must be installed first)."""
     if getattr(cls, "_secact_codec", False):
         return
-    encode_one, decode_one = _build(cls)
+    encode_one, decode_one, env = _build(cls)
     # The fingerprint of a type with nested types needs the package imported: computed on first
     # use, not at install time (which runs while secact.msgs is still importing).
-    fp: list[bytes] = []
+    fp: list[bytes] = env["fp"]
 
     def fingerprint() -> bytes:
         if not fp:
             fp.append(cls._get_packed_fingerprint())
         return fp[0]
+    env["fingerprint"] = fingerprint
 
     cls._lcmgen_encode = cls.encode
     cls._lcmgen_decode = staticmethod(cls.decode)
 
-    def encode(self) -> bytes:
-        return (fp[0] if fp else fingerprint()) + b"".join(encode_one(self))
+    encode = env["encode"]
 
     def decode(data):
         if hasattr(data, "read"):
@@ -272,6 +279,7 @@ def install(cls) -> None:
         return msg
 
     encode.__doc__ = f"Encode as lcm-gen does (fingerprint + payload); see {__name__}."
+    encode.__qualname__ = f"{cls.__name__}.encode"
     decode.__doc__ = f"Decode what lcm-gen's encode writes; ValueError on anything else."
     cls._secact_encode_one = staticmethod(encode_one)
     cls._secact_decode_one = staticmethod(decode_one)
