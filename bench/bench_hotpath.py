@@ -57,7 +57,12 @@ TARGETS = {"tech sim step": {"exudyn": 45.0, "mujoco": 23.0},
            "emu sim step": {"exudyn": 65.0, "mujoco": 38.0},
            "technique tick": {"exudyn": 70.0, "mujoco": 45.0},
            "source tick": {"exudyn": 6.0, "mujoco": 6.0},
-           "npz_sink tick": {"exudyn": 10.0, "mujoco": 10.0}}
+           "npz_sink tick": {"exudyn": 10.0, "mujoco": 10.0},
+           "tech wrapper": {"exudyn": 12.0, "mujoco": 8.0},
+           "emu wrapper": {"exudyn": 12.0, "mujoco": 8.0}}
+#: rows printed, in this order (the engine steps have no target: they are the floor)
+ROWS = ("tech sim step", "tech engine step", "tech wrapper", "emu sim step", "emu engine step",
+        "emu wrapper", "technique tick", "source tick", "npz_sink tick")
 #: the sink over a 60 s run (60000 ticks): the longest garbage-collector pause it causes [ms]
 SINK_GC_TARGET_MS = 5.0
 SINK_LONG_TICKS = 60000
@@ -100,6 +105,32 @@ def _gc_timed(fn, n: int) -> tuple:
     return us, len(pauses), 1e3 * sum(pauses), 1e3 * max(pauses, default=0.0)
 
 
+def engine_step(sim):
+    """``fn(k)``: one raw engine step of ``sim`` with the commands it holds, no wrapper around
+    it: MuJoCo's ``mj_step1`` + ``mj_step2``; exudyn's ``SolveSteps`` (its end time moved on
+    by one step, as it needs; the backend's Newton-Jacobian callback runs inside, as it must).
+    What a backend's ``step`` costs beyond this is its wrapper's overhead."""
+    if hasattr(sim, "_solver"):  # exudyn
+        solver, mbs, ss = sim._solver, sim._mbs, sim._ss
+        it, ti = solver.it, ss.timeIntegration
+        t = [sim.time]
+
+        def step(k):
+            t1 = t[0] = t[0] + 1e-3
+            ti.endTime = t1
+            it.endTime = t1
+            solver.SolveSteps(mbs, ss)
+        return step
+    import mujoco
+    m, d = sim._m, sim._d
+    s1, s2 = mujoco.mj_step1, mujoco.mj_step2
+
+    def step(k):
+        s1(m, d)
+        s2(m, d)
+    return step
+
+
 def node_figures(backend: str) -> dict:
     """us per call of the per-tick pieces of tennis_ff's nodes on ``backend``."""
     host = Host()
@@ -117,33 +148,37 @@ def node_figures(backend: str) -> dict:
         out = {}
         out["source tick"] = _timed(lambda k: src.tick(k, {}), T)
 
-        # the technique's simulated robot, driven as the stage drives it
+        # the technique's simulated robot, driven as the stage drives it (the samples taken
+        # before the loop: only the simulator's own calls are timed)
         ts = tech.sim
         ts.set_state(traj.q[0], traj.qd[0])
         nom = tech.ctx.make_simulator(tech.nominal_overrides())
-        ff = [nom.inverse_dynamics(*traj.sample(k)) for k in range(T)]
+        samples = [traj.sample(k) for k in range(T)]
+        ff = [nom.inverse_dynamics(*samples[k]) for k in range(T)]
         zero = np.zeros(tech.n)
 
         def tech_step(k):
-            q, qd, _ = traj.sample(k)
+            q, qd, _ = samples[k]
             ts.set_generalized_force(zero)
             ts.set_targets(q, qd)
             ts.set_feedforward(ff[k])
             ts.step(1e-3)
             ts.q, ts.qd, ts.tau_applied
         out["tech sim step"] = _timed(tech_step, T)
+        out["tech engine step"] = _timed(engine_step(ts), T)
 
         # the emulator's robot, driven as the emulator drives it
         es = emu.sim
 
         def emu_step(k):
             es.q, es.qd
-            q, qd, _ = traj.sample(k)
+            q, qd, _ = samples[k]
             es.set_targets(q, qd)
             es.set_feedforward(ff[k])
             es.step(1e-3)
             es.tau_applied, es.qdd, es.saturated
         out["emu sim step"] = _timed(emu_step, T)
+        out["emu engine step"] = _timed(engine_step(es), T)
 
         # the whole technique node tick (fresh node state: start again)
         tech.start()
@@ -224,14 +259,17 @@ def main() -> int:
                 else:
                     best[key] = min(v, best.get(key, np.inf))
         figs[be] = best
-    print(f"{'piece':<16}" + "".join(f" {be + ' us':>10} {'target':>7}" for be in a.backends))
-    for key in TARGETS:
-        line = f"{key:<16}"
+    for be in a.backends:  # the wrappers' overhead: the best step less the best engine step
+        for who in ("tech", "emu"):
+            figs[be][f"{who} wrapper"] = figs[be][f"{who} sim step"] - figs[be][f"{who} engine step"]
+    print(f"{'piece':<18}" + "".join(f" {be + ' us':>10} {'target':>7}" for be in a.backends))
+    for key in ROWS:
+        line = f"{key:<18}"
         for be in a.backends:
-            v, t = figs[be][key], TARGETS[key][be]
-            ok = v <= t
+            v, t = figs[be][key], TARGETS.get(key, {}).get(be)
+            ok = t is None or v <= t
             miss += [] if ok else [f"{key} on {be}: {v:.1f} us > {t:g} us"]
-            line += f" {v:>10.1f} {'<=' + format(t, 'g'):>7}{'' if ok else ' MISS'}"
+            line += f" {v:>10.1f} {'' if t is None else '<=' + format(t, 'g'):>7}{'' if ok else ' MISS'}"
         print(line)
     for be in a.backends:
         us, ncol, tot, worst = figs[be]["sink_gc"]

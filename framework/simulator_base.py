@@ -24,6 +24,7 @@ from secact.simulator import Payload, SimOverrides, SimulationDiverged, Simulato
 #: the mass matrix singular (and MuJoCo refuses moving bodies without mass); this tiny body keeps
 #: the physics intact. Both backends must use the same values to simulate the same robot.
 TINY_MASS, TINY_INERTIA = 1e-9, 1e-12
+_F64 = np.dtype(float)
 
 
 def as_vector(x, n: int, what: str) -> np.ndarray:
@@ -138,6 +139,7 @@ class SimulatorBase(Simulator):
         model, ov = self.model, self.overrides
         n = model.dof
         self._n = n  # the setters' length check, without asking the model every call
+        self._shape = (n,)
         self._kp = model.hw_kp.copy()
         self._kd = model.hw_kd.copy()
         self._qt = np.zeros(n)
@@ -158,6 +160,11 @@ class SimulatorBase(Simulator):
         self._fc = model.coulomb_friction.copy() if ov.friction else np.zeros(n)
         self._fv = model.viscous_friction.copy() if ov.friction else np.zeros(n)
         self._vs = float(ov.coulomb_velocity)
+        # read every step: plain attributes, not a dataclass lookup through self.overrides
+        self._saturate = bool(ov.saturate)
+        n_ = n
+        self._tm_a, self._tm_b = np.empty(n_), np.empty(n_)  # scratch of tau_motor
+        self._cl_a, self._cl_b, self._cl_c = np.empty(n_), np.empty(n_), np.empty(n_)  # of _coulomb
 
     def _initial_state(self, q0, qd0) -> tuple:
         """The constructor's ``q0``, ``qd0`` arguments as checked vectors (default zeros)."""
@@ -184,6 +191,9 @@ class SimulatorBase(Simulator):
         # no friction at all (the techniques' simulated robots): tau_friction is zero, skip it
         self._any_friction = self._any_fc or bool(np.any(self._fv_e))
         self._neg_fc_e = -self._fc_e
+        # fc / v_s of linearised_coulomb, as it evaluates it ((fc * (1 / v_s)) * ...)
+        self._inv_vs = 1.0 / self._vs
+        self._fcv_e = self._fc_e * self._inv_vs
         # effort limit per joint, +inf on passive joints (they never saturate): one comparison
         self._lim_e = np.where(act, self.model.effort_limit, np.inf)
         self._dirty = False
@@ -212,13 +222,29 @@ class SimulatorBase(Simulator):
             self._refresh_effective()
         # a new array every step (never written in place): _sat_step may keep a reference
         sat = self._sat = np.abs(pred) > self._lim_e
-        if sat.any():
+        if np.count_nonzero(sat):  # (~3x cheaper than sat.any() on a short array)
             lim = self.model.effort_limit
             self._sat_tau = np.clip(pred, -lim, lim)
             self._sat_any = True
             return True
         self._sat_any = False
         return False
+
+    def _coulomb(self, F, D, qd, D_out=None):
+        """:func:`linearised_coulomb` of ``(F, D)`` at ``qd`` with the effective friction
+        (bit-identical to it: the same operations in the same order), in preallocated scratch:
+        ``F`` is updated in place (it must be this step's own array), ``D'`` goes to ``D_out``
+        (a new array if ``None``). Returns ``(F, D')``."""
+        th = np.multiply(qd, self._inv_vs, out=self._cl_a)
+        np.tanh(th, out=th)
+        slope = np.multiply(th, th, out=self._cl_b)
+        np.subtract(1.0, slope, out=slope)
+        slope *= self._fcv_e
+        x = np.multiply(slope, qd, out=self._cl_c)
+        F += x
+        th *= self._fc_e
+        F -= th
+        return F, np.add(D, slope, out=D_out)
 
     def _external_force_point(self, link, point):
         """``(body, point in the body frame)`` for an external force on ``link`` at ``point``
@@ -253,14 +279,26 @@ class SimulatorBase(Simulator):
         self._kd = as_vector(kd, self._n, "kd")
         self._dirty = True
 
+    # The per-tick setters take a float vector of the right length with one call (the copy:
+    # the simulator must not alias caller buffers); anything else goes through as_vector.
     def set_targets(self, q, qd=None) -> None:
         """Position and velocity targets (qd defaults to zeros)."""
-        self._qt = as_vector(q, self._n, "q target")
-        self._qdt = np.zeros(self._n) if qd is None else as_vector(qd, self._n, "qd target")
+        shape = self._shape
+        if type(q) is np.ndarray and q.shape == shape and q.dtype == _F64:
+            self._qt = q.copy()
+        else:
+            self._qt = as_vector(q, self._n, "q target")
+        if type(qd) is np.ndarray and qd.shape == shape and qd.dtype == _F64:
+            self._qdt = qd.copy()
+        else:
+            self._qdt = np.zeros(self._n) if qd is None else as_vector(qd, self._n, "qd target")
 
     def set_feedforward(self, tau) -> None:
         """Feedforward actuator torque per joint."""
-        self._ff = as_vector(tau, self._n, "feedforward")
+        if type(tau) is np.ndarray and tau.shape == self._shape and tau.dtype == _F64:
+            self._ff = tau.copy()
+        else:
+            self._ff = as_vector(tau, self._n, "feedforward")
 
     def set_passive(self, mask) -> None:
         """Passive joints: no PD, no rotor inertia, no friction (feedforward and generalized
@@ -279,7 +317,10 @@ class SimulatorBase(Simulator):
 
     def set_generalized_force(self, tau_ext) -> None:
         """Extra joint-space torque until changed."""
-        self._gext = as_vector(tau_ext, self._n, "generalized force")
+        if type(tau_ext) is np.ndarray and tau_ext.shape == self._shape and tau_ext.dtype == _F64:
+            self._gext = tau_ext.copy()
+        else:
+            self._gext = as_vector(tau_ext, self._n, "generalized force")
 
     # ---------------------------------------------------------------- interface: state and outputs
     @property
@@ -295,10 +336,20 @@ class SimulatorBase(Simulator):
     @property
     def tau_motor(self) -> np.ndarray:
         """PD + feedforward (saturated if enabled) at the end-of-step state (copy)."""
+        return self._tau_motor()
+
+    def _tau_motor(self) -> np.ndarray:
+        """:attr:`tau_motor`: ``ff + kp (q* - q) + kd (qd* - qd)`` in this order (bit-identical
+        to the plain expression), the temporaries in scratch, the result a new array."""
         if self._dirty:
             self._refresh_effective()
-        tm = self._ff + self._kp_e * (self._qt - self._q) + self._kd_e * (self._qdt - self._qd)
-        if self._sat_step is not None and self._sat_step_any:
+        a = np.subtract(self._qt, self._q, out=self._tm_a)
+        a *= self._kp_e
+        b = np.subtract(self._qdt, self._qd, out=self._tm_b)
+        b *= self._kd_e
+        tm = np.add(self._ff, a)
+        tm += b
+        if self._sat_step_any and self._sat_step is not None:
             tm = np.where(self._sat_step, self._sat_tau_step, tm)
         return tm
 
@@ -317,10 +368,21 @@ class SimulatorBase(Simulator):
     @property
     def tau_applied(self) -> np.ndarray:
         """``tau_motor + tau_friction`` (copy)."""
-        tm = self.tau_motor  # refreshes the effective arrays
+        # _tau_motor inline (called every tick): the same operations
+        if self._dirty:
+            self._refresh_effective()
+        a = np.subtract(self._qt, self._q, out=self._tm_a)
+        a *= self._kp_e
+        b = np.subtract(self._qdt, self._qd, out=self._tm_b)
+        b *= self._kd_e
+        tm = np.add(self._ff, a)
+        tm += b
+        if self._sat_step_any and self._sat_step is not None:
+            tm = np.where(self._sat_step, self._sat_tau_step, tm)
         if not self._any_friction:
             return tm  # friction off or all passive: tau_friction is zero
-        return tm + self._tau_friction()
+        tm += self._tau_friction()  # tm is a new array: adding in place is the same sum
+        return tm
 
     @property
     def saturated(self) -> np.ndarray:

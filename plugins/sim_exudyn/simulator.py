@@ -212,6 +212,7 @@ class ExudynSimulator(SimulatorBase):
             self._rotor_obj = mbs.AddObject(ObjectGenericODE2(nodeNumbers=[self._node],
                                                               massMatrix=np.diag(self._rotor_tree())))
         mbs.Assemble()
+        self._sd = mbs.systemData
         self._ss = self._settings(self._tol)
         self._solver = exu.MainSolverImplicitSecondOrder()
         self._P = np.zeros(nt)
@@ -224,6 +225,14 @@ class ExudynSimulator(SimulatorBase):
         self._jac_diag = None
         self._diag = np.arange(nt) * (nt + 1)  # flat indices of J's diagonal
         self._buf_a, self._buf_b = np.empty(self.model.dof), np.empty(self.model.dof)  # _update_forces scratch
+        self._cache_solver()
+
+    def _cache_solver(self):
+        """The solver's iteration record and the settings' time-integration record, read every
+        step (each attribute access of exudyn's binding costs ~0.3-0.9 us); taken again after
+        every InitializeSolver."""
+        self._it = self._solver.it
+        self._ti_settings = self._ss.timeIntegration
 
     def _build_model_system(self):
         """Model-only system (no PD, no rotor) for M(q) and inverse dynamics."""
@@ -249,7 +258,7 @@ class ExudynSimulator(SimulatorBase):
     # ================================================================ solver plumbing
     def _jacobian_uf(self, solver, mbs, ss):
         # called once per Newton iteration: the diagonal term is computed once per step
-        h = solver.it.currentStepSize
+        h = self._it.currentStepSize
         P, D = self._P, self._D
         key = self._jac_key
         if key is None or key[0] != h or key[1] is not P or key[2] is not D:
@@ -257,7 +266,10 @@ class ExudynSimulator(SimulatorBase):
             self._jac_key = (h, P, D)
         J = solver.GetSystemMassMatrix()
         J *= self._cM
-        J.flat[self._diag] += self._jac_diag  # the diagonal, whatever J's memory layout
+        if J.flags.c_contiguous:  # the diagonal as a strided view: no index array
+            J.reshape(-1)[::self._nt + 1] += self._jac_diag
+        else:
+            J.flat[self._diag] += self._jac_diag  # the diagonal, whatever J's memory layout
         solver.SetSystemJacobian(J)
         return True
 
@@ -281,6 +293,7 @@ class ExudynSimulator(SimulatorBase):
         else:
             ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
         self._solver.InitializeSolver(self._mbs, ss)
+        self._cache_solver()
         if self._supplied:
             self._solver.SetUserFunctionComputeNewtonJacobian(self._mbs, self._jacobian_uf)
         self._solver.it.minStepSize = 1e-12
@@ -307,15 +320,16 @@ class ExudynSimulator(SimulatorBase):
         kp, kd = self._kp_e, self._kd_e
         ff = self._ff
         # ff + kp q* + kd qd*, evaluated in this order (results bit-identical to the plain
-        # expression), without temporaries
+        # expression), without temporaries; F is handed to exudyn (which copies it) and read by
+        # nothing else, so with the identity mapping it is one buffer written every step
         a, b = self._buf_a, self._buf_b
         np.multiply(kp, self._qt, out=a)
         np.multiply(kd, self._qdt, out=b)
-        F_i = np.add(ff, a)
+        F_i = np.add(ff, a, out=self._F if self._identity else None)
         F_i += b
         P_i = kp
         D_i = self._D_base
-        if self.overrides.saturate:
+        if self._saturate:
             # Saturation is decided at the start of the step (explicitly): a joint whose PD + ff
             # torque would exceed its effort limit is torque-driven at the limit for this step.
             pred = ff + kp * (self._qt - q) + kd * (self._qdt - qd)
@@ -326,7 +340,7 @@ class ExudynSimulator(SimulatorBase):
                 D_i = np.where(sat, self._fv_e, D_i)
         if self._any_fc:
             # its (large) slope at rest enters the implicit damping D, not an explicit force
-            F_i, D_i = linearised_coulomb(F_i, D_i, self._fc_e, self._vs, qd)
+            F_i, D_i = self._coulomb(F_i, D_i, qd)
         F_i += self._gext  # F_i is this step's own array (never the effective ones)
         if self._identity:
             self._P, self._D, self._F = P_i, D_i, F_i
@@ -354,22 +368,20 @@ class ExudynSimulator(SimulatorBase):
             self._pushed_D = D
 
     def _after_step(self):
-        sd = self._mbs.systemData
-        qt = sd.GetODE2Coordinates()
+        sd = self._sd
+        qt = sd.GetODE2Coordinates()  # new arrays every call
         qdt = sd.GetODE2Coordinates_t()
         # NaN fails every comparison, so the cheap test also catches non-finite values.
-        if not within_limits(qt, qdt, self._div_q2, self._div_qd2):
+        if not (qt.dot(qt) <= self._div_q2 and qdt.dot(qdt) <= self._div_qd2):
             self._check(qt, qdt)
         if self._identity:
             self._q, self._qd = qt, qdt
-            self._qdd_t = None
         else:
             self._q, self._qd = qt[self._ti], qdt[self._ti]
-            self._qdd_t = None
-        # references, not copies: _sat / _sat_tau are new arrays every step
-        self._sat_step = self._sat if self.overrides.saturate else None
-        self._sat_tau_step = getattr(self, "_sat_tau", None)
-        self._sat_step_any = self._sat_any
+        if self._saturate:  # references, not copies: _sat / _sat_tau are new arrays every step
+            self._sat_step = self._sat
+            self._sat_tau_step = getattr(self, "_sat_tau", None)
+            self._sat_step_any = self._sat_any
 
     def _check(self, qt, qdt):
         k = diverged_index(qt, qdt, self._div_q, self._div_qd)
@@ -413,6 +425,7 @@ class ExudynSimulator(SimulatorBase):
         lf = mbs.AddLoad(LoadForceVector(markerNumber=mk, loadVector=[0.0, 0.0, 0.0], bodyFixed=False))
         lt = mbs.AddLoad(LoadTorqueVector(markerNumber=mk, loadVector=[0.0, 0.0, 0.0], bodyFixed=False))
         mbs.Assemble()
+        self._sd = mbs.systemData
         self._loads[body] = (mk, lf, lt)
         self.restore_state(st)
 
@@ -425,12 +438,19 @@ class ExudynSimulator(SimulatorBase):
 
     def step(self, dt: float = None) -> None:
         """Advance exactly one generalized-alpha step of ``dt`` (default: the nominal dt)."""
-        dt = self._step_dt(dt)
+        if self._diverged or not (dt is None or (type(dt) is float and dt > 0)):
+            dt = self._step_dt(dt)  # refuses with the message (or converts)
+        elif dt is None:
+            dt = self._dt
         self._update_forces(self._q, self._qd)
-        self._push_forces()
+        # _push_forces, inline: F every step, P and D when other arrays are to act
+        mbs, o = self._mbs, self._obj
+        mbs.SetObjectParameter(o, "jointForceVector", self._F)
+        if not self._identity or self._P is not self._pushed_P or self._D is not self._pushed_D:
+            self._push_forces()
         t1 = self._t + dt
-        self._ss.timeIntegration.endTime = t1
-        it = self._solver.it
+        self._ti_settings.endTime = t1
+        it = self._it
         it.endTime = t1
         if dt != self._last_dt:
             # exudyn steps by maxStepSize: setting it to dt makes one call exactly one step.
@@ -500,6 +520,7 @@ class ExudynSimulator(SimulatorBase):
         ss.timeIntegration.endTime = state.time + self._dt
         ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = False
         self._solver.InitializeSolver(self._mbs, ss)
+        self._cache_solver()
         if self._supplied:
             self._solver.SetUserFunctionComputeNewtonJacobian(self._mbs, self._jacobian_uf)
         self._solver.it.minStepSize = 1e-12

@@ -141,6 +141,22 @@ def robot_to_mjcf(model: RobotModel, overrides: Optional[SimOverrides] = None, *
 _BAD = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 
 
+def _mj_step1(m, d):
+    """``mujoco.mj_step1`` (bound on first use: the module imports without MuJoCo)."""
+    global _mj_step1, _mj_step2
+    mj = _mj()
+    _mj_step1, _mj_step2 = mj.mj_step1, mj.mj_step2
+    mj.mj_step1(m, d)
+
+
+def _mj_step2(m, d):
+    """``mujoco.mj_step2`` (bound on first use, see :func:`_mj_step1`)."""
+    global _mj_step1, _mj_step2
+    mj = _mj()
+    _mj_step1, _mj_step2 = mj.mj_step1, mj.mj_step2
+    mj.mj_step2(m, d)
+
+
 class MujocoSimulator(SimulatorBase):
     """MuJoCo backend. Parameters beyond the interface:
 
@@ -196,6 +212,9 @@ class MujocoSimulator(SimulatorBase):
             self._G[k, i], self._c[k] = j.mimic[1], j.mimic[2]
             self._mimic.append((k, i, float(j.mimic[1]), float(j.mimic[2])))
         self._identity = nv == n and bool(np.array_equal(self._ti, np.arange(n)))
+        # the common case (no mimic joints, one MuJoCo step per step): step() writes the joint
+        # law straight into MuJoCo's arrays, no law tuple, no index shuffling
+        self._fast = self._identity and self._substeps == 1
         self._body = {j.child: m.body(j.child).id for j in tree}
 
         # views into the MuJoCo buffers, written in place every step
@@ -220,6 +239,7 @@ class MujocoSimulator(SimulatorBase):
         # and h): only those that change are written (see _apply); None = write everything
         self._written = None
         self._buf_a, self._buf_b = np.empty(n), np.empty(n)  # scratch of _law
+        self._h_now = self._dt / self._substeps  # MuJoCo's timestep (m.opt is slow to read)
         # commands (model order); _forces: body id -> (force, point in body frame, torque)
         self._init_commands()
         self._sat_tau = np.zeros(n)
@@ -234,7 +254,10 @@ class MujocoSimulator(SimulatorBase):
 
     # ================================================================ plumbing
     def _warn_count(self) -> int:
+        """The count of the bad-state warnings; also remembers every warning's count as bytes,
+        which step() compares in one operation (any change sends it to the exact test)."""
         w = self._wnum
+        self._wbytes = w.tobytes()
         a, b, c = self._warn_ids
         return int(w[a]) + int(w[b]) + int(w[c])
 
@@ -340,6 +363,7 @@ class MujocoSimulator(SimulatorBase):
         warned = w[a] + w[b] + w[c] != self._warn0
         # NaN fails every comparison, so the cheap test also catches non-finite values.
         if not warned and within_limits(qp, qv, self._div_q2, self._div_qd2):
+            self._wbytes = w.tobytes()  # another warning moved: harmless, the new counts stand
             return
         names = [self._m.joint(int(self._m.dof_jntid[k])).name for k in range(self._nv)]
         k = diverged_index(qp, qv, self._div_q, self._div_qd)
@@ -394,13 +418,89 @@ class MujocoSimulator(SimulatorBase):
         """Advance exactly one step of ``dt`` (default: the nominal dt) as ``substeps`` MuJoCo
         steps. Raises :class:`SimulationDiverged` on a blow-up (and on every call after it until
         ``set_state`` / ``restore_state``)."""
+        if not self._fast or self._diverged:
+            return self._step_general(dt)
+        if dt is None:
+            dt = self._dt
+        elif type(dt) is not float or not dt > 0:
+            dt = self._step_dt(dt)  # converts, or refuses with the message
+        m, d = self._m, self._d
+        if dt != self._h_now:
+            m.opt.timestep = self._h_now = dt
+        q, qd_prev = self._q, self._qd
+        self._apply_fast(q, qd_prev, dt)
+        _mj_step1(m, d)
+        if self._forces:
+            self._push_external()
+        _mj_step2(m, d)
+        # the state (copies: MuJoCo writes qpos/qvel in place) and the divergence check on them;
+        # NaN fails every comparison, so the cheap test also catches non-finite values
+        q1, qd1 = self._qpos.copy(), self._qvel.copy()
+        t1 = self._t + dt
+        if self._wnum.tobytes() != self._wbytes or not (q1.dot(q1) <= self._div_q2
+                                                        and qd1.dot(qd1) <= self._div_qd2):
+            self._check(t1)  # raises, unless only a harmless warning's count moved
+        self._q, self._qd = q1, qd1
+        # d.time advanced by MuJoCo itself: t + h, the very sum below
+        self._t = t1
+        # the acceleration the step integrated, computed when asked for
+        self._qdd_from = (qd_prev, dt)
+        if self._saturate:  # references, not copies: _decide_saturation makes new arrays
+            self._sat_step = self._sat
+            self._sat_tau_step = self._sat_tau
+            self._sat_step_any = self._sat_any
+
+    def _apply_fast(self, q, qd, h):
+        """:meth:`_apply` of :meth:`_law` for the identity mapping (no mimic joints), writing
+        straight into MuJoCo's arrays; the same operations in the same order."""
+        if self._dirty:
+            self._refresh_effective()
+        P, KV, damp = self._kp_e, self._kd_e, self._fv_e
+        a, b = self._buf_a, self._buf_b
+        np.multiply(P, self._qt, out=a)
+        np.multiply(KV, self._qdt, out=b)
+        ff, gext = self._ff, self._gext
+        if not self._saturate and not self._any_fc:
+            np.add(a, b, out=self._bias_0)
+            np.add(ff, gext, out=self._qfrc)
+        else:
+            Fpd = np.add(a, b)
+            F = ff + gext
+            if self._saturate:
+                pred = Fpd + ff
+                pred -= P * q
+                pred -= KV * qd
+                if self._decide_saturation(pred):
+                    sat = self._sat
+                    F = np.where(sat, self._sat_tau + gext, F)
+                    Fpd = np.where(sat, 0.0, Fpd)
+                    P = np.where(sat, 0.0, P)
+                    KV = np.where(sat, 0.0, KV)
+            if self._any_fc:
+                F, damp = self._coulomb(F, damp, qd)
+            self._bias_0[:] = Fpd
+            self._qfrc[:] = F
+        w = self._written
+        if w is None or w[0] is not P or w[1] is not KV or w[3] != h:
+            np.negative(P, out=self._bias_p)
+            # backward Euler on the PD: kp (q* - q1) - kd qd1 with q1 = q0 + h qd1
+            self._bias_d[:] = -(KV + h * P) if self._implicit_k else -KV
+            if w is None or w[2] is not damp:
+                self._damping[:] = damp
+            self._written = (P, KV, damp, h)
+        elif w[2] is not damp:
+            self._damping[:] = damp
+            self._written = (P, KV, damp, h)
+
+    def _step_general(self, dt) -> None:
+        """:meth:`step` with substeps or mimic joints (and the refusal after a divergence)."""
         dt = self._step_dt(dt)
         mj = _mj()
         m, d = self._m, self._d
         ns = self._substeps
         h = dt / ns
-        if m.opt.timestep != h:
-            m.opt.timestep = h
+        if self._h_now != h:
+            m.opt.timestep = self._h_now = h
         qd_prev = self._qd
         t0 = self._t
         law = self._law()
