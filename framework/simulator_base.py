@@ -191,9 +191,13 @@ class SimulatorBase(Simulator):
         # no friction at all (the techniques' simulated robots): tau_friction is zero, skip it
         self._any_friction = self._any_fc or bool(np.any(self._fv_e))
         self._neg_fc_e = -self._fc_e
-        # fc / v_s of linearised_coulomb, as it evaluates it ((fc * (1 / v_s)) * ...)
-        self._inv_vs = 1.0 / self._vs
-        self._fcv_e = self._fc_e * self._inv_vs
+        # fc / v_s of linearised_coulomb, as it evaluates it ((fc * (1 / v_s)) * ...); the
+        # scalars as arrays: an array-array operation costs ~0.3 us, array-scalar ~0.7 us
+        n = self._n
+        self._inv_vs = np.full(n, 1.0 / self._vs)
+        self._vs_arr = np.full(n, self._vs)
+        self._ones = np.ones(n)
+        self._fcv_e = self._fc_e * (1.0 / self._vs)
         # effort limit per joint, +inf on passive joints (they never saturate): one comparison
         self._lim_e = np.where(act, self.model.effort_limit, np.inf)
         self._dirty = False
@@ -238,7 +242,7 @@ class SimulatorBase(Simulator):
         th = np.multiply(qd, self._inv_vs, out=self._cl_a)
         np.tanh(th, out=th)
         slope = np.multiply(th, th, out=self._cl_b)
-        np.subtract(1.0, slope, out=slope)
+        np.subtract(self._ones, slope, out=slope)
         slope *= self._fcv_e
         x = np.multiply(slope, qd, out=self._cl_c)
         F += x
@@ -356,7 +360,7 @@ class SimulatorBase(Simulator):
     def _tau_friction(self) -> np.ndarray:
         """:attr:`tau_friction` (effective arrays current)."""
         qd = self._qd
-        return self._neg_fc_e * np.tanh(qd / self._vs) - self._fv_e * qd
+        return self._neg_fc_e * np.tanh(qd / self._vs_arr) - self._fv_e * qd
 
     @property
     def tau_friction(self) -> np.ndarray:

@@ -11,34 +11,41 @@ from secact.node import Node
 _FIELDS = {"motion": ("q", "qd", "qdd"), "state": ("q", "qd", "tau"),
            "command": ("q", "qd", "tau_ff"), "external": ("tau_ext",)}
 
+#: (port, its fields) in the order tick() looks at them; None for a port with one field
+_PLAN = tuple((port, *fields, *(None,) * (3 - len(fields))) for port, fields in _FIELDS.items())
+
 #: Rows allocated for a port's first message; the arrays double whenever they are full (the
 #: node does not know the run's duration), so a run of T ticks copies less than 2 T rows.
 _FIRST_ROWS = 1024
 
 
 class _PortRows:
-    """The rows of one port: preallocated ``(capacity, fields, joints)`` floats and the ticks,
-    filled in place (no per-tick Python objects for the garbage collector to walk)."""
+    """The rows of one port in one preallocated buffer: per row the tick (int64) and every
+    field's values (doubles), written in place by one ``struct.pack_into`` (no per-tick Python
+    objects for the garbage collector to walk, no numpy call per tick)."""
 
     def __init__(self, names: list, nfields: int, capacity: int = _FIRST_ROWS):
         self.names = names
         self.n = len(names)
-        self.lens = {self.n}  # the set of field lengths of a message that fits
+        self.nfields = nfields
         self.cap = capacity
-        self.ticks = np.empty(capacity, dtype=np.int64)
-        self.data = np.empty((capacity, nfields, self.n))
+        self.row = struct.Struct(f"=q{nfields * self.n}d")
+        self.size = self.row.size
+        self.buf = bytearray(capacity * self.size)
         self.len = 0
-        # one row (every field) written as native doubles straight into the array's memory
-        # (NpzSink.tick, inlined there): half the cost of numpy converting the sequences
-        self.row = struct.Struct(f"={nfields * self.n}d")
 
     def grow(self) -> None:
         """Double the capacity (the rows so far copied once)."""
-        cap = self.cap = 2 * self.cap
-        ticks, data = np.empty(cap, dtype=np.int64), np.empty((cap,) + self.data.shape[1:])
-        ticks[: self.len] = self.ticks[: self.len]
-        data[: self.len] = self.data[: self.len]
-        self.ticks, self.data = ticks, data
+        self.buf += bytes(self.cap * self.size)
+        self.cap *= 2
+
+    def arrays(self) -> tuple:
+        """``(ticks, data)`` of the rows so far: ``(len,)`` int64 and ``(len, fields, joints)``
+        float64 (copies, independent of the buffer)."""
+        # native order without padding, as the struct's "=" packs it
+        dt = np.dtype([("tick", "=i8"), ("data", "=f8", (self.nfields, self.n))])
+        rec = np.frombuffer(self.buf, dtype=dt, count=self.len)
+        return rec["tick"].astype(np.int64), rec["data"].astype(np.float64)
 
 
 class NpzSink(Node):
@@ -58,28 +65,34 @@ class NpzSink(Node):
 
     def tick(self, k, inputs):
         rows = self.rows
-        for port, fields in _FIELDS.items():
+        for port, f0, f1, f2 in _PLAN:
             msg = inputs.get(port)
             if msg is None:
                 continue
-            values = [getattr(msg, f) for f in fields]
             r = rows.get(port)
             if r is None:
                 # As many rows as the run has ticks when that is known: no growing mid-run.
                 cap = (self.ctx.ticks + 1) if self.ctx.ticks else _FIRST_ROWS
-                r = rows[port] = _PortRows(list(msg.names), len(fields), cap)
+                r = rows[port] = _PortRows(list(msg.names), 1 if f1 is None else 3, cap)
+            n = r.n
+            a = getattr(msg, f0)
             # explicit lengths (the row would not notice one field short and another long)
-            if msg.names != r.names or set(map(len, values)) != r.lens:
-                self.ctx.counters[f"{port}_mismatched"] += 1
-                continue
+            if f1 is None:
+                if msg.names != r.names or len(a) != n:
+                    self.ctx.counters[f"{port}_mismatched"] += 1
+                    continue
+            else:
+                b, c = getattr(msg, f1), getattr(msg, f2)
+                if msg.names != r.names or len(a) != n or len(b) != n or len(c) != n:
+                    self.ctx.counters[f"{port}_mismatched"] += 1
+                    continue
             i = r.len
             if i == r.cap:
                 r.grow()
-            r.ticks[i] = msg.tick
-            if len(values) == 3:
-                r.row.pack_into(r.data, i * r.row.size, *values[0], *values[1], *values[2])
+            if f1 is None:
+                r.row.pack_into(r.buf, i * r.size, msg.tick, *a)
             else:
-                r.row.pack_into(r.data, i * r.row.size, *values[0])
+                r.row.pack_into(r.buf, i * r.size, msg.tick, *a, *b, *c)
             r.len = i + 1
         return None
 
@@ -88,9 +101,10 @@ class NpzSink(Node):
         for port, r in self.rows.items():
             if not r.len:
                 continue
-            out[f"{port}_tick"] = r.ticks[: r.len]
+            ticks, data = r.arrays()
+            out[f"{port}_tick"] = ticks
             for i, f in enumerate(_FIELDS[port]):
-                out[f"{port}_{f}"] = np.ascontiguousarray(r.data[: r.len, i])
+                out[f"{port}_{f}"] = np.ascontiguousarray(data[:, i])
             out[f"{port}_names"] = np.array(r.names)
         path = Path(self.params["path"])
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -12,7 +12,7 @@ import numpy as np
 import secact
 
 from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params, gains_from_params,
-                                             match_joints)
+                                             match_joints, trajectory_samples)
 
 #: Which feedforward sources produce what (see the node doc).
 FEEDFORWARD_SOURCES = ("nominal_id", "reduced", "channel", "gravity", "none")
@@ -81,8 +81,14 @@ class FfTechnique(SimulatedRobotStage):
         self._idx = {nm: i for i, nm in enumerate(self.names)}
         self._table = None
         self.table_source = None
+        self._rows_are_table = False
         if self.params["feedforward"] != "none" and self.params.get("motion"):
-            self._table = self.nominal_table(self.trajectory())
+            traj = self.trajectory()
+            self._table = self.nominal_table(traj)
+            # the stage recognises the motion by the table's own samples, so a recognised row
+            # is a table hit
+            self._motion_rows = self.motion_rows(trajectory_samples(traj))
+            self._rows_are_table = True
 
     def table_key(self, traj) -> str:
         """Hash of everything the nominal feedforward table depends on."""
@@ -100,10 +106,7 @@ class FfTechnique(SimulatedRobotStage):
         """``(keys, TAU)``: per sample of the trajectory, with one more for after its end (the
         last pose at rest, as :meth:`Trajectory.sample` gives it), the bytes of ``(q, qd, qdd)``
         and the nominal model's feedforward (:meth:`model_feedforward`)."""
-        z = np.zeros((1, self.n))
-        Q = np.vstack([traj.q, traj.q[-1:]])
-        QD = np.vstack([traj.qd, z])
-        QDD = np.vstack([traj.qdd, z])
+        Q, QD, QDD = trajectory_samples(traj)
         # bytes, not arrays: comparing them is ~10x cheaper than (q == Q[k]).all(), they hold
         # nothing for the garbage collector, and equal bytes are the very same numbers
         keys = [q.tobytes() + qd.tobytes() + qdd.tobytes() for q, qd, qdd in zip(Q, QD, QDD)]
@@ -148,10 +151,12 @@ class FfTechnique(SimulatedRobotStage):
             tau = np.where(self.primary, tau, self.nominal.gravity_torques(q))
         return tau
 
-    def feedforward(self, q, qd, qdd, inputs, k=None):
+    def feedforward(self, q, qd, qdd, inputs, k=None, row=None):
         """The feedforward torque of one tick, per the ``feedforward`` param: from the table
         when ``(q, qd, qdd)`` is exactly the prepared trajectory's sample of tick ``k``, else
-        computed online. The result may be a row of the table: do not write into it."""
+        computed online. ``row``: the stage's :attr:`motion_row` of these very arrays (the
+        motion message already recognised as that sample: no comparison needed). The result
+        may be a row of the table: do not write into it."""
         src = self.params["feedforward"]
         if src == "none":
             return np.zeros(self.n)
@@ -160,7 +165,9 @@ class FfTechnique(SimulatedRobotStage):
         if tab is not None and k is not None:
             keys, TAU = tab
             i = min(k, len(TAU) - 1)
-            if q.tobytes() + qd.tobytes() + qdd.tobytes() == keys[i]:
+            if row == i and self._rows_are_table:
+                tau = TAU[i]
+            elif q.tobytes() + qd.tobytes() + qdd.tobytes() == keys[i]:
                 tau = TAU[i]
         if tau is None:
             self.ctx.counters["ff_online"] += 1
@@ -178,7 +185,7 @@ class FfTechnique(SimulatedRobotStage):
         return tau
 
     def control(self, k, q, qd, qdd, inputs):
-        return q, qd, self.feedforward(q, qd, qdd, inputs, k)
+        return q, qd, self.feedforward(q, qd, qdd, inputs, k, self.motion_row)
 
     def summary(self):
         p = self.params

@@ -332,7 +332,13 @@ class ExudynSimulator(SimulatorBase):
         if self._saturate:
             # Saturation is decided at the start of the step (explicitly): a joint whose PD + ff
             # torque would exceed its effort limit is torque-driven at the limit for this step.
-            pred = ff + kp * (self._qt - q) + kd * (self._qdt - qd)
+            # ff + kp (q* - q) + kd (qd* - qd), in this order, the temporaries in scratch
+            pa = np.subtract(self._qt, q, out=self._tm_a)
+            pa *= kp
+            pb = np.subtract(self._qdt, qd, out=self._tm_b)
+            pb *= kd
+            pred = np.add(ff, pa)
+            pred += pb
             if self._decide_saturation(pred):
                 sat = self._sat
                 F_i = np.where(sat, self._sat_tau, F_i)
@@ -446,8 +452,13 @@ class ExudynSimulator(SimulatorBase):
         # _push_forces, inline: F every step, P and D when other arrays are to act
         mbs, o = self._mbs, self._obj
         mbs.SetObjectParameter(o, "jointForceVector", self._F)
-        if not self._identity or self._P is not self._pushed_P or self._D is not self._pushed_D:
-            self._push_forces()
+        P, D = self._P, self._D
+        if not self._identity or P is not self._pushed_P:
+            mbs.SetObjectParameter(o, "jointPControlVector", P)
+            self._pushed_P = P
+        if not self._identity or D is not self._pushed_D:
+            mbs.SetObjectParameter(o, "jointDControlVector", D)
+            self._pushed_D = D
         t1 = self._t + dt
         self._ti_settings.endTime = t1
         it = self._it
@@ -481,7 +492,8 @@ class ExudynSimulator(SimulatorBase):
     @property
     def qdd(self) -> np.ndarray:
         """Joint accelerations at the end of the last step (copy)."""
-        return np.asarray(self._mbs.systemData.GetODE2Coordinates_tt())[self._ti]
+        qdd = self._sd.GetODE2Coordinates_tt()  # a new array every call
+        return qdd if self._identity else np.asarray(qdd)[self._ti]
 
     def _set_state(self, q, qd) -> None:
         self._reinit(q, qd, None, None, self._t)

@@ -240,6 +240,7 @@ class MujocoSimulator(SimulatorBase):
         self._written = None
         self._buf_a, self._buf_b = np.empty(n), np.empty(n)  # scratch of _law
         self._h_now = self._dt / self._substeps  # MuJoCo's timestep (m.opt is slow to read)
+        self._dt_arr = np.full(n, self._dt)
         # commands (model order); _forces: body id -> (force, point in body frame, torque)
         self._init_commands()
         self._sat_tau = np.zeros(n)
@@ -464,22 +465,23 @@ class MujocoSimulator(SimulatorBase):
             np.add(a, b, out=self._bias_0)
             np.add(ff, gext, out=self._qfrc)
         else:
-            Fpd = np.add(a, b)
-            F = ff + gext
+            # Fpd and F computed in MuJoCo's arrays (read by nothing but the coming step)
+            Fpd = np.add(a, b, out=self._bias_0)
+            F = np.add(ff, gext, out=self._qfrc)
             if self._saturate:
-                pred = Fpd + ff
-                pred -= P * q
-                pred -= KV * qd
+                pred = np.add(Fpd, ff)
+                pred -= np.multiply(P, q, out=a)
+                pred -= np.multiply(KV, qd, out=b)
                 if self._decide_saturation(pred):
                     sat = self._sat
                     F = np.where(sat, self._sat_tau + gext, F)
-                    Fpd = np.where(sat, 0.0, Fpd)
+                    np.copyto(Fpd, 0.0, where=sat)
                     P = np.where(sat, 0.0, P)
                     KV = np.where(sat, 0.0, KV)
             if self._any_fc:
                 F, damp = self._coulomb(F, damp, qd)
-            self._bias_0[:] = Fpd
-            self._qfrc[:] = F
+            if F is not self._qfrc:
+                self._qfrc[:] = F
         w = self._written
         if w is None or w[0] is not P or w[1] is not KV or w[3] != h:
             np.negative(P, out=self._bias_p)
@@ -549,7 +551,10 @@ class MujocoSimulator(SimulatorBase):
     def _last_qdd(self) -> np.ndarray:
         if self._qdd_from is not None:
             qd_prev, dt = self._qdd_from
-            self._qdd = (self._qd - qd_prev) / dt
+            if dt != self._dt_arr[0]:  # dt as an array: ~2x cheaper to divide by
+                self._dt_arr = np.full(self._n, dt)
+            self._qdd = np.subtract(self._qd, qd_prev)
+            self._qdd /= self._dt_arr
             self._qdd_from = None
         return self._qdd
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from secact.msgtools import motion_sample
+from secact.msgs import motion_sample_t
 from secact.node import Node
 
 from .motion import MOTION_PARAMS, load_for_node, motion_file_errors
@@ -21,10 +21,20 @@ class FileMotionSource(Node):
     def start(self):
         self.traj = load_for_node(self)
         self.ctx.counters["samples"] = len(self.traj.t)
+        self._names = list(self.traj.names)
+        self._n = len(self._names)
+        t = self.traj
+        if not all(a.dtype == np.float64 for a in (t.q, t.qd, t.qdd)):  # tolist must give floats
+            t.q, t.qd, t.qdd = (np.asarray(a, dtype=np.float64) for a in (t.q, t.qd, t.qdd))
 
     def tick(self, k, inputs):
         q, qd, qdd = self.traj.sample(k)
-        return {"motion": motion_sample(self.traj.names, q, qd, qdd)}
+        # the message built directly (what msgtools.motion_sample builds from float rows)
+        m = motion_sample_t()
+        m.n = self._n
+        m.names = self._names[:]
+        m.q, m.qd, m.qdd = q.tolist(), qd.tolist(), qdd.tolist()
+        return {"motion": m}
 
     def summary(self):
         return [f"{self.traj.source}: {len(self.traj.names)} joints, "

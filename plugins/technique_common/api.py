@@ -11,7 +11,9 @@ from .stage import COMMON_PARAMS, gain_params, technique_ports
 #: Version of the technique API (:mod:`secact.plugins.technique_common`): ``(major, minor)``.
 #: A minor release only adds (params, hooks with defaults, helpers); anything that could break a
 #: subclass written against ``(major, *)`` raises the major. Check it with :func:`require_api`.
-API_VERSION = (1, 0)
+#: 1.1: ``trajectory_samples``, ``SimulatedRobotStage.motion_rows`` / ``motion_row`` and the
+#: tick argument of ``motion_arrays`` (a known trajectory's samples recognised per tick).
+API_VERSION = (1, 1)
 
 
 class TechniqueApiError(ImportError):

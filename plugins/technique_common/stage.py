@@ -335,11 +335,53 @@ class SimulatedRobotStage(Node):
         self.tau_ext = np.zeros(self.n)
         self._loops = None          # closed-loop objects: held positions taken at the first tick
         self.started = False
+        self.motion_row = None
+        self._motion_rows = None
         self.prepare()
+        if self._motion_rows is None and self.params.get("motion"):
+            self._motion_rows = self.motion_rows(trajectory_samples(self.trajectory()))
+        # Per-tick work decided once. The generalized force is the external input alone unless
+        # joint-limit springs or closed loops (or a subclass's own limit/loop torque) add to it:
+        # then it is set every tick, else only when the external input changes it.
+        stage = SimulatedRobotStage
+        cls = type(self)
+        self._gext_static = (cls.limit_torque is stage.limit_torque
+                             and cls.loop_torque is stage.loop_torque
+                             and not float(self.params.get("limit_stiffness", 0.0))
+                             and not any(obj.get("closed_loop") is not None
+                                         for obj in self.params.get("virtual_objects") or ()))
+        self._gext_set = False
+        self._ext_scale = self.params.get("external_scale", 1.0)
+        self._command_gains = bool(self.params.get("command_gains"))
+        self._names_list = list(self.names)
+        # the sim_state output costs a torque evaluation and a message every tick: skipped when
+        # the runner says that nothing reads or records it (NodeContext.output_wanted, if the
+        # runner offers it; without it the output is always built)
+        wanted = getattr(self.ctx, "output_wanted", None)
+        self._send_sim_state = True if wanted is None else bool(wanted("sim_state"))
+
+    def motion_rows(self, samples) -> tuple:
+        """The per-tick table :meth:`motion_arrays` recognises, from ``(Q, QD, QDD)`` (model
+        order, one row per tick, the last row standing for every later tick): the rows as
+        tuples of floats (compared with a message's lists without numpy) and the (3, n) blocks
+        of the same numbers. A technique that prepares a trajectory of its own may set
+        ``self._motion_rows`` to this in :meth:`prepare`."""
+        Q, QD, QDD = (np.ascontiguousarray(x, dtype=float) for x in samples)
+        keys = [(tuple(q), tuple(qd), tuple(qdd))
+                for q, qd, qdd in zip(Q.tolist(), QD.tolist(), QDD.tolist())]
+        blocks = np.stack([Q, QD, QDD], axis=1)  # (ticks, 3, n)
+        blocks.flags.writeable = False
+        return keys, blocks
 
     # ------------------------------------------------------------------ per tick
-    def motion_arrays(self, msg):
-        """(q, qd, qdd) of a motion sample in model order; joints it lacks are 0."""
+    def motion_arrays(self, msg, k=None):
+        """(q, qd, qdd) of a motion sample in model order; joints it lacks are 0 (new arrays).
+
+        With tick ``k``: a sample that is exactly the known trajectory's sample of tick ``k``
+        (:meth:`motion_rows`, e.g. the source playing the ``motion`` file) is taken from the
+        prepared table, and ``self.motion_row`` says which row (``None`` for any other
+        sample): the same numbers, without converting the message."""
+        self.motion_row = None
         if msg is None:
             a = np.zeros((3, self.n))
             return a[0], a[1], a[2]
@@ -357,6 +399,15 @@ class SimulatedRobotStage(Node):
         _, src, dst, unknown, ident = cache
         if unknown:
             self.ctx.counters["unknown_joint"] += unknown
+        rows = self._motion_rows if ident and k is not None else None
+        if rows is not None:
+            keys, blocks = rows
+            i = k if k < len(keys) else len(keys) - 1
+            kq, kqd, kqdd = keys[i]
+            if tuple(msg.q) == kq and tuple(msg.qd) == kqd and tuple(msg.qdd) == kqdd:
+                self.motion_row = i
+                vals = blocks[i].copy()  # the caller may write into what it gets
+                return vals[0], vals[1], vals[2]
         vals = np.array((msg.q, msg.qd, msg.qdd), dtype=float)
         if ident:
             return vals[0], vals[1], vals[2]
@@ -373,10 +424,11 @@ class SimulatedRobotStage(Node):
         raise NotImplementedError
 
     def tick(self, k, inputs):
-        q, qd, qdd = self.motion_arrays(inputs.get("motion"))
+        q, qd, qdd = self.motion_arrays(inputs.get("motion"), k)
+        sim = self.sim
         if not self.started:
             q0, qd0 = self.initial_state(q, qd)
-            self.sim.set_state(q0, qd0)
+            sim.set_state(q0, qd0)
             self.started = True
         ext = inputs.get("external")
         if ext is not None:
@@ -384,19 +436,40 @@ class SimulatedRobotStage(Node):
             idx = {nm: i for i, nm in enumerate(self.names)}
             for j, nm in enumerate(ext.names):
                 if nm in idx:
-                    self.tau_ext[idx[nm]] = ext.tau_ext[j] * self.params.get("external_scale", 1.0)
+                    self.tau_ext[idx[nm]] = ext.tau_ext[j] * self._ext_scale
             self.ctx.counters["external_samples"] += 1
-        self.sim.set_generalized_force(self.tau_ext + self.limit_torque() + self.loop_torque())
+            self._gext_set = False
+        if not self._gext_static:
+            sim.set_generalized_force(self.tau_ext + self.limit_torque() + self.loop_torque())
+        elif not self._gext_set:
+            # (tau_ext + 0 + 0, as the sum above with no limit or loop torque gives it)
+            sim.set_generalized_force(self.tau_ext + 0.0)
+            self._gext_set = True
         qt, qdt, tau_ff = self.control(k, q, qd, qdd, inputs)
-        self.sim.set_targets(qt, qdt)
-        self.sim.set_feedforward(tau_ff)
-        self.sim.step(self.ctx.dt)
-        sq, sqd = self.sim.q, self.sim.qd
-        gains = {}
-        if self.params.get("command_gains"):
-            gains = {"kp": self.model.hw_kp, "kd": self.model.hw_kd}
-        return {"command": joint_command(self.names, sq, sqd, **gains),
-                "sim_state": joint_state(self.names, sq, sqd, self.sim.tau_applied)}
+        sim.set_targets(qt, qdt)
+        sim.set_feedforward(tau_ff)
+        sim.step(self.ctx.dt)
+        sq, sqd = sim.q, sim.qd
+        n = self.n
+        # the messages built directly (what msgtools.joint_command / joint_state build)
+        cmd = joint_command_t()
+        cmd.n = n
+        cmd.names = self._names_list[:]
+        cmd.q = sq.tolist()
+        cmd.qd = sqd.tolist()
+        cmd.tau_ff = [0.0] * n
+        if self._command_gains:
+            cmd.n_gains = n
+            cmd.kp, cmd.kd = self.model.hw_kp.tolist(), self.model.hw_kd.tolist()
+        if not self._send_sim_state:
+            return {"command": cmd}
+        st = joint_state_t()
+        st.n = n
+        st.names = self._names_list[:]
+        st.q = cmd.q[:]
+        st.qd = cmd.qd[:]
+        st.tau = sim.tau_applied.tolist()
+        return {"command": cmd, "sim_state": st}
 
     # ------------------------------------------------------------------ checks
     def trajectory(self):
@@ -435,6 +508,13 @@ class SimulatedRobotStage(Node):
         return [f"simulated robot: mass x {o.mass_scale}, inertia x {o.inertia_scale}, "
                 f"gravity {o.gravity[2]:.3g} m/s^2, rotor inertia {o.rotor_inertia}, "
                 f"friction {o.friction}"]
+
+
+def trajectory_samples(traj) -> tuple:
+    """``(Q, QD, QDD)`` of a trajectory per tick, with one more row for after its end (the last
+    pose at rest, as :meth:`Trajectory.sample` gives it)."""
+    z = np.zeros((1, traj.q.shape[1]))
+    return (np.vstack([traj.q, traj.q[-1:]]), np.vstack([traj.qd, z]), np.vstack([traj.qdd, z]))
 
 
 def gain_params(default_fraction: float = 0.005):
