@@ -7,7 +7,11 @@ and each node's ``start``) and, per backend, times in a tight loop over the 4.2 
 - ``tech sim step``: the technique's simulated robot driven exactly as the technique stage
   drives it each tick (generalized force, targets, feedforward, step, q, qd, tau_applied);
 - ``emu sim step``: the emulator's robot as the emulator drives it (q, qd, targets,
-  feedforward, step, tau_applied, qdd, saturated);
+  feedforward, step, tau_applied, qdd, saturated; friction, saturation and rotor inertia on);
+- ``tech engine step`` / ``emu engine step``: the raw engine call alone on the same simulator
+  (MuJoCo's ``mj_step1`` + ``mj_step2``; exudyn's ``SolveSteps`` with the backend's
+  Newton-Jacobian callback, which it needs), and ``... wrapper``: the step less the engine,
+  i.e. what the backend's Python costs per step (joint law, state, checks, outputs);
 - ``technique tick``: the whole F&F node tick on decoded motion messages (its simulator step,
   its nominal-model feedforward and its messages);
 - ``source tick`` and ``npz_sink tick`` (on decoded messages, as the bus delivers them).

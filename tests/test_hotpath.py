@@ -216,3 +216,158 @@ nodes:
     assert z["motion_tick"].tolist() == list(range(1500))
     assert np.allclose(z["motion_q"], want, rtol=0, atol=1e-12)
     assert np.allclose(z["motion_qdd"], -w * w * want, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", _backends())
+def test_fast_step_is_the_general_step(backend):
+    """The backends' step for the common case (no mimic joints, one engine step) is the
+    general one, bit for bit: gains changed, a joint made passive, saturation, friction,
+    rotor inertia, an external force and a generalized force."""
+    ov = SimOverrides(saturate=True, friction=True, rotor_inertia=True)
+    a, b = backend.create(SIMON, ov), backend.create(SIMON, ov)
+    n = SIMON.dof
+    if backend.name == "mujoco":
+        assert a._fast
+        b._fast = False  # b takes the general path (substeps' and mimic joints')
+    else:  # exudyn has one path; its cached solver records against fresh reads
+        b._cache_solver = lambda: None
+    passive = np.zeros(n, dtype=bool)
+    passive[5] = True
+    link = SIMON.link_names[-1]
+    for k in range(200):
+        for sim in (a, b):
+            if k == 40:
+                sim.set_gains(0.5 * SIMON.hw_kp, 0.7 * SIMON.hw_kd)
+            if k == 70:
+                sim.set_passive(passive)
+            if k == 100:
+                sim.set_external_force(link, [3.0, -2.0, 1.0], [0.01, 0.0, 0.0])
+            if k == 150:
+                sim.clear_external_forces()
+            sim.set_targets(np.full(n, 1.5 if (k // 25) % 2 else -0.2), np.full(n, 0.05))
+            sim.set_feedforward(np.full(n, 0.1 * (k % 5)))
+            sim.set_generalized_force(np.full(n, 0.02 * (k % 3)))
+            sim.step(1e-3)
+        for what in ("q", "qd", "qdd", "tau_applied", "tau_motor", "saturated"):
+            assert np.array_equal(getattr(a, what), getattr(b, what)), (what, k)
+        assert a.time == b.time
+
+
+def test_mujoco_harmless_warning_is_not_a_divergence():
+    """The step compares all of MuJoCo's warning counts at once; a warning other than the
+    bad-state ones moving is no divergence (and does not send every later step to the exact
+    test), a bad-state warning moving is."""
+    be = Host().registry.simulator_backends["mujoco"]
+    if not be.available():
+        pytest.skip(be.why_unavailable)
+    import mujoco
+    sim = be.create(SIMON, SimOverrides())
+    sim.step(1e-3)
+    other = int(mujoco.mjtWarning.mjWARN_CONTACTFULL)
+    sim._d.warning[other].number += 1
+    sim.step(1e-3)
+    assert sim._wbytes == sim._d.warning.number.tobytes()
+    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    sim._d.warning[bad].number += 1
+    from secact.simulator import SimulationDiverged
+    with pytest.raises(SimulationDiverged, match="MuJoCo flagged"):
+        sim.step(1e-3)
+
+
+def _tech_outputs(tech, motion, ticks, externals=None):
+    tech.start()
+    out = []
+    for k in ticks:
+        ext = (externals or {}).get(k)
+        o = tech.tick(k, {"motion": motion[k], "external": ext})
+        out.append({p: m.encode() for p, m in o.items()})
+    return out
+
+
+@pytest.mark.parametrize("backend", _backends())
+def test_stage_recognised_motion_is_the_converted_one(backend, tmp_path):
+    """A motion sample that is the prepared trajectory's sample of its tick is taken from the
+    table (``motion_row``); the technique's messages are byte for byte those of the general
+    path (the message converted, F&F's table found by comparing bytes). A sample off the
+    trajectory is not recognised."""
+    src, tech = _ff_nodes(backend.name, tmp_path, f"nodes.technique.params.cache_dir={tmp_path / 'ff'}")
+    ticks = range(len(src.traj.t) + 30)  # also past the end (the held pose)
+    motion = [type(m := src.tick(k, {})["motion"]).decode(m.encode()) for k in ticks]
+    from secact.msgtools import external_force
+    ext = {300: external_force(list(SIMON.joint_names), np.linspace(-1, 1, SIMON.dof))}
+    fast = _tech_outputs(tech, motion, ticks, ext)
+    tech.start()
+    tech.tick(0, {"motion": motion[0], "external": None})
+    assert tech.motion_row == 0
+    plain = type(tech).start
+
+    def start_without_rows(self):
+        plain(self)
+        self._motion_rows = None
+    type(tech).start = start_without_rows
+    try:
+        slow = _tech_outputs(tech, motion, ticks, ext)
+        assert tech.motion_row is None
+    finally:
+        type(tech).start = plain
+    assert fast == slow
+    assert tech.ctx.counters["ff_online"] == 0
+    tech.start()
+    m = motion[10]
+    m.q = [v + 1e-9 for v in m.q]
+    tech.tick(10, {"motion": m, "external": None})
+    assert tech.motion_row is None and tech.ctx.counters["ff_online"] == 1
+
+
+def test_stage_sets_the_generalized_force_as_before(tmp_path):
+    """The external input's torque stays applied until the next one (it is set once, not every
+    tick); with joint-limit springs the generalized force is set every tick again."""
+    _, tech = _ff_nodes("mujoco", tmp_path, f"nodes.technique.params.cache_dir={tmp_path / 'ff'}")
+    from secact.msgtools import external_force, motion_sample
+    names = list(SIMON.joint_names)
+    zero = np.zeros(SIMON.dof)
+    tech.start()
+    tau = np.linspace(-1.0, 2.0, SIMON.dof)
+    for k in range(5):
+        ext = external_force(names, tau) if k == 1 else None
+        tech.tick(k, {"motion": motion_sample(names, zero), "external": ext})
+        assert np.array_equal(tech.sim._gext, tau if k >= 1 else zero)
+    assert tech._gext_static
+    tech.params["limit_stiffness"] = 50.0
+    tech.start()
+    assert not tech._gext_static
+    calls = []
+    orig = tech.sim.set_generalized_force
+    tech.sim.set_generalized_force = lambda x: calls.append(1) or orig(x)
+    for k in range(3):
+        tech.tick(k, {"motion": motion_sample(names, zero), "external": None})
+    assert len(calls) == 3
+
+
+def test_stage_leaves_out_sim_state_nobody_reads(tmp_path):
+    """A runner that says the ``sim_state`` output is not wanted (NodeContext.output_wanted)
+    gets the command alone; without that hook the output is always built."""
+    _, tech = _ff_nodes("mujoco", tmp_path, f"nodes.technique.params.cache_dir={tmp_path / 'ff'}")
+    from secact.msgtools import motion_sample
+    names = list(SIMON.joint_names)
+    tech.start()
+    out = tech.tick(0, {"motion": motion_sample(names, np.zeros(SIMON.dof)), "external": None})
+    assert set(out) == {"command", "sim_state"}
+    tech.ctx.output_wanted = lambda port: port != "sim_state"
+    tech.start()
+    out = tech.tick(0, {"motion": motion_sample(names, np.zeros(SIMON.dof)), "external": None})
+    assert set(out) == {"command"}
+
+
+def test_stage_restores_a_generalized_force_set_elsewhere(tmp_path):
+    """A technique that sets the simulator's generalized force itself for one tick gets the
+    stage's (the external input's) back at the next tick, as when it was set every tick."""
+    _, tech = _ff_nodes("mujoco", tmp_path, f"nodes.technique.params.cache_dir={tmp_path / 'ff'}")
+    from secact.msgtools import motion_sample
+    names = list(SIMON.joint_names)
+    zero = np.zeros(SIMON.dof)
+    tech.start()
+    tech.tick(0, {"motion": motion_sample(names, zero), "external": None})
+    tech.sim.set_generalized_force(np.ones(SIMON.dof))
+    tech.tick(1, {"motion": motion_sample(names, zero), "external": None})
+    assert np.array_equal(tech.sim._gext, zero)

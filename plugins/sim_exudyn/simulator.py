@@ -223,6 +223,8 @@ class ExudynSimulator(SimulatorBase):
         self._pushed_P = self._pushed_D = None
         self._jac_key = None  # (h, P, D) the Newton Jacobian's diagonal term was computed for
         self._jac_diag = None
+        self._jac_factors = None  # (h, beta h^2, gamma h as arrays) of the diagonal term
+        self._jac_buf = np.empty(nt)
         self._diag = np.arange(nt) * (nt + 1)  # flat indices of J's diagonal
         self._buf_a, self._buf_b = np.empty(self.model.dof), np.empty(self.model.dof)  # _update_forces scratch
         self._cache_solver()
@@ -262,7 +264,16 @@ class ExudynSimulator(SimulatorBase):
         P, D = self._P, self._D
         key = self._jac_key
         if key is None or key[0] != h or key[1] is not P or key[2] is not D:
-            self._jac_diag = (self._beta * h * h) * P + (self._gamma * h) * D
+            # (beta h^2) P + (gamma h) D, the two factors as arrays (an array-array operation
+            # is ~2x cheaper than array-scalar; the same products): recomputed every step
+            # while Coulomb friction makes D a new array each step
+            cf = self._jac_factors
+            if cf is None or cf[0] != h:
+                n = len(P)
+                cf = self._jac_factors = (h, np.full(n, self._beta * h * h), np.full(n, self._gamma * h))
+            jd = np.multiply(cf[1], P)
+            jd += np.multiply(cf[2], D, out=self._jac_buf)
+            self._jac_diag = jd
             self._jac_key = (h, P, D)
         J = solver.GetSystemMassMatrix()
         J *= self._cM

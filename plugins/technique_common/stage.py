@@ -342,15 +342,19 @@ class SimulatedRobotStage(Node):
             self._motion_rows = self.motion_rows(trajectory_samples(self.trajectory()))
         # Per-tick work decided once. The generalized force is the external input alone unless
         # joint-limit springs or closed loops (or a subclass's own limit/loop torque) add to it:
-        # then it is set every tick, else only when the external input changes it.
+        # then it is set every tick, else only when the external input changes it or something
+        # else set another (the simulator's own array is then another object: backends built
+        # on secact.simulator_base; any other backend gets it every tick).
         stage = SimulatedRobotStage
         cls = type(self)
-        self._gext_static = (cls.limit_torque is stage.limit_torque
+        self._gext_static = (hasattr(self.sim, "_gext")
+                             and cls.limit_torque is stage.limit_torque
                              and cls.loop_torque is stage.loop_torque
                              and not float(self.params.get("limit_stiffness", 0.0))
                              and not any(obj.get("closed_loop") is not None
                                          for obj in self.params.get("virtual_objects") or ()))
         self._gext_set = False
+        self._gext_held = None
         self._ext_scale = self.params.get("external_scale", 1.0)
         self._command_gains = bool(self.params.get("command_gains"))
         self._names_list = list(self.names)
@@ -441,10 +445,11 @@ class SimulatedRobotStage(Node):
             self._gext_set = False
         if not self._gext_static:
             sim.set_generalized_force(self.tau_ext + self.limit_torque() + self.loop_torque())
-        elif not self._gext_set:
+        elif not self._gext_set or sim._gext is not self._gext_held:
             # (tau_ext + 0 + 0, as the sum above with no limit or loop torque gives it)
             sim.set_generalized_force(self.tau_ext + 0.0)
             self._gext_set = True
+            self._gext_held = sim._gext
         qt, qdt, tau_ff = self.control(k, q, qd, qdd, inputs)
         sim.set_targets(qt, qdt)
         sim.set_feedforward(tau_ff)
