@@ -116,13 +116,12 @@ def engine_step(sim):
     What a backend's ``step`` costs beyond this is its wrapper's overhead."""
     if hasattr(sim, "_solver"):  # exudyn
         solver, mbs, ss = sim._solver, sim._mbs, sim._ss
-        it, ti = solver.it, ss.timeIntegration
+        it = solver.it
         t = [sim.time]
 
         def step(k):
             t1 = t[0] = t[0] + 1e-3
-            ti.endTime = t1
-            it.endTime = t1
+            it.endTime = t1  # (SolveSteps reads the settings' end time only when initialised)
             solver.SolveSteps(mbs, ss)
         return step
     import mujoco

@@ -471,7 +471,8 @@ class ExudynSimulator(SimulatorBase):
             mbs.SetObjectParameter(o, "jointDControlVector", D)
             self._pushed_D = D
         t1 = self._t + dt
-        self._ti_settings.endTime = t1
+        # SolveSteps steps by the solver's own record; the settings' end time is read only by
+        # InitializeSolver (_reinit and restore_state set it), so it is not moved every step
         it = self._it
         it.endTime = t1
         if dt != self._last_dt:
