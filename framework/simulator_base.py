@@ -162,9 +162,8 @@ class SimulatorBase(Simulator):
         self._vs = float(ov.coulomb_velocity)
         # read every step: plain attributes, not a dataclass lookup through self.overrides
         self._saturate = bool(ov.saturate)
-        n_ = n
-        self._tm_a, self._tm_b = np.empty(n_), np.empty(n_)  # scratch of tau_motor
-        self._cl_a, self._cl_b, self._cl_c = np.empty(n_), np.empty(n_), np.empty(n_)  # of _coulomb
+        self._tm_a, self._tm_b = np.empty(n), np.empty(n)  # scratch of tau_motor
+        self._cl_a, self._cl_b, self._cl_c = np.empty(n), np.empty(n), np.empty(n)  # of _coulomb
 
     def _initial_state(self, q0, qd0) -> tuple:
         """The constructor's ``q0``, ``qd0`` arguments as checked vectors (default zeros)."""

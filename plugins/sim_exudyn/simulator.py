@@ -230,11 +230,9 @@ class ExudynSimulator(SimulatorBase):
         self._cache_solver()
 
     def _cache_solver(self):
-        """The solver's iteration record and the settings' time-integration record, read every
-        step (each attribute access of exudyn's binding costs ~0.3-0.9 us); taken again after
-        every InitializeSolver."""
+        """The solver's iteration record, written every step (each attribute access of
+        exudyn's binding costs ~0.3-0.9 us); taken again after every InitializeSolver."""
         self._it = self._solver.it
-        self._ti_settings = self._ss.timeIntegration
 
     def _build_model_system(self):
         """Model-only system (no PD, no rotor) for M(q) and inverse dynamics."""
