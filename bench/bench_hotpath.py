@@ -7,7 +7,11 @@ and each node's ``start``) and, per backend, times in a tight loop over the 4.2 
 - ``tech sim step``: the technique's simulated robot driven exactly as the technique stage
   drives it each tick (generalized force, targets, feedforward, step, q, qd, tau_applied);
 - ``emu sim step``: the emulator's robot as the emulator drives it (q, qd, targets,
-  feedforward, step, tau_applied, qdd, saturated);
+  feedforward, step, tau_applied, qdd, saturated; friction, saturation and rotor inertia on);
+- ``tech engine step`` / ``emu engine step``: the raw engine call alone on the same simulator
+  (MuJoCo's ``mj_step1`` + ``mj_step2``; exudyn's ``SolveSteps`` with the backend's
+  Newton-Jacobian callback, which it needs), and ``... wrapper``: the step less the engine,
+  i.e. what the backend's Python costs per step (joint law, state, checks, outputs);
 - ``technique tick``: the whole F&F node tick on decoded motion messages (its simulator step,
   its nominal-model feedforward and its messages);
 - ``source tick`` and ``npz_sink tick`` (on decoded messages, as the bus delivers them).
@@ -49,15 +53,27 @@ from secact.scheduler import Runner
 ROOT = Path(secact.__file__).resolve().parent.parent  # the checkout whose code is measured
 GRAPH = ROOT / "configs" / "tennis_ff.yaml"
 
-#: CPU us per call on this 2-core machine (targets of the plugin side). The code before the
-#: per-tick work was thinned measured 52 / 28 (technique's step, exudyn / MuJoCo), 66 / 39
-#: (emulator's step: friction, saturation and rotor inertia on, mostly numpy work that stays),
-#: 126 / 75 (F&F tick) at a load of ~10; the targets leave ~20 % for this machine's drift.
-TARGETS = {"tech sim step": {"exudyn": 45.0, "mujoco": 23.0},
-           "emu sim step": {"exudyn": 65.0, "mujoco": 38.0},
-           "technique tick": {"exudyn": 70.0, "mujoco": 45.0},
-           "source tick": {"exudyn": 6.0, "mujoco": 6.0},
-           "npz_sink tick": {"exudyn": 10.0, "mujoco": 10.0}}
+#: CPU us per call on this 2-core machine (targets of the plugin side), from the figures after
+#: the per-step wrappers were thinned (fast step path, preallocated scratch, the joint law
+#: written straight into the engine, the known motion recognised without conversion), median
+#: of 3 runs interleaved with the code before, at a load of ~5 (before -> after, exudyn /
+#: MuJoCo): technique's step 37 / 22 -> 34 / 14, its wrapper 18 / 17 -> 14 / 9; emulator's step
+#: 59 / 33 -> 51 / 26, its wrapper 39 / 29 -> 30 / 21 (friction, saturation and rotor inertia
+#: on: the saturation prediction, the Coulomb linearisation and the friction torque are ~25
+#: numpy operations that stay); F&F tick 56 / 48 -> 53 / 22 (exudyn: its engine step in the
+#: swing costs ~40 us, twice the bench's); source 2.0 / 2.4 -> 1.4 / 1.3; npz sink 6.3 / 6.2 ->
+#: 4.2 / 4.2. The targets leave ~20 % for this machine's drift. (Issue 18's goal for the
+#: wrappers: <= 12 / 8 us.)
+TARGETS = {"tech sim step": {"exudyn": 42.0, "mujoco": 18.0},
+           "emu sim step": {"exudyn": 62.0, "mujoco": 32.0},
+           "technique tick": {"exudyn": 64.0, "mujoco": 27.0},
+           "source tick": {"exudyn": 2.5, "mujoco": 2.5},
+           "npz_sink tick": {"exudyn": 5.0, "mujoco": 5.0},
+           "tech wrapper": {"exudyn": 16.0, "mujoco": 11.0},
+           "emu wrapper": {"exudyn": 36.0, "mujoco": 26.0}}
+#: rows printed, in this order (the engine steps have no target: they are the floor)
+ROWS = ("tech sim step", "tech engine step", "tech wrapper", "emu sim step", "emu engine step",
+        "emu wrapper", "technique tick", "source tick", "npz_sink tick")
 #: the sink over a 60 s run (60000 ticks): the longest garbage-collector pause it causes [ms]
 SINK_GC_TARGET_MS = 5.0
 SINK_LONG_TICKS = 60000
@@ -100,6 +116,31 @@ def _gc_timed(fn, n: int) -> tuple:
     return us, len(pauses), 1e3 * sum(pauses), 1e3 * max(pauses, default=0.0)
 
 
+def engine_step(sim):
+    """``fn(k)``: one raw engine step of ``sim`` with the commands it holds, no wrapper around
+    it: MuJoCo's ``mj_step1`` + ``mj_step2``; exudyn's ``SolveSteps`` (its end time moved on
+    by one step, as it needs; the backend's Newton-Jacobian callback runs inside, as it must).
+    What a backend's ``step`` costs beyond this is its wrapper's overhead."""
+    if hasattr(sim, "_solver"):  # exudyn
+        solver, mbs, ss = sim._solver, sim._mbs, sim._ss
+        it = solver.it
+        t = [sim.time]
+
+        def step(k):
+            t1 = t[0] = t[0] + 1e-3
+            it.endTime = t1  # (SolveSteps reads the settings' end time only when initialised)
+            solver.SolveSteps(mbs, ss)
+        return step
+    import mujoco
+    m, d = sim._m, sim._d
+    s1, s2 = mujoco.mj_step1, mujoco.mj_step2
+
+    def step(k):
+        s1(m, d)
+        s2(m, d)
+    return step
+
+
 def node_figures(backend: str) -> dict:
     """us per call of the per-tick pieces of tennis_ff's nodes on ``backend``."""
     host = Host()
@@ -117,33 +158,37 @@ def node_figures(backend: str) -> dict:
         out = {}
         out["source tick"] = _timed(lambda k: src.tick(k, {}), T)
 
-        # the technique's simulated robot, driven as the stage drives it
+        # the technique's simulated robot, driven as the stage drives it (the samples taken
+        # before the loop: only the simulator's own calls are timed)
         ts = tech.sim
         ts.set_state(traj.q[0], traj.qd[0])
         nom = tech.ctx.make_simulator(tech.nominal_overrides())
-        ff = [nom.inverse_dynamics(*traj.sample(k)) for k in range(T)]
+        samples = [traj.sample(k) for k in range(T)]
+        ff = [nom.inverse_dynamics(*samples[k]) for k in range(T)]
         zero = np.zeros(tech.n)
 
         def tech_step(k):
-            q, qd, _ = traj.sample(k)
+            q, qd, _ = samples[k]
             ts.set_generalized_force(zero)
             ts.set_targets(q, qd)
             ts.set_feedforward(ff[k])
             ts.step(1e-3)
             ts.q, ts.qd, ts.tau_applied
         out["tech sim step"] = _timed(tech_step, T)
+        out["tech engine step"] = _timed(engine_step(ts), T)
 
         # the emulator's robot, driven as the emulator drives it
         es = emu.sim
 
         def emu_step(k):
             es.q, es.qd
-            q, qd, _ = traj.sample(k)
+            q, qd, _ = samples[k]
             es.set_targets(q, qd)
             es.set_feedforward(ff[k])
             es.step(1e-3)
             es.tau_applied, es.qdd, es.saturated
         out["emu sim step"] = _timed(emu_step, T)
+        out["emu engine step"] = _timed(engine_step(es), T)
 
         # the whole technique node tick (fresh node state: start again)
         tech.start()
@@ -224,14 +269,17 @@ def main() -> int:
                 else:
                     best[key] = min(v, best.get(key, np.inf))
         figs[be] = best
-    print(f"{'piece':<16}" + "".join(f" {be + ' us':>10} {'target':>7}" for be in a.backends))
-    for key in TARGETS:
-        line = f"{key:<16}"
+    for be in a.backends:  # the wrappers' overhead: the best step less the best engine step
+        for who in ("tech", "emu"):
+            figs[be][f"{who} wrapper"] = figs[be][f"{who} sim step"] - figs[be][f"{who} engine step"]
+    print(f"{'piece':<18}" + "".join(f" {be + ' us':>10} {'target':>7}" for be in a.backends))
+    for key in ROWS:
+        line = f"{key:<18}"
         for be in a.backends:
-            v, t = figs[be][key], TARGETS[key][be]
-            ok = v <= t
+            v, t = figs[be][key], TARGETS.get(key, {}).get(be)
+            ok = t is None or v <= t
             miss += [] if ok else [f"{key} on {be}: {v:.1f} us > {t:g} us"]
-            line += f" {v:>10.1f} {'<=' + format(t, 'g'):>7}{'' if ok else ' MISS'}"
+            line += f" {v:>10.1f} {'' if t is None else '<=' + format(t, 'g'):>7}{'' if ok else ' MISS'}"
         print(line)
     for be in a.backends:
         us, ncol, tot, worst = figs[be]["sink_gc"]
