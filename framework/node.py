@@ -45,6 +45,16 @@ class NodeContext:
         self._robot = None
         #: Set by the runner: gives the graph's first primary pose (see :attr:`initial_pose`).
         self.initial_pose_provider: Callable[[], Any] | None = None
+        #: Set by the runner: the output ports whose messages someone takes (see
+        #: :meth:`output_wanted`); ``None``: not known, every port is wanted.
+        self.wanted_outputs: set[str] | None = None
+
+    def output_wanted(self, port: str) -> bool:
+        """Whether anything takes what this node publishes on output ``port``: a node of the
+        graph reads its channel, the run records it, or it goes on a multicast bus where
+        observers may follow. A node may skip building an output nobody takes (ask in
+        ``start``: the answer holds for the run)."""
+        return self.wanted_outputs is None or port in self.wanted_outputs
 
     def report_fault(self, reason: str) -> None:
         """Say that this run must not end as a success: e.g. a driver that ended holding because

@@ -377,10 +377,21 @@ class Runner:
                 raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed to start: "
                                    f"{type(exc).__name__}: {exc}", node=name) from exc
         first = _first_pose_provider(self.graph, nodes)
-        for node in nodes.values():
+        for name, node in nodes.items():
             node.ctx.initial_pose_provider = first
             node.ctx.ticks = self.ticks
+            node.ctx.wanted_outputs = self._wanted_outputs(name)
         return nodes
+
+    def _wanted_outputs(self, name: str) -> set[str]:
+        """The output ports of node ``name`` whose channel someone takes: a reader in the graph
+        (here or in another process), the recorder, or observers on a multicast bus with every
+        channel on the wire."""
+        g = self.graph
+        everything = bool(self.record) or (not (self.bus_url or "memq").startswith("memq")
+                                           and self.wire != "needed")
+        read = {b.channel for spec in g.nodes.values() for b in spec.inputs.values()}
+        return {port for port, ch in g.nodes[name].outputs.items() if everything or ch in read}
 
     # ------------------------------------------------------------------ run
     def _origin(self, name: str) -> str:

@@ -339,3 +339,18 @@ def test_a_datagram_lost_in_a_lockstep_split_is_sent_again(tmp_path, monkeypatch
     ticks = [motion_sample_t.decode(d).tick for _, c, d in _events(tmp_path / "p1.lcmlog")
              if c == prefix + "PRIMARY"]
     assert ticks == sorted(set(ticks))  # each message recorded once
+
+
+def test_an_output_nobody_takes_is_not_wanted_and_not_published(tmp_path):
+    """NodeContext.output_wanted: F&F's sim_state has no reader in tennis_ff; it is wanted when
+    the run records or every channel goes on a multicast bus, and is then published."""
+    reg = Host().registry
+    graph = load_graph(CONFIGS / "tennis_ff.yaml", reg, sets=["duration=0.02"])
+    wanted = lambda **kw: Runner(graph, reg, **kw).build_nodes()["technique"].ctx.output_wanted
+    assert wanted(record="")("command") and not wanted(record="")("sim_state")
+    assert wanted(record=str(tmp_path / "x.lcmlog"))("sim_state")
+    assert wanted(record="", bus_url=UDPM_URL)("sim_state")
+    assert not wanted(record="", bus_url=UDPM_URL, wire="needed")("sim_state")
+    Runner(graph, reg, record=str(tmp_path / "x.lcmlog")).run()
+    channels = {e[1] for e in _events(tmp_path / "x.lcmlog")}
+    assert "TECH_SIM_STATE" in channels and "TECH_COMMAND" in channels
