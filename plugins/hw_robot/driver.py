@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+from operator import mul, sub
 from typing import Any, Mapping
 
 import numpy as np
@@ -49,6 +50,20 @@ RAMP_DONE_TOL = 1e-4
 #: The largest watchdog period a graph may set, s. At SIMON's 1 rad/s velocity limit a dead
 #: command source moves a joint at most ~0.2 rad before the hold begins.
 WATCHDOG_MAX_S = 0.2
+
+# The fields of the two messages the driver builds every tick. It fills every slot itself
+# (object.__new__, no __init__ that would set each field twice); start() checks that the
+# message types still have exactly these fields.
+_STATE_SLOTS = ("utime", "tick", "n", "names", "q", "qd", "tau")
+_COMMAND_SLOTS = ("utime", "tick", "n", "names", "q", "qd", "tau_ff", "n_gains", "kp", "kd",
+                  "session", "seq", "mac_len", "mac")
+_new = object.__new__
+
+
+def _check_slots(cls, slots) -> None:
+    if tuple(getattr(cls, "__slots__", ())) != slots:
+        raise RuntimeError(f"{cls.__name__} has the fields {list(cls.__slots__)}; the driver "
+                           f"builds {list(slots)}: update robot_driver with the message type")
 
 
 class RobotDriver(Node):
@@ -144,8 +159,19 @@ class RobotDriver(Node):
         self.reject_hi = np.concatenate([self.upper + m, f * self.vmax, f * self.effort])
         self.final_lo, self.final_hi = self.lower - 1e-12, self.upper + 1e-12
         self.packed = np.empty(3 * n)
-        self.zeros = np.zeros(n)
         self.zero_list = [0.0] * n
+        # The hot path works on the messages' own lists with Python floats (see _read_command,
+        # tick): per joint (lo, hi) of q, qd and tau_ff inside which a command needs neither a
+        # rejection nor a clamp (the clamp band: it lies inside the reject band).
+        lo, hi = self.limiter._clamp_lo.tolist(), self.limiter._clamp_hi.tolist()
+        self.clamp_bands = list(zip(lo[:n], hi[:n], lo[n:2 * n], hi[n:2 * n], lo[2 * n:],
+                                    hi[2 * n:]))
+        self.vmax_list = self.vmax.tolist()
+        self.vmax_start_list = self.vmax_start.tolist()
+        self.inv_vmax_list = self.inv_vmax.tolist()
+        self.final_bands = list(zip(self.final_lo.tolist(), self.final_hi.tolist()))
+        _check_slots(joint_state_t, _STATE_SLOTS)
+        _check_slots(joint_command_t, _COMMAND_SLOTS)
         self.key = load_key()
         self.realtime = self.ctx.mode == "realtime"
         self.mode = INIT
@@ -153,7 +179,8 @@ class RobotDriver(Node):
         # Per joint: has it reached its command since start-up (or since the last hold)? Until
         # then it moves at start-up speed; a joint whose target is unreachable (too fast)
         # must not keep the others slow.
-        self.ramp_done = np.zeros(n, dtype=bool)
+        self.ramp_done = [False] * n
+        self.ramp_all = False        # every entry of ramp_done is True
         self.q_meas = None
         self.state_msg = None
         self.last_state_msg = None
@@ -212,16 +239,28 @@ class RobotDriver(Node):
         if msg.names != self.names:
             why = check_names(msg, self.names) or "joint names differ"
         else:
-            q = np.array(msg.q, dtype=float)
-            if (q.size != self.n or len(msg.qd) != self.n or len(msg.tau) != self.n
-                    or not math.isfinite(math.fsum(msg.qd) + math.fsum(msg.tau))
-                    or not _all(np.isfinite(q))):
-                why = check_names(msg, self.names) or "non-finite values"
+            q, n = msg.q, self.n
+            try:
+                # The sum of finite values is finite unless it overflows (then the exact test
+                # below decides); a sum of floats is a float (anything else: the exact test).
+                s = (sum(q) + sum(msg.qd) + sum(msg.tau)
+                     if len(q) == n and len(msg.qd) == n and len(msg.tau) == n else None)
+            except TypeError:
+                s = None
+            if type(s) is not float or s - s != 0.0:
+                q = np.array(msg.q, dtype=float)
+                if (q.size != n or len(msg.qd) != n or len(msg.tau) != n
+                        or not all(map(math.isfinite, msg.qd))
+                        or not all(map(math.isfinite, msg.tau))
+                        or not _all(np.isfinite(q))):
+                    why = check_names(msg, self.names) or "non-finite values"
+                else:
+                    q = q.tolist()
         if why is not None:
             self._warn("malformed_state", "robot state rejected: %s", why)
             return
         self.state_msg = msg
-        self.q_meas = q
+        self.q_meas = q              # a sequence of floats (the message's own)
         self.last_state_time = now
 
     def _authentic(self, msg) -> bool:
@@ -300,7 +339,7 @@ class RobotDriver(Node):
             self.session, self.last_seq, self.released = s, 0, False
             gate.session = s
             gate.pending.clear()
-            self.ramp_done[:] = False   # a new source starts with the start-up ramp
+            self._restart_ramp()   # a new source starts with the start-up ramp
             return True
         # A stream refused while the followed one keeps sending is a rogue, not a restarted
         # source: it must not take over when the followed one stalls.
@@ -335,11 +374,44 @@ class RobotDriver(Node):
                 c["released"] += 1
                 self.events.append((k, "released"))
                 return
-        n = self.n
         if msg.names != self.names:
             self._warn("malformed", "command ignored: %s",
                        check_names(msg, self.names) or "joint names differ")
             return
+        q, qd = msg.q, msg.qd
+        tau = self.zero_list if is_motion else msg.tau_ff
+        if self._inside_clamp_band(q, qd, tau):
+            # The common case: nothing to reject, nothing to clamp; the message's own values
+            # are the target.
+            if not is_motion and int(msg.n_gains) > 0:
+                c["gains_ignored"] += 1   # gains are not forwarded (_check_and_clamp)
+            self.target = (q, qd, tau if type(tau) is list else list(tau))
+        elif not self._check_and_clamp(msg, is_motion):
+            return
+        self.last_cmd_time = now
+        self.reject_hold = False
+        self.fresh = True
+
+    def _inside_clamp_band(self, q, qd, tau) -> bool:
+        """Whether every value of a command (sequences of numbers) lies inside the clamp
+        band: then it needs neither a rejection nor a clamp (NaN fails every comparison)."""
+        n = self.n
+        try:
+            if len(q) != n or len(qd) != n or len(tau) != n:
+                return False
+            for a, b, t, (ql, qh, vl, vh, tl, th) in zip(q, qd, tau, self.clamp_bands):
+                if not (ql <= a <= qh and vl <= b <= vh and tl <= t <= th):
+                    return False
+        except TypeError:
+            return False   # not numbers: the exact path below says what is wrong
+        return True
+
+    def _check_and_clamp(self, msg, is_motion: bool) -> bool:
+        """The exact path for a command outside the clamp band (or of odd shape): refuse a
+        malformed one, hold on NaN or a value far beyond a limit, else clamp it into the limits
+        (counted) and make it the target. Returns whether it became the target."""
+        n = self.n
+        c = self.ctx.counters
         packed = self.packed
         try:
             packed[:n] = msg.q
@@ -351,7 +423,7 @@ class RobotDriver(Node):
         except (ValueError, TypeError):
             self._warn("malformed", "command ignored: %s",
                        check_names(msg, self.names) or "field lengths differ")
-            return
+            return False
         # One fused test: inside the reject band (NaN fails every comparison).
         if not (_all(packed >= self.reject_lo) and _all(packed <= self.reject_hi)):
             if not np.isfinite(packed).all():
@@ -364,7 +436,7 @@ class RobotDriver(Node):
                 bad = (packed < self.reject_lo) | (packed > self.reject_hi)
                 self._count_joints("out_of_range", bad.reshape(3, n).any(0))
             self.reject_hold = True
-            return
+            return False
         if not is_motion and int(msg.n_gains) > 0:
             # The robot's real-time PC runs its own fixed PID gains; gains from the graph are not
             # forwarded (counted so a stage that expects them to act is noticed).
@@ -378,31 +450,29 @@ class RobotDriver(Node):
             c["clamped_torque"] += rep.torque
             for i, what in enumerate(("clamped_position", "clamped_velocity", "clamped_torque")):
                 self._count_joints(what, clamped[i * n:(i + 1) * n])
-        self.target = (q, qd, tau)
-        self.last_cmd_time = now
-        self.reject_hold = False
-        self.fresh = True
+        self.target = (q.tolist(), qd.tolist(), tau.tolist())
+        return True
 
     # ------------------------------------------------------------------ tick
     def tick(self, k, inputs):
         """One driver cycle; always returns a robot command (``n = 0`` before the robot's pose
         is known) and the measured state once there is one."""
-        now = self._now(k)
+        now = time.monotonic() if self.realtime else k * self.ctx.dt
         c = self.ctx.counters
         self._read_state(inputs.get("robot_state"), now)
-        self._read_estop(inputs.get("estop"), now)
+        estop = inputs.get("estop")
+        if estop is not None or self.last_estop_time is not None:
+            self._read_estop(estop, now)
         self.fresh = False
         self._read_command(inputs, now, k)
-        out: dict[str, Any] = {}
         if self.q_meas is None:
             # The robot's pose is unknown: send the empty command ("hold where you are").
             self.ticks_by_mode[INIT] += 1
-            out["robot_command"] = hold_command()
-            return out
+            return {"robot_command": hold_command()}
         sm = self.state_msg
-        st = joint_state_t()
+        st = _new(joint_state_t)
+        st.utime = st.tick = 0
         st.n, st.names, st.q, st.qd, st.tau = sm.n, sm.names, sm.q, sm.qd, sm.tau
-        out["state"] = st
         if self.mode == INIT:
             # First measured pose: the output starts exactly there, so there is no jump.
             self.limiter.reset(self.q_meas)
@@ -419,15 +489,15 @@ class RobotDriver(Node):
             self.mode, self.hold_reason = HOLD, reason
             # Controlled stop: decelerate at the acceleration limit, then hold the pose.
             if lim.moving:
-                q_out, qd_out = lim.brake()
+                q_out, qd_out = lim.brake_lists()
                 c["braking_ticks"] += 1
             else:
-                q_out, qd_out = lim.q, self.zeros
-            self.ramp_done[:] = False   # resuming later ramps at start-up speed again
+                q_out, qd_out = lim.q_list, self.zero_list
+            self._restart_ramp()   # resuming later ramps at start-up speed again
             c["held_ticks"] += 1
         elif self.target is None:
             self.mode = WAIT   # pose known, no command yet (or released): stop, then hold
-            q_out, qd_out = (lim.brake() if lim.moving else (lim.q, self.zeros))
+            q_out, qd_out = (lim.brake_lists() if lim.moving else (lim.q_list, self.zero_list))
         else:
             if self.mode == HOLD:
                 c["resumed"] += 1
@@ -437,34 +507,51 @@ class RobotDriver(Node):
             if not self.fresh:
                 # No new command this tick: the target stands still (a stale target velocity
                 # would be extrapolated); the output brakes onto the last commanded pose.
-                qd_t = self.zeros
-            done = self.ramp_done
-            all_done = _all(done)
-            vmax = self.vmax if all_done else np.where(done, self.vmax, self.vmax_start)
-            rep = LimitReport()
-            q_out, qd_out = lim.step(q_t, qd_t, vmax, rep)
+                qd_t = self.zero_list
+            all_done = self.ramp_all
+            if all_done:
+                vmax = self.vmax_list
+            else:
+                vmax = [v if d else v0 for v, v0, d in
+                        zip(self.vmax_list, self.vmax_start_list, self.ramp_done)]
+            q_out, qd_out, rate = lim.step_lists(q_t, qd_t, vmax)
             if not all_done:
                 # Reached (to within encoder noise): full speed from now on.
-                done |= np.abs(q_out - q_t) <= RAMP_DONE_TOL
-            if rep.rate:
+                done = self.ramp_done
+                for j, (a, b) in enumerate(zip(q_out, q_t)):
+                    if abs(a - b) <= RAMP_DONE_TOL:
+                        done[j] = True
+                self.ramp_all = all(done)
+            if rate:
                 c["rate_limited"] += 1
-                if not all_done and not _all(done):
+                if not all_done and not self.ramp_all:
                     c["startup_ramp"] += 1
-            self.tau_list = tau_t.tolist()
-            ratio = float(np.abs(qd_out * self.inv_vmax).max())
+            self.tau_list = tau_t
+            ratio = float(max(map(abs, map(mul, qd_out, self.inv_vmax_list))))
             if ratio > self.max_speed_ratio:
                 self.max_speed_ratio = ratio
         self.ticks_by_mode[self.mode] += 1
-        err = float(np.abs(self.q_meas - q_out).max())
+        err = float(max(map(abs, map(sub, self.q_meas, q_out))))
         if err > self.max_track_error:
             self.max_track_error = err
-        q_out = self._final_check(q_out)
-        cmd = joint_command_t()
+        if not lim.inside:
+            # The limiter checked its output against its (narrower) range as it made it; only
+            # a pose it did not make (the robot's own, after reset) needs the final check.
+            q_out = self._final_check(q_out)
+        cmd = _new(joint_command_t)
+        cmd.utime = cmd.tick = 0
         cmd.n, cmd.names = self.n, self.names
-        cmd.q, cmd.qd, cmd.tau_ff = q_out.tolist(), qd_out.tolist(), self.tau_list
+        cmd.q, cmd.qd, cmd.tau_ff = q_out, qd_out, self.tau_list
         cmd.n_gains, cmd.kp, cmd.kd = 0, [], []
-        out["robot_command"] = cmd
-        return out
+        cmd.session = cmd.seq = cmd.mac_len = 0
+        cmd.mac = b""
+        return {"state": st, "robot_command": cmd}
+
+    def _restart_ramp(self) -> None:
+        """Every joint moves at start-up speed again until it reaches its command."""
+        if self.ramp_all or True in self.ramp_done:
+            self.ramp_done = [False] * self.n
+            self.ramp_all = False
 
     def _hold_reason(self, now: float) -> str:
         p = self.params
@@ -493,21 +580,26 @@ class RobotDriver(Node):
         self.watchdog_tripped = False
         return ""
 
-    def _final_check(self, q_out: np.ndarray) -> np.ndarray:
+    def _final_check(self, q_out: list) -> list:
         # Last line of defence: nothing non-finite or outside the range ever leaves the driver.
         # The limiter guarantees this already, so this counter staying 0 is part of the tests.
-        # (NaN fails both comparisons, so one fused test covers it.)
-        if _all(q_out >= self.final_lo) and _all(q_out <= self.final_hi):
+        # (NaN fails both comparisons, so one test per joint covers it.)
+        for x, (lo, hi) in zip(q_out, self.final_bands):
+            if not lo <= x <= hi:
+                break
+        else:
             return q_out
-        ok = np.isfinite(q_out)
-        inside = (q_out >= self.final_lo) & (q_out <= self.final_hi)
-        start_outside = ~inside & ok & (np.abs(q_out - self.q_meas) < 1e-9)
+        qa = np.array(q_out, dtype=float)
+        q_meas = np.array(self.q_meas, dtype=float)
+        ok = np.isfinite(qa)
+        inside = (qa >= self.final_lo) & (qa <= self.final_hi)
+        start_outside = ~inside & ok & (np.abs(qa - q_meas) < 1e-9)
         if np.all(ok & (inside | start_outside)):
             return q_out    # the robot itself starts outside its range; we pull it in slowly
         self.ctx.counters["final_clip"] += 1
-        q_safe = np.where(ok, np.clip(q_out, self.lower, self.upper), self.q_meas)
+        q_safe = np.where(ok, np.clip(qa, self.lower, self.upper), q_meas)
         self.limiter.reset(q_safe)
-        return q_safe
+        return q_safe.tolist()
 
     # ------------------------------------------------------------------ reporting
     def stop(self):

@@ -1,4 +1,4 @@
-"""Per-joint command limiting for the robot driver (pure numpy, no bus, no simulator).
+"""Per-joint command limiting for the robot driver (no bus, no simulator).
 
 :class:`JointLimiter` turns a stream of (possibly unsafe) joint targets into a stream of
 commands that respect the robot model's position, velocity, acceleration and torque limits:
@@ -16,17 +16,23 @@ Why a rate limiter and not only clamping: robot hardware gains are very high, so
 step of a few degrees in the command becomes a torque spike at the effort limit and a jerk of
 the whole body. Rate limiting also gives the smooth start-up ramp from the robot's pose.
 
-The driver calls this every tick, so the arithmetic runs in preallocated buffers (``out=``):
-one set of temporaries for the life of the limiter, none per tick.
+The driver calls this every tick with 16 or so joints, where a numpy call costs more than
+the arithmetic it does (~0.3 us per ufunc, ~0.8 us per reduction, plus the list <-> array
+conversions around them): the limiter therefore runs on Python floats in one loop over the
+joints, its state kept as lists. The arithmetic is the same IEEE double operations, in the
+same order, as an element-wise numpy formulation, and the clamps pick what ``np.maximum`` /
+``np.minimum`` pick (the second operand on a tie, so even the sign of a zero is the same).
+The array methods (:meth:`JointLimiter.step`, :meth:`JointLimiter.brake`) wrap the list ones.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import sqrt
 
 import numpy as np
 
-# The ufuncs themselves: ndarray.all() and np.clip go through Python wrappers that cost a
-# microsecond each per call, which adds up at 1 kHz.
+# The ufuncs themselves: ndarray.all() goes through a Python wrapper that costs a microsecond
+# per call, which adds up at 1 kHz.
 _all = np.logical_and.reduce
 _max, _min = np.maximum, np.minimum
 
@@ -46,6 +52,10 @@ class JointLimiter:
 
     ``lower``/``upper``/``vmax``/``amax``/``effort`` are per-joint arrays (model order); ``dt`` is
     the tick. :meth:`reset` sets the output to a measured pose (at rest) before the first step.
+
+    The state is :attr:`q_list` and :attr:`v_list` (lists of floats, replaced, never changed in
+    place, so a caller may keep them, e.g. in a published message); :attr:`q` and :attr:`v` are
+    array copies of them.
     """
 
     def __init__(self, lower, upper, vmax, amax, effort, dt: float, position_margin: float = 0.0):
@@ -59,9 +69,12 @@ class JointLimiter:
         self.amax = np.asarray(amax, dtype=float)
         self.effort = np.asarray(effort, dtype=float)
         self.dt = float(dt)
-        n = self.vmax.size
-        self.q = np.zeros(n)
-        self.v = np.zeros(n)
+        self.n = n = self.vmax.size
+        self.q_list: list[float] = [0.0] * n
+        self.v_list: list[float] = [0.0] * n
+        #: True when :attr:`q_list` was checked inside ``[lower, upper]`` as it was made (a pose
+        #: set by :meth:`reset` is not: a robot may start outside its range).
+        self.inside = False
         # Constants of the stopping curve and the clamp bands, computed once.
         self._adt = self.amax * self.dt
         self._nadt = -self._adt
@@ -69,22 +82,37 @@ class JointLimiter:
         self._dt2 = self.dt * self.dt
         self._clamp_lo = np.concatenate([self.lower, -self.vmax, -self.effort])
         self._clamp_hi = np.concatenate([self.upper, self.vmax, self.effort])
-        self._t = [np.empty(n) for _ in range(4)]   # scratch buffers of step()
-        self._b = np.empty(n, dtype=bool)
+        #: Per joint, the constants of one step as Python floats:
+        #: (two_over_a, amax, adt, -adt, lower, upper, vmax).
+        self._consts = list(zip(self._two_over_a.tolist(), self.amax.tolist(),
+                                self._adt.tolist(), self._nadt.tolist(), self.lower.tolist(),
+                                self.upper.tolist(), self.vmax.tolist()))
+        self.vmax_list: list[float] = self.vmax.tolist()
+
+    @property
+    def q(self) -> np.ndarray:
+        """The output position (a copy)."""
+        return np.array(self.q_list)
+
+    @property
+    def v(self) -> np.ndarray:
+        """The output velocity (a copy)."""
+        return np.array(self.v_list)
 
     def reset(self, q) -> None:
         """Start from pose ``q`` at rest (the robot's measured pose)."""
-        self.q = np.array(q, dtype=float)
-        self.v = np.zeros_like(self.q)
+        self.q_list = np.array(q, dtype=float).reshape(-1).tolist()
+        self.v_list = [0.0] * len(self.q_list)
+        self.inside = False
 
     def hold(self) -> None:
         """Freeze the output where it is (velocity zero) at once: only for a robot at rest."""
-        self.v = np.zeros_like(self.v)   # a new array: step()'s callers may hold the old one
+        self.v_list = [0.0] * len(self.v_list)   # a new list: callers may hold the old one
 
     @property
     def moving(self) -> bool:
         """True while any joint's output velocity is non-zero (a controlled stop is under way)."""
-        return bool(self.v.any())
+        return any(self.v_list)
 
     def clamp_target(self, q, qd, tau, report: LimitReport):
         """Targets clamped into the limits; ``report`` says which clamps acted."""
@@ -109,66 +137,117 @@ class JointLimiter:
         return packed[:n], packed[n:2 * n], packed[2 * n:], clamped
 
     def step(self, q_target, qd_target, vmax=None, report: LimitReport | None = None):
-        """Advance the output one tick toward ``q_target`` (already clamped); return (q, qd)
-        (the limiter's own arrays: copy them to keep them).
+        """Advance the output one tick toward ``q_target`` (already clamped, finite); return
+        (q, qd) as arrays.
 
         ``vmax`` is a per-joint velocity limit (default: the model's); the start-up ramp passes
         less, a float in (0, 1] scales the model's.
         """
-        dt = self.dt
         if vmax is None:
-            vmax = self.vmax
+            vm = self.vmax_list
         elif np.isscalar(vmax):
-            vmax = self.vmax * float(vmax)
-        e, vb, lo, tmp = self._t
-        # Largest speed from which the output can still stop at the target under the
-        # acceleration limit, on the discrete grid: v*dt + v^2/(2a) <= |e|.
-        np.subtract(q_target, self.q, out=e)
-        np.abs(e, out=vb)
-        vb *= self._two_over_a
-        vb += self._dt2
-        np.sqrt(vb, out=vb)
-        vb -= dt
-        vb *= self.amax
-        # Reach the target in one tick when that is allowed; else follow the stopping curve
-        # relative to the target's own velocity (so a moving target is tracked without lag).
-        np.subtract(qd_target, vb, out=lo)
-        vb += qd_target                        # vb is now the upper bound
-        np.divide(e, dt, out=tmp)
-        _min(_max(tmp, lo, out=tmp), vb, out=tmp)
-        np.negative(vmax, out=lo)
-        _min(_max(tmp, lo, out=tmp), vmax, out=tmp)     # v_des
-        tmp -= self.v
-        _min(_max(tmp, self._nadt, out=tmp), self._adt, out=tmp)
-        v_new = self.v + tmp
-        q_free = self.q + v_new * dt
+            vm = (self.vmax * float(vmax)).tolist()
+        else:
+            vm = np.asarray(vmax, dtype=float).tolist()
+        q, v, rate = self.step_lists(np.asarray(q_target, dtype=float).tolist(),
+                                     np.asarray(qd_target, dtype=float).tolist(), vm)
+        if report is not None:
+            report.rate = rate
+        return np.array(q), np.array(v)
+
+    def step_lists(self, q_target, qd_target, vmax):
+        """:meth:`step` on sequences of floats (the driver's hot path): advance the output one
+        tick toward ``q_target`` (already clamped, finite) at target velocity ``qd_target``
+        under per-joint velocity limits ``vmax``; return (q, qd, rate) with q and qd the
+        limiter's new lists (keep them, do not change them) and ``rate`` whether any joint's
+        output differs from its target by more than 1e-9 (the rate limit acted)."""
+        dt, dt2 = self.dt, self._dt2
+        q_new: list[float] = []
+        v_new: list[float] = []
+        qa, va = q_new.append, v_new.append
+        inside = True
+        rate = False
+        for qt, qdt, vm, qi, vi, (two_a, a, adt, nadt, lo_i, hi_i, _) in zip(
+                q_target, qd_target, vmax, self.q_list, self.v_list, self._consts):
+            e = qt - qi
+            # Largest speed from which the output can still stop at the target under the
+            # acceleration limit, on the discrete grid: v*dt + v^2/(2a) <= |e|.
+            vb = (sqrt(abs(e) * two_a + dt2) - dt) * a
+            # Reach the target in one tick when that is allowed; else follow the stopping
+            # curve relative to the target's own velocity (a moving target is tracked without
+            # lag). Each clamp is max-then-min, the tie going to the bound as np.maximum /
+            # np.minimum have it.
+            lo = qdt - vb
+            hi = vb + qdt
+            x = e / dt
+            x = x if x > lo else lo
+            x = x if x < hi else hi
+            lo = -vm
+            x = x if x > lo else lo
+            x = x if x < vm else vm                     # v_des
+            x = x - vi
+            x = x if x > nadt else nadt
+            x = x if x < adt else adt
+            vn = vi + x
+            qf = qi + vn * dt
+            if not lo_i <= qf <= hi_i:
+                inside = False
+            elif not rate and abs(qf - qt) > 1e-9:
+                rate = True
+            qa(qf)
+            va(vn)
+        if not inside:
+            q_new, v_new = self._keep_inside(q_new, v_new, True)
+            rate = any(abs(qn - qt) > 1e-9 for qn, qt in zip(q_new, q_target))
+        self.q_list, self.v_list, self.inside = q_new, v_new, inside
+        return q_new, v_new, rate
+
+    def _keep_inside(self, q_free, v_free, stepping: bool):
         # Never step past a limit; a robot that starts outside its range (after a fault) is
         # not jumped inside: the bounds widen to its pose and the target pulls it in smoothly.
-        if not (_all(q_free >= self.lower) and _all(q_free <= self.upper)):
-            lo_b, hi_b = np.minimum(self.lower, self.q), np.maximum(self.upper, self.q)
-            q_new = np.clip(q_free, lo_b, hi_b)
-            v_new = np.where(q_new != q_free, (q_new - self.q) / dt, v_new)
-        else:
-            q_new = q_free
-        if report is not None:
-            np.subtract(q_new, q_target, out=e)
-            np.abs(e, out=e)
-            report.rate = bool(np.logical_or.reduce(e > 1e-9))
-        self.q, self.v = q_new, v_new
-        return self.q, self.v
+        # A joint the bounds moved gets the velocity of the step it made (stepping) or none
+        # (braking). Element by element what np.clip(q_free, minimum(lower, q),
+        # maximum(upper, q)) and np.where give.
+        dt = self.dt
+        q_out, v_out = [], []
+        for qf, vf, qi, (_, _, _, _, lo_i, hi_i, _) in zip(q_free, v_free, self.q_list,
+                                                          self._consts):
+            lo_b = lo_i if lo_i < qi else qi
+            hi_b = hi_i if hi_i > qi else qi
+            qc = qf if qf > lo_b else lo_b
+            qc = qc if qc < hi_b else hi_b
+            if qc != qf:
+                vf = (qc - qi) / dt if stepping else 0.0
+            q_out.append(qc)
+            v_out.append(vf)
+        return q_out, v_out
 
     def brake(self):
         """One tick of a controlled stop: every joint's velocity falls toward zero by at most
-        ``acceleration_limit * dt``; once at rest the pose is held. Return (q, qd)."""
-        v = self.v
-        v_new = v - _min(_max(v, self._nadt), self._adt)
-        q_new = self.q + v_new * self.dt
-        if not (_all(q_new >= self.lower) and _all(q_new <= self.upper)):
+        ``acceleration_limit * dt``; once at rest the pose is held. Return (q, qd) as arrays."""
+        q, v = self.brake_lists()
+        return np.array(q), np.array(v)
+
+    def brake_lists(self):
+        """:meth:`brake` on lists: return the limiter's new (q, qd) lists (keep them, do not
+        change them)."""
+        dt = self.dt
+        q_new: list[float] = []
+        v_new: list[float] = []
+        inside = True
+        for qi, vi, (_, _, adt, nadt, lo_i, hi_i, _) in zip(self.q_list, self.v_list,
+                                                            self._consts):
+            x = vi if vi > nadt else nadt
+            x = x if x < adt else adt
+            vn = vi - x
+            qn = qi + vn * dt
+            if not lo_i <= qn <= hi_i:
+                inside = False
+            q_new.append(qn)
+            v_new.append(vn)
+        if not inside:
             # Braking from a target inside the range never reaches a limit (the output was on
             # its stopping curve); this only guards a robot that started outside.
-            lo_b, hi_b = np.minimum(self.lower, self.q), np.maximum(self.upper, self.q)
-            q_c = np.clip(q_new, lo_b, hi_b)
-            v_new = np.where(q_c != q_new, 0.0, v_new)
-            q_new = q_c
-        self.q, self.v = q_new, v_new
-        return self.q, self.v
+            q_new, v_new = self._keep_inside(q_new, v_new, False)
+        self.q_list, self.v_list, self.inside = q_new, v_new, inside
+        return q_new, v_new
