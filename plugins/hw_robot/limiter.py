@@ -83,11 +83,13 @@ class JointLimiter:
         self._clamp_lo = np.concatenate([self.lower, -self.vmax, -self.effort])
         self._clamp_hi = np.concatenate([self.upper, self.vmax, self.effort])
         #: Per joint, the constants of one step as Python floats:
-        #: (two_over_a, amax, adt, -adt, lower, upper, vmax).
+        #: (two_over_a, amax, adt, -adt, lower, upper).
         self._consts = list(zip(self._two_over_a.tolist(), self.amax.tolist(),
                                 self._adt.tolist(), self._nadt.tolist(), self.lower.tolist(),
-                                self.upper.tolist(), self.vmax.tolist()))
+                                self.upper.tolist()))
         self.vmax_list: list[float] = self.vmax.tolist()
+        #: The model's velocity limits as (vmax, -vmax) per joint: ``step_lists``'s default.
+        self.vmax_pairs = self.velocity_pairs(self.vmax_list)
 
     @property
     def q(self) -> np.ndarray:
@@ -136,6 +138,11 @@ class JointLimiter:
             report.position = report.velocity = report.torque = False
         return packed[:n], packed[n:2 * n], packed[2 * n:], clamped
 
+    @staticmethod
+    def velocity_pairs(vmax) -> list[tuple[float, float]]:
+        """Per-joint velocity limits as :meth:`step_lists` takes them: (vmax, -vmax)."""
+        return [(v, -v) for v in vmax]
+
     def step(self, q_target, qd_target, vmax=None, report: LimitReport | None = None):
         """Advance the output one tick toward ``q_target`` (already clamped, finite); return
         (q, qd) as arrays.
@@ -144,35 +151,37 @@ class JointLimiter:
         less, a float in (0, 1] scales the model's.
         """
         if vmax is None:
-            vm = self.vmax_list
+            vm = self.vmax_pairs
         elif np.isscalar(vmax):
-            vm = (self.vmax * float(vmax)).tolist()
+            vm = self.velocity_pairs((self.vmax * float(vmax)).tolist())
         else:
-            vm = np.asarray(vmax, dtype=float).tolist()
+            vm = self.velocity_pairs(np.asarray(vmax, dtype=float).tolist())
         q, v, rate = self.step_lists(np.asarray(q_target, dtype=float).tolist(),
                                      np.asarray(qd_target, dtype=float).tolist(), vm)
         if report is not None:
             report.rate = rate
         return np.array(q), np.array(v)
 
-    def step_lists(self, q_target, qd_target, vmax):
+    def step_lists(self, q_target, qd_target, vmax_pairs):
         """:meth:`step` on sequences of floats (the driver's hot path): advance the output one
         tick toward ``q_target`` (already clamped, finite) at target velocity ``qd_target``
-        under per-joint velocity limits ``vmax``; return (q, qd, rate) with q and qd the
-        limiter's new lists (keep them, do not change them) and ``rate`` whether any joint's
-        output differs from its target by more than 1e-9 (the rate limit acted)."""
+        under per-joint velocity limits ``vmax_pairs`` ((vmax, -vmax) per joint, see
+        :meth:`velocity_pairs`; :attr:`vmax_pairs` is the model's); return (q, qd, rate) with
+        q and qd the limiter's new lists (keep them, do not change them) and ``rate`` whether
+        any joint's output differs from its target by more than 1e-9 (the rate limit acted)."""
         dt, dt2 = self.dt, self._dt2
         q_new: list[float] = []
         v_new: list[float] = []
         qa, va = q_new.append, v_new.append
         inside = True
         rate = False
-        for qt, qdt, vm, qi, vi, (two_a, a, adt, nadt, lo_i, hi_i, _) in zip(
-                q_target, qd_target, vmax, self.q_list, self.v_list, self._consts):
+        for qt, qdt, (vm, nvm), qi, vi, (two_a, a, adt, nadt, lo_i, hi_i) in zip(
+                q_target, qd_target, vmax_pairs, self.q_list, self.v_list, self._consts):
             e = qt - qi
             # Largest speed from which the output can still stop at the target under the
-            # acceleration limit, on the discrete grid: v*dt + v^2/(2a) <= |e|.
-            vb = (sqrt(abs(e) * two_a + dt2) - dt) * a
+            # acceleration limit, on the discrete grid: v*dt + v^2/(2a) <= |e|. (|e| as a
+            # conditional: -0.0 may stay, which the sum with dt^2 > 0 makes the same.)
+            vb = (sqrt((e if e >= 0.0 else -e) * two_a + dt2) - dt) * a
             # Reach the target in one tick when that is allowed; else follow the stopping
             # curve relative to the target's own velocity (a moving target is tracked without
             # lag). Each clamp is max-then-min, the tie going to the bound as np.maximum /
@@ -182,18 +191,16 @@ class JointLimiter:
             x = e / dt
             x = x if x > lo else lo
             x = x if x < hi else hi
-            lo = -vm
-            x = x if x > lo else lo
-            x = x if x < vm else vm                     # v_des
-            x = x - vi
+            x = x if x > nvm else nvm
+            x = (x if x < vm else vm) - vi                 # v_des - v
             x = x if x > nadt else nadt
-            x = x if x < adt else adt
-            vn = vi + x
+            vn = vi + (x if x < adt else adt)
             qf = qi + vn * dt
             if not lo_i <= qf <= hi_i:
                 inside = False
-            elif not rate and abs(qf - qt) > 1e-9:
-                rate = True
+            elif not rate:
+                x = qf - qt
+                rate = x > 1e-9 or x < -1e-9
             qa(qf)
             va(vn)
         if not inside:
@@ -210,8 +217,8 @@ class JointLimiter:
         # maximum(upper, q)) and np.where give.
         dt = self.dt
         q_out, v_out = [], []
-        for qf, vf, qi, (_, _, _, _, lo_i, hi_i, _) in zip(q_free, v_free, self.q_list,
-                                                          self._consts):
+        for qf, vf, qi, (_, _, _, _, lo_i, hi_i) in zip(q_free, v_free, self.q_list,
+                                                       self._consts):
             lo_b = lo_i if lo_i < qi else qi
             hi_b = hi_i if hi_i > qi else qi
             qc = qf if qf > lo_b else lo_b
@@ -235,8 +242,8 @@ class JointLimiter:
         q_new: list[float] = []
         v_new: list[float] = []
         inside = True
-        for qi, vi, (_, _, adt, nadt, lo_i, hi_i, _) in zip(self.q_list, self.v_list,
-                                                            self._consts):
+        for qi, vi, (_, _, adt, nadt, lo_i, hi_i) in zip(self.q_list, self.v_list,
+                                                         self._consts):
             x = vi if vi > nadt else nadt
             x = x if x < adt else adt
             vn = vi - x
