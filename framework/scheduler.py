@@ -43,6 +43,7 @@ from .graph import Graph
 from .host import Registry
 from .msgs import graph_info_t, node_status_t
 from .node import Node, NodeContext
+from .ticktrace import EXTRA_GC, EXTRA_PRUNE, EXTRA_STATUS, TickTrace, explain, format_explanation
 from .timing import DurationStats, Lateness
 
 log = logging.getLogger("secact.scheduler")
@@ -57,6 +58,12 @@ SYNC_WINDOW = 32
 SYNC_REPEAT_S = 0.02
 #: Realtime split: every this many ticks a process announces itself on the sync channel.
 SYNC_EVERY_TICKS = 20
+#: Lockstep across processes: a reader that has waited this long for a remote message asks its
+#: writer to send it again (a datagram lost on the way), and asks again as often while waiting.
+RESEND_AFTER_S = 0.05
+#: Ticks of sent messages a lockstep writer keeps per channel for such requests (more than the
+#: SYNC_WINDOW a reader can lag behind).
+RESEND_MEMORY = 4 * SYNC_WINDOW
 #: Realtime split: how far ahead of its own start a process proposes the common tick-0 epoch
 #: (and so how long it listens for peers starting with it; it never waits for them longer).
 REALTIME_START_S = 1.0
@@ -70,8 +77,6 @@ SPIN_MAX_S = 0.0004
 GC_BACKLOG = 2000
 GC_SLACK_S = 0.0005
 GC_BACKLOG_LOCKSTEP = 20000
-#: Mailboxes are pruned every 64 ticks (a bit mask), keeping at most that many extra messages.
-PRUNE_EVERY = 63
 
 
 class RuntimeFault(RuntimeError):
@@ -118,6 +123,10 @@ class RunResult:
     gc_collections: int = 0
     #: CPU time of the process over its wall time while the loop ran.
     cpu_share: float = 0.0
+    #: ``--trace-ticks``: where the trace went and its late ticks by cause (ticktrace.py).
+    trace_lines: list[str] = field(default_factory=list)
+    #: Lockstep split: messages this process asked again after a loss, and sent again.
+    resends: dict[str, int] = field(default_factory=dict)
 
     @property
     def realtime_factor(self) -> float:
@@ -148,6 +157,9 @@ class RunResult:
         late = {k: v for k, v in self.late_inputs.items() if v}
         lines.append("  late inputs: " + (", ".join(f"{k}={v}" for k, v in late.items())
                                            if late else "0"))
+        if any(self.resends.values()):
+            lines.append(f"  lost on the wire: asked again {self.resends.get('asked', 0)} "
+                         f"time(s), sent again {self.resends.get('sent', 0)} message(s)")
         if self.decode_errors:
             lines.append("  decode errors: " + ", ".join(f"{k}={v}" for k, v in
                                                           self.decode_errors.items()))
@@ -164,6 +176,7 @@ class RunResult:
         for node, reasons in self.faults.items():
             for reason in reasons:
                 lines.append(f"  FAULT {node} ({self.origins.get(node, '?')}): {reason}")
+        lines += [f"  {line}" for line in self.trace_lines]
         if self.record:
             lines.append(f"  recorded: {self.record} (look at it: secact report {self.record})")
         return "\n".join(lines)
@@ -192,18 +205,26 @@ class _Mailbox:
                 or getattr(msg, "session", 0) != getattr(self.latest, "session", 0)):
             self.latest = msg
 
-    def prune(self, k: int) -> None:
+    def prune(self, k: int) -> bool:
+        """Drop the messages older than the window; True if that took a scan (tick numbers
+        jumped), which a tick trace shows as extra work."""
         limit = k - self.keep
+        low = self.low
+        if limit <= low:
+            return False
         by_tick = self.by_tick
-        if limit - self.low > 4 * len(by_tick) + 8:
+        self.low = limit
+        if limit - low == 1:  # the common case: one tick further
+            by_tick.pop(low, None)
+            return False
+        if limit - low > 4 * len(by_tick) + 8:
             for t in [t for t in by_tick if t < limit]:
                 del by_tick[t]
-        else:
-            pop = by_tick.pop
-            for t in range(self.low, limit):
-                pop(t, None)
-        if limit > self.low:
-            self.low = limit
+            return True
+        pop = by_tick.pop
+        for t in range(low, limit):
+            pop(t, None)
+        return False
 
 
 _FINITE_CHECKS: dict[type, Any] = {}
@@ -297,7 +318,7 @@ class Runner:
                  record: str | None = None, bus_url: str | None = None, mode: str | None = None,
                  progress: bool = False, replay: tuple[str, Iterable[str]] | None = None,
                  duration: float | None = None, wire: str = "all",
-                 clock_channel: str | None = None):
+                 clock_channel: str | None = None, trace_ticks: str | None = None):
         self.graph = graph
         self.registry = registry
         self.mode = mode or graph.mode
@@ -313,6 +334,9 @@ class Runner:
         self.progress = progress
         self.wire = wire
         self.clock_channel = clock_channel
+        #: where to write the per-tick trace (ticktrace.py), or None
+        self.trace_ticks = trace_ticks
+        self._trace: TickTrace | None = None
         self.label = "+".join(self.local) if self.remote else "main"
         self._robot = None
         self._now_us = 0
@@ -435,6 +459,13 @@ class Runner:
             bus.close()
         wall = time.perf_counter() - t0
         result = self._result(nodes, bus, wall, time.process_time() - cpu0, fault)
+        if self._trace is not None:
+            path = self._trace.save(self.trace_ticks)
+            result.trace_lines = [f"tick trace: {path}"] + format_explanation(
+                explain({"nodes": self._trace.nodes, "period_us": self._trace.period_us,
+                         "start": self._trace.start, "node": self._trace.node,
+                         "total": self._trace.total, "end": self._trace.end,
+                         "extra": self._trace.extra, "ran": self._trace.ran}))
         if fault is not None:
             fault.result = result
             raise fault
@@ -470,6 +501,8 @@ class Runner:
                          realtime_setup=self._setup_lines, faults=faults,
                          origins={n: self._origin(n) for n in self.local},
                          gc_collections=self._gc_runs,
+                         resends={"asked": getattr(self, "_resend_requests", 0),
+                                  "sent": getattr(self, "_resent", 0)},
                          cpu_share=cpu / wall if wall > 0 else 0.0)
 
     def _graph_info(self) -> graph_info_t:
@@ -495,6 +528,11 @@ class Runner:
         if self.remote:
             def on_sync(msg):
                 names = msg.message
+                if names.startswith("@resend "):  # "@resend <channel> <tick>": a reader lost it
+                    _, channel, tick = names.split(" ", 2)
+                    if channel in self._written_here and tick.lstrip("-").isdigit():
+                        self._resent += bus.resend(channel, int(tick))
+                    return
                 if names.startswith("@epoch "):
                     names = names.split(" ", 2)[2] if names.count(" ") >= 2 else ""
                 for n in names.split(","):
@@ -514,6 +552,11 @@ class Runner:
         self._last_tick = -1
         self._last_sync = 0.0
         self._last_seen: dict[tuple[str, str], Any] = {}
+        self._written_here = {ch for ch, w in g.writers.items() if w in self.local}
+        self._resent = 0
+        self._resend_requests = 0
+        if self.remote and self.mode == "lockstep":
+            bus.resend_memory = RESEND_MEMORY
 
     def _load_replay(self) -> dict[int, list[tuple[str, bytes]]]:
         """Log events of the replaced nodes' output channels, by tick (relative to the log)."""
@@ -556,15 +599,33 @@ class Runner:
         bus.lc.publish(bus.wire_name(SYNC_CHANNEL), msg.encode())  # not recorded
         self._last_sync = time.perf_counter()
 
-    def _wait(self, bus: Bus, ready, what: str) -> None:
-        """Handle the bus until ``ready()``; keep announcing ourselves; time out with a reason."""
-        deadline = time.perf_counter() + self.graph.timeout_s
+    def _wait(self, bus: Bus, ready, what: str, lost: tuple[str, int] | None = None) -> None:
+        """Handle the bus until ``ready()``; keep announcing ourselves; time out with a reason.
+        ``lost``: the (channel, tick) waited for, asked again from its writer every
+        ``RESEND_AFTER_S`` (udpm does not retransmit a datagram a full buffer dropped)."""
+        start = time.perf_counter()
+        deadline = start + self.graph.timeout_s
+        asked = start
         while not ready():
-            if self.remote and time.perf_counter() - self._last_sync > SYNC_REPEAT_S:
+            now = time.perf_counter()
+            if self.remote and now - self._last_sync > SYNC_REPEAT_S:
                 self._publish_sync(bus, self._last_tick)
+            if lost is not None and now - asked > RESEND_AFTER_S:
+                self._ask_resend(bus, *lost)
+                asked = now
             bus.handle(0.002)
             if time.perf_counter() > deadline:
                 raise RuntimeFault(f"waited {self.graph.timeout_s:g} s for {what}")
+
+    def _ask_resend(self, bus: Bus, channel: str, tick: int) -> None:
+        msg = node_status_t()
+        msg.tick, msg.graph, msg.node = self._last_tick, self.graph.name, self.label
+        msg.process = f"{socket.gethostname()}:{os.getpid()}"
+        msg.state = node_status_t.RUNNING
+        msg.message = f"@resend {channel} {tick}"
+        msg.utime = int(time.time() * 1e6)
+        bus.lc.publish(bus.wire_name(SYNC_CHANNEL), msg.encode())  # not recorded
+        self._resend_requests += 1
 
     def _remote_hint(self, channel: str) -> str:
         w = self.graph.writers.get(channel)
@@ -581,11 +642,14 @@ class Runner:
         self._status_every = max(1, int(round(g.rate_hz / g.status_hz)))
         self._progress = _Progress(self.ticks, self.progress, realtime=self.mode != "lockstep")
         self._plans = {name: self._input_plan(name) for name in nodes}
+        self._boxes = list(self.mailboxes.values())
         # One process: outputs reach their readers as objects, no LCM in between; a split
         # graph also has to take in what the other processes send.
         self._deliver = (lambda: bus.handle(0.0)) if self.remote else bus.dispatch_local
         self._entries = [(name, node, self._timing[name].add, g.nodes[name].outputs)
                          for name, node in nodes.items()]
+        if self.trace_ticks:
+            self._trace = TickTrace(self.ticks, nodes, 1.0 / g.rate_hz)
         if self.remote:
             self._start_with_remotes(bus)
         self._publish_status(bus, nodes, -1, node_status_t.READY)
@@ -632,12 +696,15 @@ class Runner:
             bus.handle(min(SYNC_REPEAT_S, start - now))
         self._epoch_wall = start
 
-    def _after_gc_check(self, slack_s: float) -> None:
+    def _after_gc_check(self, slack_s: float) -> bool:
         """Collect young garbage only when there is some and time to spare (the collector is
-        off in the loop; the hot paths free nearly everything by reference counting)."""
+        off in the loop; the hot paths free nearly everything by reference counting). True if
+        it collected."""
         if slack_s > GC_SLACK_S and gc.get_count()[0] > GC_BACKLOG:
             gc.collect(0 if gc.get_count()[1] < 10 else 1)
             self._gc_runs += 1
+            return True
+        return False
 
     def _run_tick(self, bus: Bus, nodes: dict[str, Node], k: int, lockstep: bool) -> None:
         """Every local node's tick ``k``, in graph order, with the outputs delivered between."""
@@ -648,7 +715,9 @@ class Runner:
         perf = time.perf_counter
         gather = self._gather
         deliver = self._deliver
-        for name, node, add_time, outputs in self._entries:
+        trace = self._trace
+        row = trace.node[k] if trace is not None and k < len(trace.node) else None
+        for i, (name, node, add_time, outputs) in enumerate(self._entries):
             inputs = gather(bus, name, k, lockstep)
             t = perf()
             try:
@@ -657,17 +726,27 @@ class Runner:
                 raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed at tick {k} "
                                    f"(t = {k / self.graph.rate_hz:.3f} s): "
                                    f"{type(exc).__name__}: {exc}", node=name) from exc
-            add_time(perf() - t)
+            d = perf() - t
+            add_time(d)
+            if row is not None:
+                row[i] = d * 1e6
             if out:
                 self._publish_outputs(bus, node, name, outputs, out, k)
                 deliver()
-        if (k & PRUNE_EVERY) == 0:
-            for box in self.mailboxes.values():
-                box.prune(k)
+        extra = 0
+        # Every tick: a mailbox drops the one message that fell out of its window, so freeing
+        # old messages costs a few us per tick instead of a ~0.4 ms burst every 64 ticks.
+        for box in self._boxes:
+            if box.prune(k):
+                extra |= EXTRA_PRUNE
         self._last_tick = k
         self._ticks_run += 1
         if (self._ticks_run % self._status_every) == 0:
             self._publish_status(bus, nodes, k, node_status_t.RUNNING)
+            extra |= EXTRA_STATUS
+        if row is not None:
+            trace.extra[k] |= extra
+            trace.ran[k] = 1
         if self._progress.enabled:
             self._progress.update(min(self._ticks_run, self.ticks) - 1, self._lateness.late)
 
@@ -689,7 +768,12 @@ class Runner:
                            f"the other processes to reach tick {lo}")
             else:
                 bus.handle(0.0)
-            self._run_tick(bus, nodes, k, True)
+            if self._trace is not None:
+                began = time.perf_counter()
+                self._run_tick(bus, nodes, k, True)
+                self._trace.mark(k, 0.0, time.perf_counter() - began, None)
+            else:
+                self._run_tick(bus, nodes, k, True)
             if remote:
                 self._publish_sync(bus, k)
             if gc.get_count()[0] > GC_BACKLOG_LOCKSTEP:
@@ -710,12 +794,16 @@ class Runner:
         spin = SPIN_MAX_S
         k = max(0, int((perf() - epoch) / dt))  # > 0 when joining a graph that runs already
         late.skipped += min(k, self.ticks)
+        trace = self._trace
         while k < self.ticks:
+            began = perf()
             self._now_us = int(time.time() * 1e6)
             bus.handle(0.0)
             self._run_tick(bus, nodes, k, False)
             deadline = epoch + (k + 1) * dt
             now = perf()
+            if trace is not None:
+                trace.mark(k, began - (deadline - dt), now - began, now - deadline)
             if now > deadline:
                 late.overran(now - deadline)
                 current = min(int((now - epoch) / dt), self.ticks)
@@ -726,7 +814,8 @@ class Runner:
                     k += 1
                 continue
             late.on_time()
-            self._after_gc_check(deadline - now)
+            if self._after_gc_check(deadline - now) and trace is not None:
+                trace.extra[k] |= EXTRA_GC
             if self.remote and k % SYNC_EVERY_TICKS == 0:  # a restarted peer sees us running
                 self._publish_sync(bus, k)
             spin = self._wait_until(bus, deadline, spin)
@@ -764,6 +853,7 @@ class Runner:
         box = self.mailboxes.get(channel)
         if box is None:
             box = self.mailboxes[channel] = _Mailbox(keep=1)
+            self._boxes.append(box)
             bus.subscribe(channel, self.graph.channel_types[channel], box.put)
         perf = time.perf_counter
         dt = 1.0 / self.graph.rate_hz
@@ -790,14 +880,18 @@ class Runner:
                     late.skipped += k - last_k - 1
             last_k, last_t = k, arrived
             self._now_us = int(time.time() * 1e6)
+            began = perf()
             self._run_tick(bus, nodes, k, False)
             # Late: the robot's next sample is already here (or due) before this tick is done.
             done = perf()
+            if self._trace is not None:
+                self._trace.mark(k, began - arrived, done - began, done - arrived - dt)
             if done - arrived > dt:
                 late.overran(done - arrived - dt)
             else:
                 late.on_time()
-                self._after_gc_check(dt - (done - arrived))
+                if self._after_gc_check(dt - (done - arrived)) and self._trace is not None:
+                    self._trace.extra[k] |= EXTRA_GC
 
     def _input_plan(self, name: str) -> tuple[tuple[str, ...], list]:
         """The node's input ports, and per bound port: (port, mailbox, delay, read the newest,
@@ -830,7 +924,7 @@ class Runner:
                     self._late_inputs[name] += 1
                 self._last_seen[key] = msg
             elif msg is None and lockstep:
-                self._wait(bus, lambda: want in box.by_tick,
+                self._wait(bus, lambda: want in box.by_tick, lost=(channel, want), what=
                            f"channel '{channel}' tick {want} for node '{name}'"
                            + self._remote_hint(channel))
                 msg = box.by_tick[want]

@@ -268,14 +268,17 @@ def test_a_process_joining_a_running_realtime_graph_takes_its_epoch_and_ticks(tm
     prefix = f"rt_join_{os.getpid()}/"
     common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
               "--mode", "realtime"]
-    running = _popen("run", str(DEMO), "--only", "source", "filter", "--duration", "3",
+    # 8 s: the joiner starts only after the first sink's process ends, which takes seconds on a
+    # loaded machine; the graph must still be running then (the epoch is shared, so a joiner
+    # arriving after the end would have no tick left to run).
+    running = _popen("run", str(DEMO), "--only", "source", "filter", "--duration", "8",
                      "--record", str(tmp_path / "a.lcmlog"), *common)
     # The running side waits for the sink's process to start; give it one, then stop it.
     first = run_cli_process("run", str(DEMO), "--only", "sink", "--duration", "0.5",
                             "--no-record", "--set", f"nodes.sink.params.path={tmp_path}/f.npz",
                             *common)
     assert first.returncode == 0, first.stderr
-    joiner = run_cli_process("run", str(DEMO), "--only", "sink", "--duration", "3",
+    joiner = run_cli_process("run", str(DEMO), "--only", "sink", "--duration", "8",
                              "--no-record", "--set", f"nodes.sink.params.path={tmp_path}/j.npz",
                              "--summary-json", str(tmp_path / "j.json"), *common)
     out, err = running.communicate(timeout=60)
@@ -286,4 +289,24 @@ def test_a_process_joining_a_running_realtime_graph_takes_its_epoch_and_ticks(tm
     # It joined some time after the first sink's 0.5 s: its first tick is far from 0 and the
     # messages it read carry ticks of the same numbering (within a few ticks of its own).
     assert ticks[0] > 400 and summary["lateness"]["skipped"] >= ticks[0] - 50
-    assert summary["ticks"] + summary["lateness"]["skipped"] == 3000
+    assert summary["ticks"] + summary["lateness"]["skipped"] == 8000
+
+
+def test_kernel_preemption_is_read_from_debugfs_then_cmdline_then_config(monkeypatch):
+    """The start-of-run note on the kernel's preemption model: the current model when debugfs
+    says it, else preempt= on the command line, else the build's default; 'none' comes with
+    what to do about it."""
+    from secact import rtsetup
+    files = {}
+    monkeypatch.setattr(rtsetup, "_read", lambda path: files.get(path))
+    monkeypatch.setattr(rtsetup, "_kernel_version", lambda: "#1 SMP PREEMPT_DYNAMIC")
+    assert "unknown" in rtsetup.kernel_preemption()
+    files["/proc/config.gz"] = "CONFIG_PREEMPT_BUILD=y\nCONFIG_PREEMPT_NONE=y\n"
+    note = rtsetup.kernel_preemption()
+    assert "'none'" in note and "preempt=full" in note and "isolcpus" in note
+    files["/proc/cmdline"] = "quiet preempt=full"
+    assert rtsetup.kernel_preemption() == "kernel preemption 'full'"
+    files["/sys/kernel/debug/sched/preempt"] = "none (voluntary) full lazy\n"
+    assert "'voluntary'" in rtsetup.kernel_preemption()
+    assert any("kernel preemption" in line for line in
+               rtsetup.apply(rtsetup.RealtimeRequest(priority=None)).lines()) is False
