@@ -14,6 +14,7 @@ from secact.msgs import joint_command_t, joint_state_t
 from secact.msgtools import joint_command, joint_state
 from secact.node import NodeContext
 from secact.plugins.hw_robot.driver import RobotDriver
+from secact.plugins.hw_robot import limiter_c
 from secact.plugins.hw_robot.limiter import JointLimiter
 
 REPO = Path(__file__).resolve().parent.parent
@@ -70,14 +71,20 @@ def _bits(values) -> bytes:
     return struct.pack(f"<{len(values)}d", *values)
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "python"])
 @pytest.mark.parametrize("seed", range(6))
-def test_list_limiter_is_the_numpy_limiter_bit_for_bit(seed):
+def test_list_limiter_is_the_numpy_limiter_bit_for_bit(seed, compiled):
+    """Both loops (C where it compiles here, and Python) against the numpy formulation."""
     rng = np.random.default_rng(seed)
     n = 7
     lower, upper = -rng.uniform(0.5, 2, n), rng.uniform(0.5, 2, n)
     vmax, amax = rng.uniform(0.5, 3, n), rng.uniform(2, 30, n)
     ref = NumpyLimiter(lower, upper, vmax, amax, DT)
     lim = JointLimiter(lower, upper, vmax, amax, np.full(n, 10.0), DT)
+    if compiled and lim._lib is None:
+        pytest.skip(f"the compiled limiter is not available here ({limiter_c.__name__})")
+    if not compiled:
+        lim._lib = None
     q0 = rng.uniform(lower, upper)
     q0[0] = upper[0] + 0.3            # a robot that starts outside its range
     ref.q, ref.v = q0.copy(), np.zeros(n)
@@ -102,7 +109,7 @@ def test_list_limiter_is_the_numpy_limiter_bit_for_bit(seed):
             vm = vmax * scale
             qr, vr, rate_r = ref.step(qt, qdt, vm)
             ql, vl, rate_l = lim.step_lists(qt.tolist(), qdt.tolist(),
-                                            JointLimiter.velocity_pairs(vm.tolist()))
+                                            lim.vmax_list if k >= 800 else vm.tolist())
             assert rate_l == rate_r, k
         outside_steps += not lim.inside
         assert _bits(ql) == _bits(qr.tolist()) and _bits(vl) == _bits(vr.tolist()), k

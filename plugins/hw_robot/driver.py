@@ -166,8 +166,8 @@ class RobotDriver(Node):
         lo, hi = self.limiter._clamp_lo.tolist(), self.limiter._clamp_hi.tolist()
         self.clamp_bands = list(zip(lo[:n], hi[:n], lo[n:2 * n], hi[n:2 * n], lo[2 * n:],
                                     hi[2 * n:]))
-        self.vmax_pairs = self.limiter.vmax_pairs
-        self.vmax_start_pairs = JointLimiter.velocity_pairs(self.vmax_start.tolist())
+        self.vmax_list = self.limiter.vmax_list
+        self.vmax_start_list = self.vmax_start.tolist()
         self.inv_vmax_list = self.inv_vmax.tolist()
         self.final_bands = list(zip(self.final_lo.tolist(), self.final_hi.tolist()))
         _check_slots(joint_state_t, _STATE_SLOTS)
@@ -511,10 +511,10 @@ class RobotDriver(Node):
                 qd_t = self.zero_list
             all_done = self.ramp_all
             if all_done:
-                vmax = self.vmax_pairs
+                vmax = self.vmax_list
             else:
                 vmax = [v if d else v0 for v, v0, d in
-                        zip(self.vmax_pairs, self.vmax_start_pairs, self.ramp_done)]
+                        zip(self.vmax_list, self.vmax_start_list, self.ramp_done)]
             q_out, qd_out, rate = lim.step_lists(q_t, qd_t, vmax)
             if not all_done:
                 # Reached (to within encoder noise): full speed from now on.

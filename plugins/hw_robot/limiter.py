@@ -18,11 +18,13 @@ the whole body. Rate limiting also gives the smooth start-up ramp from the robot
 
 The driver calls this every tick with 16 or so joints, where a numpy call costs more than
 the arithmetic it does (~0.3 us per ufunc, ~0.8 us per reduction, plus the list <-> array
-conversions around them): the limiter therefore runs on Python floats in one loop over the
-joints, its state kept as lists. The arithmetic is the same IEEE double operations, in the
-same order, as an element-wise numpy formulation, and the clamps pick what ``np.maximum`` /
-``np.minimum`` pick (the second operand on a tie, so even the sign of a zero is the same).
-The array methods (:meth:`JointLimiter.step`, :meth:`JointLimiter.brake`) wrap the list ones.
+conversions around them): the limiter therefore runs one loop over the joints on Python
+floats, its state kept as lists, and the step's loop in C where it can be compiled
+(:mod:`.limiter_c`, bit for bit the same as the Python loop). The arithmetic is the same IEEE
+double operations, in the same order, as an element-wise numpy formulation, and the clamps
+pick what ``np.maximum`` / ``np.minimum`` pick (the second operand on a tie, so even the sign
+of a zero is the same). The array methods (:meth:`JointLimiter.step`,
+:meth:`JointLimiter.brake`) wrap the list ones.
 """
 from __future__ import annotations
 
@@ -30,6 +32,8 @@ from dataclasses import dataclass
 from math import sqrt
 
 import numpy as np
+
+from . import limiter_c
 
 # The ufuncs themselves: ndarray.all() goes through a Python wrapper that costs a microsecond
 # per call, which adds up at 1 kHz.
@@ -87,9 +91,16 @@ class JointLimiter:
         self._consts = list(zip(self._two_over_a.tolist(), self.amax.tolist(),
                                 self._adt.tolist(), self._nadt.tolist(), self.lower.tolist(),
                                 self.upper.tolist()))
+        #: The model's velocity limits as a list (``step_lists``'s default).
         self.vmax_list: list[float] = self.vmax.tolist()
-        #: The model's velocity limits as (vmax, -vmax) per joint: ``step_lists``'s default.
-        self.vmax_pairs = self.velocity_pairs(self.vmax_list)
+        kernel = limiter_c.kernel()
+        self._ffi, self._lib = kernel if kernel is not None else (None, None)
+        if self._lib is not None:
+            ffi = self._ffi
+            self._c_consts = ffi.new("double[]", [x for c in self._consts for x in c])
+            self._c_vmax = ffi.new("double[]", self.vmax_list)
+            self._c_q = ffi.new("double[]", max(n, 1))
+            self._c_v = ffi.new("double[]", max(n, 1))
 
     @property
     def q(self) -> np.ndarray:
@@ -138,11 +149,6 @@ class JointLimiter:
             report.position = report.velocity = report.torque = False
         return packed[:n], packed[n:2 * n], packed[2 * n:], clamped
 
-    @staticmethod
-    def velocity_pairs(vmax) -> list[tuple[float, float]]:
-        """Per-joint velocity limits as :meth:`step_lists` takes them: (vmax, -vmax)."""
-        return [(v, -v) for v in vmax]
-
     def step(self, q_target, qd_target, vmax=None, report: LimitReport | None = None):
         """Advance the output one tick toward ``q_target`` (already clamped, finite); return
         (q, qd) as arrays.
@@ -151,32 +157,51 @@ class JointLimiter:
         less, a float in (0, 1] scales the model's.
         """
         if vmax is None:
-            vm = self.vmax_pairs
+            vm = self.vmax_list
         elif np.isscalar(vmax):
-            vm = self.velocity_pairs((self.vmax * float(vmax)).tolist())
+            vm = (self.vmax * float(vmax)).tolist()
         else:
-            vm = self.velocity_pairs(np.asarray(vmax, dtype=float).tolist())
+            vm = np.asarray(vmax, dtype=float).tolist()
         q, v, rate = self.step_lists(np.asarray(q_target, dtype=float).tolist(),
                                      np.asarray(qd_target, dtype=float).tolist(), vm)
         if report is not None:
             report.rate = rate
         return np.array(q), np.array(v)
 
-    def step_lists(self, q_target, qd_target, vmax_pairs):
+    def step_lists(self, q_target, qd_target, vmax):
         """:meth:`step` on sequences of floats (the driver's hot path): advance the output one
         tick toward ``q_target`` (already clamped, finite) at target velocity ``qd_target``
-        under per-joint velocity limits ``vmax_pairs`` ((vmax, -vmax) per joint, see
-        :meth:`velocity_pairs`; :attr:`vmax_pairs` is the model's); return (q, qd, rate) with
-        q and qd the limiter's new lists (keep them, do not change them) and ``rate`` whether
-        any joint's output differs from its target by more than 1e-9 (the rate limit acted)."""
+        under per-joint velocity limits ``vmax`` (:attr:`vmax_list` is the model's); return
+        (q, qd, rate) with q and qd the limiter's new lists (keep them, do not change them)
+        and ``rate`` whether any joint's output differs from its target by more than 1e-9
+        (the rate limit acted)."""
         dt, dt2 = self.dt, self._dt2
+        n = self.n
+        lib = self._lib
+        if (lib is not None and len(q_target) == n and len(qd_target) == n
+                and len(vmax) == n and len(self.q_list) == n):
+            try:
+                flags = lib.secact_limiter_step(
+                    n, q_target, qd_target, self._c_vmax if vmax is self.vmax_list else vmax,
+                    self.q_list, self.v_list, self._c_consts, dt, dt2, self._c_q, self._c_v)
+            except TypeError:
+                flags = -1   # not lists or tuples of numbers (arrays): the Python loop
+            if flags >= 0:
+                unpack = self._ffi.unpack
+                q_new, v_new = unpack(self._c_q, n), unpack(self._c_v, n)
+                inside, rate = bool(flags & 1), bool(flags & 2)
+                if not inside:
+                    q_new, v_new = self._keep_inside(q_new, v_new, True)
+                    rate = any(abs(qn - qt) > 1e-9 for qn, qt in zip(q_new, q_target))
+                self.q_list, self.v_list, self.inside = q_new, v_new, inside
+                return q_new, v_new, rate
         q_new: list[float] = []
         v_new: list[float] = []
         qa, va = q_new.append, v_new.append
         inside = True
         rate = False
-        for qt, qdt, (vm, nvm), qi, vi, (two_a, a, adt, nadt, lo_i, hi_i) in zip(
-                q_target, qd_target, vmax_pairs, self.q_list, self.v_list, self._consts):
+        for qt, qdt, vm, qi, vi, (two_a, a, adt, nadt, lo_i, hi_i) in zip(
+                q_target, qd_target, vmax, self.q_list, self.v_list, self._consts):
             e = qt - qi
             # Largest speed from which the output can still stop at the target under the
             # acceleration limit, on the discrete grid: v*dt + v^2/(2a) <= |e|. (|e| as a
@@ -191,7 +216,8 @@ class JointLimiter:
             x = e / dt
             x = x if x > lo else lo
             x = x if x < hi else hi
-            x = x if x > nvm else nvm
+            lo = -vm
+            x = x if x > lo else lo
             x = (x if x < vm else vm) - vi                 # v_des - v
             x = x if x > nadt else nadt
             vn = vi + (x if x < adt else adt)

@@ -1,0 +1,137 @@
+"""The rate limiter's inner loop in C, compiled on first use through cffi (optional).
+
+:meth:`JointLimiter.step_lists <secact.plugins.hw_robot.limiter.JointLimiter.step_lists>` runs
+this when it is available and its own Python loop otherwise; both do the same IEEE double
+operations in the same order with the same comparisons (compiled with ``-ffp-contract=off``, so
+no fused multiply-add changes a rounding), so their results are bit for bit the same
+(``tests/test_driver_hotpath.py`` checks both against the numpy formulation). At 16 joints the
+Python loop costs ~5 us per tick, the C one ~1.5 us with its argument conversions.
+
+The module is built once per machine and Python version into ``$XDG_CACHE_HOME/secact/hw_robot``
+(default ``~/.cache``), atomically (several processes may start at once). Without cffi or a C
+compiler, or with ``SECACT_NO_COMPILE=1`` in the environment, :func:`kernel` returns ``None``:
+pure-Python installs work unchanged.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import logging
+import os
+import shutil
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+log = logging.getLogger("secact.hw_robot.limiter")
+
+CDEF = """
+int secact_limiter_step(int n, const double *qt, const double *qdt, const double *vmax,
+                        const double *q, const double *v, const double *c,
+                        double dt, double dt2, double *q_out, double *v_out);
+"""
+
+# One joint per iteration, as JointLimiter.step_lists's Python loop (see there for the why);
+# c holds 6 constants per joint: 2/amax, amax, amax*dt, -amax*dt, lower, upper.
+# Returns bit 0: every output inside [lower, upper]; bit 1: some output is more than 1e-9 from
+# its target (among the joints before the first one outside).
+SOURCE = r"""
+#include <math.h>
+
+int secact_limiter_step(int n, const double *qt, const double *qdt, const double *vmax,
+                        const double *q, const double *v, const double *c,
+                        double dt, double dt2, double *q_out, double *v_out)
+{
+    int inside = 1, rate = 0;
+    for (int i = 0; i < n; i++, c += 6) {
+        double qi = q[i], vi = v[i], t = qt[i], td = qdt[i], vm = vmax[i];
+        double e = t - qi;
+        double vb = (sqrt((e >= 0.0 ? e : -e) * c[0] + dt2) - dt) * c[1];
+        double lo = td - vb, hi = vb + td;
+        double x = e / dt;
+        x = x > lo ? x : lo;
+        x = x < hi ? x : hi;
+        lo = -vm;
+        x = x > lo ? x : lo;
+        x = (x < vm ? x : vm) - vi;
+        x = x > c[3] ? x : c[3];
+        double vn = vi + (x < c[2] ? x : c[2]);
+        double qf = qi + vn * dt;
+        if (!(c[4] <= qf && qf <= c[5])) {
+            inside = 0;
+        } else if (!rate) {
+            double d = qf - t;
+            rate = d > 1e-9 || d < -1e-9;
+        }
+        q_out[i] = qf;
+        v_out[i] = vn;
+    }
+    return inside | (rate << 1);
+}
+"""
+
+FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
+
+_kernel: tuple | None = None
+_tried = False
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "secact" / "hw_robot"
+
+
+def _module_name() -> str:
+    import cffi
+    tag = "\0".join([CDEF, SOURCE, " ".join(FLAGS), sys.version, cffi.__version__,
+                     sysconfig.get_platform()])
+    return "_secact_limiter_" + hashlib.sha256(tag.encode()).hexdigest()[:16]
+
+
+def _load(path: Path, name: str):
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _build() -> tuple | None:
+    if os.environ.get("SECACT_NO_COMPILE"):
+        return None
+    try:
+        import cffi
+    except ImportError:
+        return None
+    name = _module_name()
+    cache = _cache_dir()
+    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+    target = cache / (name + suffix)
+    if not target.exists():
+        cache.mkdir(parents=True, exist_ok=True)
+        tmp = tempfile.mkdtemp(dir=cache, prefix="build-")
+        try:
+            ffi = cffi.FFI()
+            ffi.cdef(CDEF)
+            ffi.set_source(name, SOURCE, extra_compile_args=FLAGS)
+            built = ffi.compile(tmpdir=tmp, verbose=False)
+            os.replace(built, target)   # atomic: a process starting meanwhile sees all or none
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    mod = _load(target, name)
+    return mod.ffi, mod.lib
+
+
+def kernel() -> tuple | None:
+    """``(ffi, lib)`` of the compiled loop, or ``None`` when it cannot be had here (the reason
+    is logged once at debug level); built on the first call, then cached."""
+    global _kernel, _tried
+    if not _tried:
+        _tried = True
+        try:
+            _kernel = _build()
+        except Exception as exc:   # no compiler, no headers, read-only cache: Python it is
+            log.debug("compiled limiter unavailable (%s: %s); using the Python loop",
+                      type(exc).__name__, exc)
+            _kernel = None
+    return _kernel
