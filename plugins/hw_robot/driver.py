@@ -166,6 +166,12 @@ class RobotDriver(Node):
         lo, hi = self.limiter._clamp_lo.tolist(), self.limiter._clamp_hi.tolist()
         self.clamp_bands = list(zip(lo[:n], hi[:n], lo[n:2 * n], hi[n:2 * n], lo[2 * n:],
                                     hi[2 * n:]))
+        lib = self.limiter._lib    # the compiled test where there is one (limiter_c.py)
+        self._c_inside_band = self._c_band = None
+        if lib is not None:
+            self._c_band = self.limiter._ffi.new("double[]",
+                                                 [x for b in self.clamp_bands for x in b])
+            self._c_inside_band = lib.secact_inside_band
         self.vmax_list = self.limiter.vmax_list
         self.vmax_start_list = self.vmax_start.tolist()
         self.inv_vmax_list = self.inv_vmax.tolist()
@@ -400,6 +406,11 @@ class RobotDriver(Node):
         try:
             if len(q) != n or len(qd) != n or len(tau) != n:
                 return False
+            if self._c_inside_band is not None:
+                try:
+                    return bool(self._c_inside_band(n, q, qd, tau, self._c_band))
+                except (TypeError, OverflowError):
+                    pass   # not lists or tuples of floats (arrays, huge ints): the loop below
             for a, b, t, (ql, qh, vl, vh, tl, th) in zip(q, qd, tau, self.clamp_bands):
                 if not (ql <= a <= qh and vl <= b <= vh and tl <= t <= th):
                     return False

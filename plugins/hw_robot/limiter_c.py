@@ -1,4 +1,5 @@
-"""The rate limiter's inner loop in C, compiled on first use through cffi (optional).
+"""The rate limiter's inner loop (and the driver's clamp-band test) in C, compiled on first
+use through cffi (optional).
 
 :meth:`JointLimiter.step_lists <secact.plugins.hw_robot.limiter.JointLimiter.step_lists>` runs
 this when it is available and its own Python loop otherwise; both do the same IEEE double
@@ -30,6 +31,8 @@ CDEF = """
 int secact_limiter_step(int n, const double *qt, const double *qdt, const double *vmax,
                         const double *q, const double *v, const double *c,
                         double dt, double dt2, double *q_out, double *v_out);
+int secact_inside_band(int n, const double *q, const double *qd, const double *tau,
+                       const double *band);
 """
 
 # One joint per iteration, as JointLimiter.step_lists's Python loop (see there for the why);
@@ -68,6 +71,19 @@ int secact_limiter_step(int n, const double *qt, const double *qdt, const double
         v_out[i] = vn;
     }
     return inside | (rate << 1);
+}
+
+/* 1 if lo <= x <= hi for every value of q, qd and tau (band: 6 per joint, the (lo, hi) of
+   each); NaN fails every comparison. */
+int secact_inside_band(int n, const double *q, const double *qd, const double *tau,
+                       const double *band)
+{
+    for (int i = 0; i < n; i++, band += 6) {
+        if (!(band[0] <= q[i] && q[i] <= band[1] && band[2] <= qd[i] && qd[i] <= band[3]
+              && band[4] <= tau[i] && tau[i] <= band[5]))
+            return 0;
+    }
+    return 1;
 }
 """
 
