@@ -183,6 +183,13 @@ def main(argv=None) -> int:
     for shape, decoded in (("in-graph", False), ("decoded", True)):
         drv, model = make_driver(robot)
         results.append((shape, run_in_graph_shape(drv, model, args.ticks, decoded)))
+    try:
+        from secact.plugins.hw_robot import limiter_c
+        loop = ("compiled limiter loop (cffi)" if limiter_c.kernel() is not None else
+                "Python limiter loop (no cffi/compiler, or SECACT_NO_COMPILE)")
+    except ImportError:   # the driver of a version without the compiled helper
+        loop = "limiter of this version"
+    print(f"robot_driver: {loop}")
     for shape, times in results:
         us = times[len(times) // 10:] * 1e6   # after warm-up
         med, p99 = float(np.median(us)), float(np.percentile(us, 99))
