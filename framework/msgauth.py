@@ -81,7 +81,7 @@ def compute_mac(msg, key: bytes) -> bytes:
     mac, mac_len = msg.mac, msg.mac_len
     msg.mac, msg.mac_len = b"", 0
     try:
-        return hmac.new(key, msg.encode(), hashlib.sha256).digest()
+        return hmac.digest(key, msg.encode(), "sha256")  # the one-shot C path
     finally:
         msg.mac, msg.mac_len = mac, mac_len
 
@@ -123,7 +123,7 @@ class Sealer:
         if self.key is None:
             return None
         data = msg.encode()
-        mac = hmac.new(self.key, data, hashlib.sha256).digest()
+        mac = hmac.digest(self.key, data, "sha256")
         msg.mac, msg.mac_len = mac, 32
         # mac_len and mac are the last fields: the signed encoding is the unsigned one with
         # its trailing mac_len = 0 replaced by 32 and the MAC appended.
