@@ -275,3 +275,56 @@ def test_designed_tennis_graphs_orderings(tennis_runs):
     assert v["eigen"]["left_shoulder_x"] > v["ff"]["left_shoulder_x"] > v["sil"]["left_shoulder_x"]
     for d in ("left_elbow_x", "left_wrist_x"):
         assert v["ff"][d] > v["eigen"][d] > v["sil"][d]
+
+
+def test_a_clip_cut_mid_swing_gets_ramps_by_the_rule(tmp_path):
+    """The humanoid's recorded-style clip starts and ends mid-swing: the design adds C2 ramps
+    from the zero pose, the shortest of the ladder within the limits (not a constant: a motion
+    at rest gets none, and the shorter ladder steps are over a limit here), and the primary DOFs
+    are judged on the motion itself, not on the ramps."""
+    import sys
+    from secact.model import load_robot
+    from secact.plugins.design import analysis as A
+    from secact.plugins.sources.motion import load_motion
+    robots = REPO / "tests" / "robots"
+    sys.path.insert(0, str(robots))
+    from clips import CLIP_RENAMED, write_humanoid_clip
+    clip = write_humanoid_clip(tmp_path / "clip.npz")
+    model = load_robot(robots / "humanoid29.yaml")
+    mp = {"names": {v: k for k, v in CLIP_RENAMED.items()}}
+    p, note = A.primary_ramps(model, clip, mp)
+    assert p["ramp_in_s"] == p["ramp_out_s"] and p["ramp_in_s"] in A.RAMP_LADDER
+    assert "starts moving" in note and "right_shoulder_pitch_joint" in note
+    tr = load_motion(clip, 1000.0, model.joint_names, missing="zero", **mp, **p)
+    assert np.abs(tr.qd[0]).max() < 1e-9 and np.abs(tr.qd[-1]).max() < 1e-9
+    assert np.abs(tr.q[0]).max() < 1e-9                     # from the zero pose
+    share = np.abs(tr.qdd).max(axis=0) / model.acceleration_limit
+    own = np.abs(load_motion(clip, 1000.0, model.joint_names, missing="zero", **mp).qdd).max(axis=0) \
+        / model.acceleration_limit
+    assert np.all(share <= np.maximum(A.RAMP_LIMIT_SHARE, own) + 1e-6)
+    i = A.RAMP_LADDER.index(p["ramp_in_s"])
+    if i > 0:                                               # the next shorter one is over a limit
+        short = load_motion(clip, 1000.0, model.joint_names, missing="zero", **mp,
+                            ramp_in_s=A.RAMP_LADDER[i - 1], ramp_out_s=A.RAMP_LADDER[i - 1])
+        assert (np.abs(short.qdd).max(axis=0) / model.acceleration_limit
+                > np.maximum(A.RAMP_LIMIT_SHARE, own) + 1e-6).any()
+    simon = load_robot(SIMON)
+    assert A.primary_ramps(simon, TENNIS)[0] == {}          # keyframes start and end at rest
+
+
+def test_the_humanoid_analysis_ignores_the_ramps(registry, tmp_path):
+    import sys
+    from secact.model import load_robot
+    from secact.plugins.design.analysis import analyse_motion, primary_ramps
+    robots = REPO / "tests" / "robots"
+    sys.path.insert(0, str(robots))
+    from clips import CLIP_RENAMED, write_humanoid_clip
+    clip = write_humanoid_clip(tmp_path / "clip.npz")
+    model = load_robot(robots / "humanoid29.yaml")
+    mp = {"names": {v: k for k, v in CLIP_RENAMED.items()}}
+    mp.update(primary_ramps(model, clip, mp)[0])
+    an = analyse_motion(model, clip, registry.simulator_backend("exudyn").create, motion_params=mp)
+    # the clip holds the left elbow bent: the ramp moves it, the motion does not
+    assert "left_elbow_joint" not in an.select(an.primary)
+    assert "right_elbow_joint" in an.select(an.primary)
+    assert an.traj.t[-1] > 4.0 + 2 * mp["ramp_in_s"] - 0.01

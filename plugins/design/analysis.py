@@ -22,6 +22,15 @@ Rules (printed by ``secact design``):
   near-unactuated eigenvectors. Each joint's *actuation* is the share of the total torque
   variance that lies on it; a joint below ``NEAR_UNACTUATED`` (1 %) of the largest is a
   near-unactuated coordinate: where the paper says secondary action belongs.
+- **ramps** (:func:`primary_ramps`): a primary motion that starts or ends moving (a joint
+  faster than ``MOVING_SPEED`` at its first or last sample: a recorded clip cut mid-swing)
+  is a velocity step for the robot, and for a light carried joint (a wrist) a whip far over
+  its velocity limit whatever its gains. It gets C2 ramps from rest at the zero pose into
+  the motion and back (the zero pose, not the first: a technique's simulation starts with its
+  commands at zero, and the exudyn backend's first step after ``set_state`` at a bent pose
+  whips the light joints, measured 11.5 rad/s on the humanoid's right wrist, 0 with MuJoCo), each as long as the shortest of ``RAMP_LADDER`` that keeps every joint
+  within ``RAMP_LIMIT_SHARE`` of its velocity and acceleration limits during the ramps (or
+  within the motion's own peak share, where the motion itself uses more).
 """
 from __future__ import annotations
 
@@ -38,6 +47,12 @@ from secact.errors import ConfigError, did_you_mean
 MOVE_THRESHOLD = math.radians(1.0)
 #: Torque variance share (of the largest joint's) below which a joint is near-unactuated.
 NEAR_UNACTUATED = 0.01
+#: Speed [rad/s] at the motion's first or last sample above which it "starts/ends moving".
+MOVING_SPEED = 0.05
+#: Ramp durations [s] tried (the shortest within the limits is used).
+RAMP_LADDER = (0.25, 0.5, 1.0, 2.0, 4.0)
+#: Share of each joint's velocity and acceleration limit a ramp may use.
+RAMP_LIMIT_SHARE = 0.5
 
 
 @dataclass
@@ -121,6 +136,54 @@ class MotionAnalysis:
         return out
 
 
+def primary_ramps(model, motion_path, motion_params: dict | None = None,
+                  rate_hz: float = 1000.0) -> tuple:
+    """``(params, note)``: the motion-file params (``ramp_in_s``, ``ramp_out_s``, ``rest``) that
+    the ramp rule (module doc) adds to ``motion_params``, and the printed note; ``({}, note)``
+    when the motion starts and ends at rest or the params already give ramps."""
+    from secact.plugins.sources.motion import MotionFileError, load_motion
+    mp = {"missing": "zero", **(motion_params or {})}
+    if mp.get("ramp_in_s") or mp.get("ramp_out_s"):
+        return {}, "ramps: given by the motion params"
+    names = list(model.joint_names)
+    try:
+        traj = load_motion(Path(motion_path), rate_hz, names, **mp)
+    except (MotionFileError, TypeError) as exc:
+        raise ConfigError(str(exc), str(motion_path)) from None
+    ends = np.abs(np.stack([traj.qd[0], traj.qd[-1]]))
+    if ends.max() <= MOVING_SPEED:
+        return {}, (f"ramps: none (the motion starts and ends at rest: every joint under "
+                    f"{MOVING_SPEED:g} rad/s at its first and last sample)")
+    j, end = int(np.argmax(ends.max(axis=0))), int(np.argmax(ends.max(axis=1)))
+    cause = (f"the motion {'starts' if end == 0 else 'ends'} moving ({names[j]} "
+             f"{ends[end, j]:.2f} rad/s at its {'first' if end == 0 else 'last'} sample): a "
+             f"velocity step")
+    vlim = np.asarray(model.velocity_limit, float)
+    alim = np.asarray(model.acceleration_limit, float)
+    n_body = len(traj.t)
+    v_own = np.abs(traj.qd).max(axis=0) / vlim
+    a_own = np.abs(traj.qdd).max(axis=0) / alim
+    for T in RAMP_LADDER:
+        p = {"ramp_in_s": T, "ramp_out_s": T}
+        tr = load_motion(Path(motion_path), rate_hz, names, **mp, **p)
+        k = int(round(T * rate_hz))
+        ramp = np.r_[0:k, k + n_body:len(tr.t)]
+        v = np.abs(tr.qd[ramp]).max(axis=0) / vlim
+        a = np.abs(tr.qdd[ramp]).max(axis=0) / alim
+        # a ramp need not be gentler than the motion it leads into
+        if np.all(v <= np.maximum(RAMP_LIMIT_SHARE, v_own + 1e-6)) and \
+                np.all(a <= np.maximum(RAMP_LIMIT_SHARE, a_own + 1e-6)):
+            return p, (f"ramps: {cause}; C2 ramps from rest at the zero pose, {T:g} s in and out "
+                       f"(shortest of {'/'.join(f'{x:g}' for x in RAMP_LADDER)} s within "
+                       f"{100 * RAMP_LIMIT_SHARE:g} % of every velocity and acceleration limit, or the "
+                       f"motion's own peak share: "
+                       f"peak {100 * v.max():.0f} % ({names[int(np.argmax(v))]}) and "
+                       f"{100 * a.max():.0f} % ({names[int(np.argmax(a))]}))")
+    raise ConfigError(f"{cause}, and no ramp of {'/'.join(f'{x:g}' for x in RAMP_LADDER)} s keeps "
+                      f"the joints within {100 * RAMP_LIMIT_SHARE:g} % of their limits; give "
+                      f"ramp_in_s/ramp_out_s with --motion-param", str(motion_path))
+
+
 def reached_joints(sim, poses, primary: np.ndarray, rel: float = 1e-9) -> np.ndarray:
     """Mask of the joints connected to a ``primary`` joint by non-zero mass-matrix couplings
     (largest |M_ij| over ``poses`` above ``rel`` x the largest entry), transitively."""
@@ -177,7 +240,12 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
         traj = load_motion(Path(motion_path), rate_hz, names, **kw)
     except (MotionFileError, TypeError) as exc:
         raise ConfigError(str(exc), str(motion_path)) from None
-    rng = traj.q.max(axis=0) - traj.q.min(axis=0)
+    body = traj
+    if kw.get("ramp_in_s") or kw.get("ramp_out_s"):
+        # what the motion moves is judged on the motion itself, not on the ramps to rest
+        body = load_motion(Path(motion_path), rate_hz, names,
+                           **{k: v for k, v in kw.items() if k not in ("ramp_in_s", "ramp_out_s")})
+    rng = body.q.max(axis=0) - body.q.min(axis=0)
     if primary_patterns:
         primary = np.zeros(len(names), dtype=bool)
         for pat in primary_patterns:

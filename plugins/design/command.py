@@ -13,7 +13,7 @@ import numpy as np
 
 from secact.errors import ConfigError
 
-from .analysis import analyse_motion
+from .analysis import analyse_motion, primary_ramps
 from .evaluate import run_graph
 from .graphs import write_graph
 from .search import AMPLIFICATION, MAX_RAISES, Designer
@@ -110,10 +110,13 @@ def run(args, registry) -> int:
     techs = TECHNIQUES if args.technique == "all" else (args.technique,)
     make_sim = registry.simulator_backend("exudyn").create
     mparams = motion_params(args.motion_param)
+    ramps, ramp_note = primary_ramps(model, motion, mparams)
+    mparams.update(ramps)
     an = analyse_motion(model, motion, make_sim, args.primary, motion_params=mparams)
     log = print
     log(f"secact design: robot '{model.name}' ({model.dof} DOF), motion {motion.name} "
         f"({an.traj.t[-1]:.2f} s)")
+    log("  " + ramp_note)
     for ln in an.lines():
         log("  " + ln)
     d = Designer(registry, model, robot, motion, an, out, prefix, primary_bound=args.bound,

@@ -36,6 +36,7 @@ class RunFigures:
         speed_slack: per joint the velocity limit minus the largest commanded speed [rad/s].
         clamps: the driver's clamp counters summed.
         ran: whether the run happened (False if the check refused it).
+        check_joints: the joints the check's failures name (empty when it passed).
     """
 
     check_ok: bool
@@ -50,6 +51,7 @@ class RunFigures:
     ran: bool = False
     t: np.ndarray = None
     q: np.ndarray = None
+    check_joints: list = field(default_factory=list)
 
     def secondary_peak(self, mask) -> tuple:
         """(joint name, peak-to-peak [rad]) of the most-moving joint in ``mask``."""
@@ -98,7 +100,8 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigu
     check = precheck.stability_check(graph, registry)
     line = check.report.verdict() if check.report is not None else "no loops"
     if not check.ok:
-        return RunFigures(False, line)
+        bad = list(dict.fromkeys(f.joint for f in check.report.failures if f.joint))
+        return RunFigures(False, line, check_joints=bad)
     result = Runner(graph, registry, record="").run()
     clamps = sum(result.counters.get("driver", {}).get(c, 0) for c in CLAMPS)
     z = np.load(npz)

@@ -121,6 +121,9 @@ class Designer:
         # every reached secondary joint
         ps = analysis.passive_set
         self.judged = ps if ps.any() else (analysis.secondary & analysis.reached)
+        #: SIL's passive joints (the analysis' passive set less those the check refuses)
+        self.sil_passive = ps.copy()
+        self.sil_notes = []
         self.zeta_rule = "given"
         self.zeta_passive = ZETA_LADDER[0] if zeta is None else zeta
         if zeta is None:
@@ -268,21 +271,37 @@ class Designer:
     def sil(self, amp: float, start=None, uniform=None):
         """Design SIL at ``amp``: the free secondary joints passive, the others at hardware
         gains (with rotor inertia, as SIL's default), passive damping by the damping rule
-        (doubled on a joint that comes near its stop, :meth:`_escalate`)."""
+        (doubled on a joint that comes near its stop, :meth:`_escalate`). A passive joint the
+        stability check finds unstable (its mode, without motor, rotor inertia or PD, cannot
+        be integrated at the technique's rate) is kept actuated, and the design is repeated."""
         from secact.stability import mode_damping
-        passive = self.an.select(self.an.passive_set)
-        if not passive:
-            return None, []
-        base = {"passive": passive, "mass_scale": amp, "inertia_scale": amp}
-        spec, lin_of, _ = self.loops_of("sil", base)
-        lin = lin_of(spec)
-        c0 = mode_damping(lin, np.zeros(len(self.names)), self.zeta_passive)
+        runs_all = []
+        while True:
+            passive = self.an.select(self.sil_passive)
+            if not passive:
+                return None, runs_all
+            base = {"passive": passive, "mass_scale": amp, "inertia_scale": amp}
+            spec, lin_of, _ = self.loops_of("sil", base)
+            lin = lin_of(spec)
+            c0 = mode_damping(lin, np.zeros(len(self.names)), self.zeta_passive)
 
-        def make(mult):
-            damp = {n: float(f"{c0[i] * mult[i]:.3g}") for i, n in enumerate(self.names)
-                    if self.an.passive_set[i]}
-            return self.evaluate("sil", "passive", amp, mult, {**base, "passive_damping": damp})
-        return self._escalate(make, start, uniform)
+            def make(mult, c0=c0, base=base):
+                damp = {n: float(f"{c0[i] * mult[i]:.3g}") for i, n in enumerate(self.names)
+                        if self.sil_passive[i]}
+                return self.evaluate("sil", "passive", amp, mult, {**base, "passive_damping": damp})
+            c, runs = self._escalate(make, start, uniform)
+            runs_all += runs
+            last = runs[-1].figures if runs else None
+            bad = [j for j in (last.check_joints if last is not None and not last.ran else [])
+                   if j in passive]
+            if c is not None or uniform is not None or not bad:
+                return c, runs_all
+            for j in bad:
+                self.sil_passive[self.names.index(j)] = False
+            self.sil_notes.append(
+                f"SIL passive set: {', '.join(bad)} kept actuated (hardware gains): passive, the "
+                f"check finds {'their modes' if len(bad) > 1 else 'its mode'} unstable at "
+                f"x{amp:g} ({last.check_line.split('worst: ')[-1]})")
 
     # -------------------------------------------------------------- techniques
     def amplify(self, design_at, first=None):
@@ -314,6 +333,7 @@ class Designer:
         notes = []
         if tech == "sil":
             chosen, at1, runs = self.amplify(lambda a, m: self.sil(a, start=m))
+            notes += self.sil_notes
         elif tech == "ff":
             runs, best = [], None
             for src in FF_SOURCES:
