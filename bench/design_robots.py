@@ -3,7 +3,8 @@ robot on a fixed torso with mimic grippers (keyframed wave), and a 29-DOF fixed-
 with a recorded-style clip (matrix NPZ, floating-base prefix, a renamed joint). For each robot:
 the design's graphs are written to out/design_<robot>/, each is run the way `secact run` does
 (check first), and the bench prints, per technique, the check verdict, the primary RMS and the
-secondary motion on the DOFs the design chose beside the baseline's; exit 1 on a miss.
+secondary motion (peak to peak of the measured position minus the primary motion) on the
+DOFs the design chose beside the baseline's; exit 1 on a miss.
 
     python bench/design_robots.py                    # amplification 1,2 (faster)
     python bench/design_robots.py --amplification 1,2,3,4,6,8
@@ -95,12 +96,13 @@ def main(argv=None) -> int:
             mq = z["motion_q"][np.searchsorted(mt, st).clip(0, len(mt) - 1)]
             err = np.stack([q[:, names.index(j)] - mq[:, mn.index(j)] for j in primary], axis=1)
             res[tech] = (float(np.sqrt(np.mean(err ** 2))),
-                         {j: float(np.degrees(np.ptp(q[:, names.index(j)]))) for j in judged})
+                         {j: float(np.degrees(np.ptp(q[:, names.index(j)] - mq[:, mn.index(j)])))
+                          for j in judged})
         base = res.get("baseline", (0, {j: 0.0 for j in judged}))[1]
         for tech, (rms, pp) in res.items():
             j = max(pp, key=pp.get)
             print(f"  {tech:<8} primary RMS {rms:.4f} rad; most-moving chosen DOF {j} "
-                  f"{pp[j]:.2f} deg p-p (baseline {base[j]:.3f})")
+                  f"{pp[j]:.2f} deg p-p off the primary (baseline {base[j]:.3f})")
             target(rms <= info["bound"], f"{label} {tech}: primary RMS <= {info['bound']:g} rad",
                    f"{rms:.4f}")
             if tech != "baseline":

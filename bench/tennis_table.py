@@ -136,6 +136,42 @@ def tradeoff_png(design_json: Path, out: Path) -> list:
     return plot_tradeoff(json.loads(design_json.read_text()), out)
 
 
+def sil_causes(logs: Path, amp) -> list:
+    """Lines measuring why SIL's left arm stays small, from two controls of the designed graph
+    (not designs): its passive joints undamped (how much the damping rule takes, and whether the
+    arm then still rings at the run's end), and its amplification doubled (whether the check
+    would admit more)."""
+    from secact.cli import main
+    g = REPO / "configs" / "tennis_sil.yaml"
+    npz = logs / "tennis_sil_undamped.npz"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+        code = main(["run", str(g), "--no-progress", "--no-record", "--set",
+                     f"nodes.log.params.path={npz}", "--set",
+                     "nodes.technique.params.passive_damping=0.0"])
+    out = []
+    if code == 0:
+        z = np.load(npz)
+        names, q, t = list(z["state_names"]), z["state_q"], z["state_tick"] / 1000.0
+        end = t >= t[-1] - 0.5
+        j = max(LEFT, key=lambda x: np.ptp(q[:, names.index(x)]))
+        i = names.index(j)
+        out.append(f"SIL control, passive joints undamped: {j} {np.degrees(np.ptp(q[:, i])):.2f} "
+                   f"deg p-p, and {np.degrees(np.ptp(q[end, i])):.2f} deg p-p still in the last "
+                   f"0.5 s (it rings): the damping rule (zeta 0.2 on each passive mode) takes the "
+                   f"rest; no damping that lets the arm settle reaches {PP_TARGET['sil']:g} deg")
+    if amp:
+        a2 = 2 * float(amp)
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+            code = main(["check", str(g), "--set", f"nodes.technique.params.mass_scale={a2:g}",
+                         "--set", f"nodes.technique.params.inertia_scale={a2:g}"])
+        verdict = next((ln.strip() for ln in buf.getvalue().splitlines()
+                        if "stability check:" in ln), f"exit {code}")
+        out.append(f"SIL control, amplification x{a2:g} (twice the design's): {verdict}")
+    return out
+
+
 def main(argv=None) -> int:
     """Run (unless --no-run), print Table I beside the paper's, the orderings and the targets,
     write the plots; exit 1 when a target is missed."""
@@ -246,6 +282,10 @@ def main(argv=None) -> int:
         print(f"  SIL smallest (as the paper): its torso runs at the hardware gains "
               f"({pp['sil']['torso_yaw']:.2f} deg yaw p-p) and passes little of the swing on; "
               f"amplification x{design.get('sil', {}).get('amplification', '?')} is the ladder's top")
+    j_sil = max(LEFT, key=lambda x: pp["sil"][x])
+    if pp["sil"][j_sil] < PP_TARGET["sil"] and not a.no_run:
+        for ln in sil_causes(logs, design.get("sil", {}).get("amplification")):
+            print("  " + ln)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -207,7 +207,7 @@ def test_design_command_writes_graphs_that_pass_their_check_and_run(tmp_path):
                   "--name", "t", "-o", str(tmp_path))
     assert res.code == 0, (res.out + res.err)[-3000:]
     for text in ("primary DOFs (moved > 1 deg by the motion): right_shoulder_x",
-                 "the DOFs secondary motion is judged on (the free ones): left_shoulder_x", "eigen split: fewest kept eigenvectors",
+                 "the DOFs secondary motion is judged on (the free ones): left_shoulder_x", "eigen split: the largest gap of the eigenvalues",
                  "damping: the smallest ratio", "at x1: primary RMS"):
         assert text in res.out, text
     assert (tmp_path / "t_baseline.yaml").exists() and (tmp_path / "t_eigen.yaml").exists()

@@ -176,12 +176,12 @@ def run(args, registry) -> int:
         what = "passive damping" if tech == "sil" else "secondary gains"
         lines.append(f"chosen: amplification x{c.amplification:g}; {what} the stability-lowest, "
                      f"raised on: {raised}; {c.figures.check_line}")
-        for label, x in (("at x1", c1), (f"at x{c.amplification:g}", c)):
+        for label, x in (("at x1", c1), (f"at x{c.amplification:g}", None if c1 is c else c)):
             if x is not None:
                 lines.append(f"{label}: primary RMS {x.figures.primary_rms:.4f} rad, clamps "
                              f"{x.figures.clamps}; secondary p-p [deg]: "
                              f"{_fmt_top(x.figures, d.judged, d.names)}")
-        for ln in lines[-3:]:
+        for ln in lines[-(2 if c1 is c else 3):]:
             log(f"    {ln}")
         lines += ["", "  source --PRIMARY--> technique --TECH_COMMAND--> driver --ROBOT_COMMAND--> "
                   "emulator --ROBOT_STATE--> driver"]

@@ -30,7 +30,8 @@ class RunFigures:
         check_ok, check_line: the stability check's verdict (as ``secact run`` prints it).
         names: joint names (robot order).
         primary_rms: RMS tracking error of the primary joints, measured vs primary [rad].
-        pp, var: per joint peak-to-peak [rad] and variance [rad^2] of the measured position.
+        pp: per joint peak-to-peak [rad] of the measured position minus the primary motion's.
+        var: per joint variance [rad^2] of the measured position.
         limit_slack: per joint the smallest distance of the command to a limit minus the
             margin [rad] (negative = too close).
         speed_slack: per joint the velocity limit minus the largest commanded speed [rad/s].
@@ -127,5 +128,8 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigu
     own = np.minimum(mq.min(axis=0) - lo, hi - mq.max(axis=0))
     margin = np.minimum(limit_margins(model), 0.5 * np.maximum(own, 0.0))
     slack = np.minimum(cmd.min(axis=0) - lo, hi - cmd.max(axis=0)) - margin
-    return RunFigures(True, line, list(model.joint_names), rms, q.max(axis=0) - q.min(axis=0),
+    # secondary motion is what the run adds to the primary motion (a ramp to rest moves a
+    # secondary joint too; for a joint the primary holds still this is its own peak to peak)
+    dev = q - mq
+    return RunFigures(True, line, list(model.joint_names), rms, dev.max(axis=0) - dev.min(axis=0),
                       q.var(axis=0), slack, speed, int(clamps), True, st / graph.rate_hz, q)

@@ -21,7 +21,9 @@ Rules (each printed with the figures that verified it):
   its ``passive_damping``; SIL's search doubles it on a joint that comes near its stop.
 - **F&F feedforward**: each source in :data:`FF_SOURCES` is designed at x1; the one whose
   secondary motion is largest (with every requirement met) is kept.
-- **eigen split**: the fewest kept eigenvectors (1, 2, ...) whose run meets every requirement.
+- **eigen split**: the paper's, the mostly-actuated eigenvectors up to the largest gap of the
+  eigenvalues (:attr:`MotionAnalysis.gap_keep`); if that run misses a requirement, the fewest
+  more kept eigenvectors whose run meets every requirement.
 - **amplification** (mass and inertia x a): each factor of :data:`AMPLIFICATION` is designed
   in turn (up to the first that cannot be: loops failing the check, or no raise of the gains
   keeping the primary within its bound, the commands off the limits and the driver from
@@ -357,7 +359,8 @@ class Designer:
         elif tech == "eigen":
             runs, base, c = [], None, None
             ramp = max(0.05, min(self.an.rest_duration(), 0.3))
-            for keep in range(1, len(self.names) + 1):
+            # the paper's split first: the mostly-actuated eigenvectors, up to the largest gap
+            for keep in range(self.an.gap_keep, len(self.names) + 1):
                 base = {"split": "count", "keep": keep, "start": "ramp", "ramp_s": round(ramp, 3)}
                 c, r = self.low_gain("eigen", f"keep {keep}", 1.0, base)
                 runs += r
@@ -366,8 +369,9 @@ class Designer:
             if c is None:
                 return TechniqueDesign(tech, None, None, runs, notes, time.perf_counter() - t0)
             lam = self.an.eigvals
-            notes.append(f"eigen split: fewest kept eigenvectors meeting every requirement: "
-                         f"{base['keep']} of {len(lam)} ({100 * lam[:base['keep']].sum() / lam.sum():.1f} % "
+            notes.append(f"eigen split: the largest gap of the eigenvalues (paper: the mostly-"
+                         f"actuated eigenvectors; {self.an.gap_keep}), or the fewest more that meet "
+                         f"every requirement: {base['keep']} of {len(lam)} ({100 * lam[:base['keep']].sum() / lam.sum():.1f} % "
                          f"of the torque variance kept); ramp-in over the motion's initial rest "
                          f"{base['ramp_s']:g} s")
             first = c
