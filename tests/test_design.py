@@ -328,3 +328,37 @@ def test_the_humanoid_analysis_ignores_the_ramps(registry, tmp_path):
     assert "left_elbow_joint" not in an.select(an.primary)
     assert "right_elbow_joint" in an.select(an.primary)
     assert an.traj.t[-1] > 4.0 + 2 * mp["ramp_in_s"] - 0.01
+
+
+def test_sil_keeps_actuated_a_passive_joint_the_check_refuses(registry, tmp_path):
+    """The humanoid's passive wrist roll is unstable in SIL's simulation (the check's spectral
+    radius > 1): the design keeps it actuated, says so with the check's words, and the SIL graph
+    with the rest passive passes the check and runs. Skipping the check, or keeping the passive
+    set whatever it says, fails here."""
+    import sys
+    from secact.model import load_robot
+    from secact.plugins.design.analysis import analyse_motion, primary_ramps
+    from secact.plugins.design.search import Designer
+    robots = REPO / "tests" / "robots"
+    sys.path.insert(0, str(robots))
+    from clips import CLIP_RENAMED, write_humanoid_clip
+    clip = write_humanoid_clip(tmp_path / "clip.npz")
+    robot = robots / "humanoid29.yaml"
+    model = load_robot(robot)
+    mp = {"names": {v: k for k, v in CLIP_RENAMED.items()}}
+    mp.update(primary_ramps(model, clip, mp)[0])
+    an = analyse_motion(model, clip, registry.simulator_backend("exudyn").create, motion_params=mp)
+    d = Designer(registry, model, robot, Path(clip), an, tmp_path, "h", zeta=0.7, max_raises=0,
+                 log=lambda *a: None, motion_params=mp)
+    names = d.names
+    d.sil_passive[:] = False
+    for j in ("right_wrist_roll_joint", "left_shoulder_pitch_joint"):
+        d.sil_passive[names.index(j)] = True
+    c, runs = d.sil(1.0)
+    assert not runs[0].figures.ran and "right_wrist_roll_joint" in runs[0].figures.check_joints
+    assert c is not None and c.ok and c.figures.ran
+    assert c.params["passive"] == ["left_shoulder_pitch_joint"]
+    assert any("right_wrist_roll_joint kept actuated" in n and "spectral radius" in n
+               for n in d.sil_notes)
+    i = names.index("left_shoulder_pitch_joint")
+    assert math.degrees(c.figures.pp[i]) > 0.5          # the passive shoulder lags the waist
