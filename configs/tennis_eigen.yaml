@@ -4,7 +4,7 @@
 # damping: the smallest ratio of 0.2/0.3/0.4/0.5/0.7/1 the check admits on each joint's mode (gravity stiffness included): low-gain joints 0.5 (smallest of 0.2/0.3/0.4/0.5/0.7/1 whose low-gain loop passes the check (0.2, 0.3, 0.4 fail its margins)), passive joints 0.2 (no loop to reject it); SIL passive = the free secondary joints (reached through the body, neither carrying nor riding on a primary joint), else the reached ones it carries;
 # amplification = the mass/inertia factor of 1/2/3/4/6/8 (up to the first that cannot be designed) with the largest secondary motion (most-moving free DOF, peak to peak)
 #
-# eigen split: fewest kept eigenvectors meeting every requirement: 1 of 16 (81.3 % of the torque variance kept); ramp-in over the motion's initial rest 0.161 s
+# eigen split: the largest gap of the eigenvalues (paper: the mostly-actuated eigenvectors; 1), or the fewest more that meet every requirement: 1 of 16 (81.3 % of the torque variance kept); ramp-in over the motion's initial rest 0.161 s
 # chosen: amplification x3; secondary gains the stability-lowest, raised on: right_wrist_y x4; stability check: PASS (2 loop(s)); tightest: loop 'technique.sim' joint torso_pitch at pose 27: gain margin 6.02 dB >= 6 dB (gain reduction: the loop is unstable without enough gain)
 # at x1: primary RMS 0.0024 rad, clamps 0; secondary p-p [deg]: left_wrist_x 6.08, left_elbow_x 3.32, left_shoulder_x 1.34
 # at x3: primary RMS 0.0033 rad, clamps 0; secondary p-p [deg]: left_shoulder_x 11.11, left_elbow_x 5.39, left_wrist_x 4.95

@@ -4,10 +4,10 @@
 # damping: the smallest ratio of 0.2/0.3/0.4/0.5/0.7/1 the check admits on each joint's mode (gravity stiffness included): low-gain joints 0.5 (smallest of 0.2/0.3/0.4/0.5/0.7/1 whose low-gain loop passes the check (0.2, 0.3, 0.4 fail its margins)), passive joints 0.2 (no loop to reject it); SIL passive = the free secondary joints (reached through the body, neither carrying nor riding on a primary joint), else the reached ones it carries;
 # amplification = the mass/inertia factor of 1/2/3/4/6/8 (up to the first that cannot be designed) with the largest secondary motion (most-moving free DOF, peak to peak)
 #
-# feedforward sources at x1: nominal_id: left_elbow_x 0.00 deg p-p; reduced: left_wrist_x 6.29 deg p-p
+# feedforward sources at x1: nominal_id: left_elbow_x 0.01 deg p-p; reduced: left_wrist_x 6.29 deg p-p
 # feedforward: reduced (largest secondary motion at x1)
 # chosen: amplification x2; secondary gains the stability-lowest, raised on: right_wrist_y x8; stability check: PASS (2 loop(s)); tightest: loop 'technique.sim' joint torso_pitch at pose 27: gain margin 6.22 dB >= 6 dB (gain reduction: the loop is unstable without enough gain)
-# at x1: primary RMS 0.0024 rad, clamps 0; secondary p-p [deg]: left_wrist_x 6.29, left_elbow_x 3.51, left_shoulder_x 3.19
+# at x1: primary RMS 0.0024 rad, clamps 0; secondary p-p [deg]: left_wrist_x 6.29, left_elbow_x 3.52, left_shoulder_x 3.19
 # at x2: primary RMS 0.0027 rad, clamps 0; secondary p-p [deg]: left_shoulder_x 11.78, left_elbow_x 5.65, left_wrist_x 5.62
 #
 #   source --PRIMARY--> technique --TECH_COMMAND--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver

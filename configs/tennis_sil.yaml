@@ -5,7 +5,7 @@
 # amplification = the mass/inertia factor of 1/2/3/4/6/8 (up to the first that cannot be designed) with the largest secondary motion (most-moving free DOF, peak to peak)
 #
 # chosen: amplification x8; passive damping the stability-lowest, raised on: none; stability check: PASS (2 loop(s)); tightest: loop 'technique.sim' joint torso_yaw at pose 11: phase margin 34 deg >= 30 deg
-# at x1: primary RMS 0.0028 rad, clamps 0; secondary p-p [deg]: left_wrist_x 0.41, left_elbow_x 0.24, left_shoulder_x 0.22
+# at x1: primary RMS 0.0028 rad, clamps 0; secondary p-p [deg]: left_wrist_x 0.41, left_elbow_x 0.25, left_shoulder_x 0.22
 # at x8: primary RMS 0.0075 rad, clamps 0; secondary p-p [deg]: left_elbow_x 1.69, left_shoulder_x 1.68, left_wrist_x 1.42
 #
 #   source --PRIMARY--> technique --TECH_COMMAND--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver
