@@ -136,6 +136,21 @@ def tradeoff_png(design_json: Path, out: Path) -> list:
     return plot_tradeoff(json.loads(design_json.read_text()), out)
 
 
+def _yaml_params(graph: Path) -> dict:
+    """The technique params of a graph file."""
+    from secact.yamlsrc import load_yaml
+    return load_yaml(graph)[0]["nodes"]["technique"]["params"]
+
+
+def pp_sil_end(logs: Path) -> float:
+    """Peak to peak [deg] of SIL's most-moving left-arm joint in the run's last 0.5 s."""
+    z = np.load(logs / "tennis_sil.npz")
+    names, q, t = list(z["state_names"]), z["state_q"], z["state_tick"] / 1000.0
+    end = t >= t[-1] - 0.5
+    j = max(LEFT, key=lambda x: np.ptp(q[:, names.index(x)]))
+    return float(np.degrees(np.ptp(q[end, names.index(j)])))
+
+
 def sil_causes(logs: Path, amp) -> list:
     """Lines measuring why SIL's left arm stays small, from two controls of the designed graph
     (not designs): its passive joints undamped (how much the damping rule takes, and whether the
@@ -143,23 +158,27 @@ def sil_causes(logs: Path, amp) -> list:
     would admit more)."""
     from secact.cli import main
     g = REPO / "configs" / "tennis_sil.yaml"
-    npz = logs / "tennis_sil_undamped.npz"
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
-        code = main(["run", str(g), "--no-progress", "--no-record", "--set",
-                     f"nodes.log.params.path={npz}", "--set",
-                     "nodes.technique.params.passive_damping=0.0"])
+    damp = _yaml_params(g)["passive_damping"]
     out = []
-    if code == 0:
+    for share, label in ((0.0, "undamped"), (0.25, "damping / 4 (zeta 0.05)")):
+        npz = logs / f"tennis_sil_damping{share:g}.npz"
+        pd = json.dumps({k: v * share for k, v in damp.items()}) if share else "0.0"
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+            code = main(["run", str(g), "--no-progress", "--no-record", "--set",
+                         f"nodes.log.params.path={npz}", "--set",
+                         f"nodes.technique.params.passive_damping={pd}"])
+        if code != 0:
+            out.append(f"SIL control, passive joints {label}: exit {code}")
+            continue
         z = np.load(npz)
         names, q, t = list(z["state_names"]), z["state_q"], z["state_tick"] / 1000.0
         end = t >= t[-1] - 0.5
         j = max(LEFT, key=lambda x: np.ptp(q[:, names.index(x)]))
         i = names.index(j)
-        out.append(f"SIL control, passive joints undamped: {j} {np.degrees(np.ptp(q[:, i])):.2f} "
-                   f"deg p-p, and {np.degrees(np.ptp(q[end, i])):.2f} deg p-p still in the last "
-                   f"0.5 s (it rings): the damping rule (zeta 0.2 on each passive mode) takes the "
-                   f"rest; no damping that lets the arm settle reaches {PP_TARGET['sil']:g} deg")
+        out.append(f"SIL control, passive joints {label}: {j} {np.degrees(np.ptp(q[:, i])):.2f} "
+                   f"deg p-p, {np.degrees(np.ptp(q[end, i])):.2f} deg p-p still in the run's last "
+                   f"0.5 s (the design's zeta 0.2: {pp_sil_end(logs):.2f})")
     if amp:
         a2 = 2 * float(amp)
         buf = io.StringIO()
