@@ -207,7 +207,7 @@ def test_design_command_writes_graphs_that_pass_their_check_and_run(tmp_path):
                   "--name", "t", "-o", str(tmp_path))
     assert res.code == 0, (res.out + res.err)[-3000:]
     for text in ("primary DOFs (moved > 1 deg by the motion): right_shoulder_x",
-                 "the DOFs secondary motion is judged on (the free ones): left_shoulder_x", "eigen split: fewest kept eigenvectors",
+                 "the DOFs secondary motion is judged on (the free ones): left_shoulder_x", "eigen split: the largest gap of the eigenvalues",
                  "damping: the smallest ratio", "at x1: primary RMS"):
         assert text in res.out, text
     assert (tmp_path / "t_baseline.yaml").exists() and (tmp_path / "t_eigen.yaml").exists()
@@ -275,3 +275,90 @@ def test_designed_tennis_graphs_orderings(tennis_runs):
     assert v["eigen"]["left_shoulder_x"] > v["ff"]["left_shoulder_x"] > v["sil"]["left_shoulder_x"]
     for d in ("left_elbow_x", "left_wrist_x"):
         assert v["ff"][d] > v["eigen"][d] > v["sil"][d]
+
+
+def test_a_clip_cut_mid_swing_gets_ramps_by_the_rule(tmp_path):
+    """The humanoid's recorded-style clip starts and ends mid-swing: the design adds C2 ramps
+    from the zero pose, the shortest of the ladder within the limits (not a constant: a motion
+    at rest gets none, and the shorter ladder steps are over a limit here), and the primary DOFs
+    are judged on the motion itself, not on the ramps."""
+    import sys
+    from secact.model import load_robot
+    from secact.plugins.design import analysis as A
+    from secact.plugins.sources.motion import load_motion
+    robots = REPO / "tests" / "robots"
+    sys.path.insert(0, str(robots))
+    from clips import CLIP_RENAMED, write_humanoid_clip
+    clip = write_humanoid_clip(tmp_path / "clip.npz")
+    model = load_robot(robots / "humanoid29.yaml")
+    mp = {"names": {v: k for k, v in CLIP_RENAMED.items()}}
+    p, note = A.primary_ramps(model, clip, mp)
+    assert p["ramp_in_s"] == p["ramp_out_s"] and p["ramp_in_s"] in A.RAMP_LADDER
+    assert "starts moving" in note and "right_shoulder_pitch_joint" in note
+    tr = load_motion(clip, 1000.0, model.joint_names, missing="zero", **mp, **p)
+    assert np.abs(tr.qd[0]).max() < 1e-9 and np.abs(tr.qd[-1]).max() < 1e-9
+    assert np.abs(tr.q[0]).max() < 1e-9                     # from the zero pose
+    share = np.abs(tr.qdd).max(axis=0) / model.acceleration_limit
+    own = np.abs(load_motion(clip, 1000.0, model.joint_names, missing="zero", **mp).qdd).max(axis=0) \
+        / model.acceleration_limit
+    assert np.all(share <= np.maximum(A.RAMP_LIMIT_SHARE, own) + 1e-6)
+    i = A.RAMP_LADDER.index(p["ramp_in_s"])
+    if i > 0:                                               # the next shorter one is over a limit
+        short = load_motion(clip, 1000.0, model.joint_names, missing="zero", **mp,
+                            ramp_in_s=A.RAMP_LADDER[i - 1], ramp_out_s=A.RAMP_LADDER[i - 1])
+        assert (np.abs(short.qdd).max(axis=0) / model.acceleration_limit
+                > np.maximum(A.RAMP_LIMIT_SHARE, own) + 1e-6).any()
+    simon = load_robot(SIMON)
+    assert A.primary_ramps(simon, TENNIS)[0] == {}          # keyframes start and end at rest
+
+
+def test_the_humanoid_analysis_ignores_the_ramps(registry, tmp_path):
+    import sys
+    from secact.model import load_robot
+    from secact.plugins.design.analysis import analyse_motion, primary_ramps
+    robots = REPO / "tests" / "robots"
+    sys.path.insert(0, str(robots))
+    from clips import CLIP_RENAMED, write_humanoid_clip
+    clip = write_humanoid_clip(tmp_path / "clip.npz")
+    model = load_robot(robots / "humanoid29.yaml")
+    mp = {"names": {v: k for k, v in CLIP_RENAMED.items()}}
+    mp.update(primary_ramps(model, clip, mp)[0])
+    an = analyse_motion(model, clip, registry.simulator_backend("exudyn").create, motion_params=mp)
+    # the clip holds the left elbow bent: the ramp moves it, the motion does not
+    assert "left_elbow_joint" not in an.select(an.primary)
+    assert "right_elbow_joint" in an.select(an.primary)
+    assert an.traj.t[-1] > 4.0 + 2 * mp["ramp_in_s"] - 0.01
+
+
+def test_sil_keeps_actuated_a_passive_joint_the_check_refuses(registry, tmp_path):
+    """The humanoid's passive wrist roll is unstable in SIL's simulation (the check's spectral
+    radius > 1): the design keeps it actuated, says so with the check's words, and the SIL graph
+    with the rest passive passes the check and runs. Skipping the check, or keeping the passive
+    set whatever it says, fails here."""
+    import sys
+    from secact.model import load_robot
+    from secact.plugins.design.analysis import analyse_motion, primary_ramps
+    from secact.plugins.design.search import Designer
+    robots = REPO / "tests" / "robots"
+    sys.path.insert(0, str(robots))
+    from clips import CLIP_RENAMED, write_humanoid_clip
+    clip = write_humanoid_clip(tmp_path / "clip.npz")
+    robot = robots / "humanoid29.yaml"
+    model = load_robot(robot)
+    mp = {"names": {v: k for k, v in CLIP_RENAMED.items()}}
+    mp.update(primary_ramps(model, clip, mp)[0])
+    an = analyse_motion(model, clip, registry.simulator_backend("exudyn").create, motion_params=mp)
+    d = Designer(registry, model, robot, Path(clip), an, tmp_path, "h", zeta=0.7, max_raises=0,
+                 log=lambda *a: None, motion_params=mp)
+    names = d.names
+    d.sil_passive[:] = False
+    for j in ("right_wrist_roll_joint", "left_shoulder_pitch_joint"):
+        d.sil_passive[names.index(j)] = True
+    c, runs = d.sil(1.0)
+    assert not runs[0].figures.ran and "right_wrist_roll_joint" in runs[0].figures.check_joints
+    assert c is not None and c.ok and c.figures.ran
+    assert c.params["passive"] == ["left_shoulder_pitch_joint"]
+    assert any("right_wrist_roll_joint kept actuated" in n and "spectral radius" in n
+               for n in d.sil_notes)
+    i = names.index("left_shoulder_pitch_joint")
+    assert math.degrees(c.figures.pp[i]) > 0.5          # the passive shoulder lags the waist

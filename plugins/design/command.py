@@ -13,7 +13,7 @@ import numpy as np
 
 from secact.errors import ConfigError
 
-from .analysis import analyse_motion
+from .analysis import analyse_motion, primary_ramps
 from .evaluate import run_graph
 from .graphs import write_graph
 from .search import AMPLIFICATION, MAX_RAISES, Designer
@@ -110,10 +110,13 @@ def run(args, registry) -> int:
     techs = TECHNIQUES if args.technique == "all" else (args.technique,)
     make_sim = registry.simulator_backend("exudyn").create
     mparams = motion_params(args.motion_param)
+    ramps, ramp_note = primary_ramps(model, motion, mparams)
+    mparams.update(ramps)
     an = analyse_motion(model, motion, make_sim, args.primary, motion_params=mparams)
     log = print
     log(f"secact design: robot '{model.name}' ({model.dof} DOF), motion {motion.name} "
         f"({an.traj.t[-1]:.2f} s)")
+    log("  " + ramp_note)
     for ln in an.lines():
         log("  " + ln)
     d = Designer(registry, model, robot, motion, an, out, prefix, primary_bound=args.bound,
@@ -173,12 +176,12 @@ def run(args, registry) -> int:
         what = "passive damping" if tech == "sil" else "secondary gains"
         lines.append(f"chosen: amplification x{c.amplification:g}; {what} the stability-lowest, "
                      f"raised on: {raised}; {c.figures.check_line}")
-        for label, x in (("at x1", c1), (f"at x{c.amplification:g}", c)):
+        for label, x in (("at x1", c1), (f"at x{c.amplification:g}", None if c1 is c else c)):
             if x is not None:
                 lines.append(f"{label}: primary RMS {x.figures.primary_rms:.4f} rad, clamps "
                              f"{x.figures.clamps}; secondary p-p [deg]: "
                              f"{_fmt_top(x.figures, d.judged, d.names)}")
-        for ln in lines[-3:]:
+        for ln in lines[-(2 if c1 is c else 3):]:
             log(f"    {ln}")
         lines += ["", "  source --PRIMARY--> technique --TECH_COMMAND--> driver --ROBOT_COMMAND--> "
                   "emulator --ROBOT_STATE--> driver"]

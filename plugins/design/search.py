@@ -21,7 +21,9 @@ Rules (each printed with the figures that verified it):
   its ``passive_damping``; SIL's search doubles it on a joint that comes near its stop.
 - **F&F feedforward**: each source in :data:`FF_SOURCES` is designed at x1; the one whose
   secondary motion is largest (with every requirement met) is kept.
-- **eigen split**: the fewest kept eigenvectors (1, 2, ...) whose run meets every requirement.
+- **eigen split**: the paper's, the mostly-actuated eigenvectors up to the largest gap of the
+  eigenvalues (:attr:`MotionAnalysis.gap_keep`); if that run misses a requirement, the fewest
+  more kept eigenvectors whose run meets every requirement.
 - **amplification** (mass and inertia x a): each factor of :data:`AMPLIFICATION` is designed
   in turn (up to the first that cannot be: loops failing the check, or no raise of the gains
   keeping the primary within its bound, the commands off the limits and the driver from
@@ -121,6 +123,9 @@ class Designer:
         # every reached secondary joint
         ps = analysis.passive_set
         self.judged = ps if ps.any() else (analysis.secondary & analysis.reached)
+        #: SIL's passive joints (the analysis' passive set less those the check refuses)
+        self.sil_passive = ps.copy()
+        self.sil_notes = []
         self.zeta_rule = "given"
         self.zeta_passive = ZETA_LADDER[0] if zeta is None else zeta
         if zeta is None:
@@ -268,21 +273,37 @@ class Designer:
     def sil(self, amp: float, start=None, uniform=None):
         """Design SIL at ``amp``: the free secondary joints passive, the others at hardware
         gains (with rotor inertia, as SIL's default), passive damping by the damping rule
-        (doubled on a joint that comes near its stop, :meth:`_escalate`)."""
+        (doubled on a joint that comes near its stop, :meth:`_escalate`). A passive joint the
+        stability check finds unstable (its mode, without motor, rotor inertia or PD, cannot
+        be integrated at the technique's rate) is kept actuated, and the design is repeated."""
         from secact.stability import mode_damping
-        passive = self.an.select(self.an.passive_set)
-        if not passive:
-            return None, []
-        base = {"passive": passive, "mass_scale": amp, "inertia_scale": amp}
-        spec, lin_of, _ = self.loops_of("sil", base)
-        lin = lin_of(spec)
-        c0 = mode_damping(lin, np.zeros(len(self.names)), self.zeta_passive)
+        runs_all = []
+        while True:
+            passive = self.an.select(self.sil_passive)
+            if not passive:
+                return None, runs_all
+            base = {"passive": passive, "mass_scale": amp, "inertia_scale": amp}
+            spec, lin_of, _ = self.loops_of("sil", base)
+            lin = lin_of(spec)
+            c0 = mode_damping(lin, np.zeros(len(self.names)), self.zeta_passive)
 
-        def make(mult):
-            damp = {n: float(f"{c0[i] * mult[i]:.3g}") for i, n in enumerate(self.names)
-                    if self.an.passive_set[i]}
-            return self.evaluate("sil", "passive", amp, mult, {**base, "passive_damping": damp})
-        return self._escalate(make, start, uniform)
+            def make(mult, c0=c0, base=base):
+                damp = {n: float(f"{c0[i] * mult[i]:.3g}") for i, n in enumerate(self.names)
+                        if self.sil_passive[i]}
+                return self.evaluate("sil", "passive", amp, mult, {**base, "passive_damping": damp})
+            c, runs = self._escalate(make, start, uniform)
+            runs_all += runs
+            last = runs[-1].figures if runs else None
+            bad = [j for j in (last.check_joints if last is not None and not last.ran else [])
+                   if j in passive]
+            if c is not None or uniform is not None or not bad:
+                return c, runs_all
+            for j in bad:
+                self.sil_passive[self.names.index(j)] = False
+            self.sil_notes.append(
+                f"SIL passive set: {', '.join(bad)} kept actuated (hardware gains): passive, the "
+                f"check finds {'their modes' if len(bad) > 1 else 'its mode'} unstable at "
+                f"x{amp:g} ({last.check_line.split('worst: ')[-1]})")
 
     # -------------------------------------------------------------- techniques
     def amplify(self, design_at, first=None):
@@ -314,6 +335,7 @@ class Designer:
         notes = []
         if tech == "sil":
             chosen, at1, runs = self.amplify(lambda a, m: self.sil(a, start=m))
+            notes += self.sil_notes
         elif tech == "ff":
             runs, best = [], None
             for src in FF_SOURCES:
@@ -337,7 +359,8 @@ class Designer:
         elif tech == "eigen":
             runs, base, c = [], None, None
             ramp = max(0.05, min(self.an.rest_duration(), 0.3))
-            for keep in range(1, len(self.names) + 1):
+            # the paper's split first: the mostly-actuated eigenvectors, up to the largest gap
+            for keep in range(self.an.gap_keep, len(self.names) + 1):
                 base = {"split": "count", "keep": keep, "start": "ramp", "ramp_s": round(ramp, 3)}
                 c, r = self.low_gain("eigen", f"keep {keep}", 1.0, base)
                 runs += r
@@ -346,8 +369,9 @@ class Designer:
             if c is None:
                 return TechniqueDesign(tech, None, None, runs, notes, time.perf_counter() - t0)
             lam = self.an.eigvals
-            notes.append(f"eigen split: fewest kept eigenvectors meeting every requirement: "
-                         f"{base['keep']} of {len(lam)} ({100 * lam[:base['keep']].sum() / lam.sum():.1f} % "
+            notes.append(f"eigen split: the largest gap of the eigenvalues (paper: the mostly-"
+                         f"actuated eigenvectors; {self.an.gap_keep}), or the fewest more that meet "
+                         f"every requirement: {base['keep']} of {len(lam)} ({100 * lam[:base['keep']].sum() / lam.sum():.1f} % "
                          f"of the torque variance kept); ramp-in over the motion's initial rest "
                          f"{base['ramp_s']:g} s")
             first = c
