@@ -430,7 +430,8 @@ class SimulatedRobotStage(Node):
     def tick(self, k, inputs):
         q, qd, qdd = self.motion_arrays(inputs.get("motion"), k)
         sim = self.sim
-        if not self.started:
+        first = not self.started
+        if first:
             q0, qd0 = self.initial_state(q, qd)
             sim.set_state(q0, qd0)
             self.started = True
@@ -453,6 +454,11 @@ class SimulatedRobotStage(Node):
         qt, qdt, tau_ff = self.control(k, q, qd, qdd, inputs)
         sim.set_targets(qt, qdt)
         sim.set_feedforward(tau_ff)
+        if first:
+            # Set the start state again now that the commands are in: a backend that derives
+            # its initial accelerations at set_state (exudyn's generalized-alpha) would
+            # otherwise take them from zero commands and whip light joints on the first step.
+            sim.set_state(q0, qd0)
         sim.step(self.ctx.dt)
         sq, sqd = sim.q, sim.qd
         n = self.n
