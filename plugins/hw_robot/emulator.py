@@ -32,11 +32,14 @@ nothing that comes over the bus):
 from __future__ import annotations
 
 import math
+import time
+from itertools import chain
 from typing import Any
 
 import numpy as np
 
-from secact.msgtools import external_force, joint_state, wrench
+from secact.msgs import external_force_t, joint_command_t, joint_state_t
+from secact.msgtools import external_force, wrench
 from secact.node import Node
 from secact.simulator import SimOverrides
 
@@ -188,13 +191,57 @@ class RobotEmulator(Node):
         self.ff = np.zeros(self.n)
         self.last_cmd_tick = None
         self.last_cmd_time = None
-        self.tau_sensor = self.sim.gravity_torques(q0)   # at rest: the servo holds gravity
         self.active_links: set[str] = set()
         self.peak_force = 0.0
         self.saturated_ticks = 0
+        # Per-tick work prepared once: the tick runs at the graph rate, where each numpy call
+        # on a 16-element vector costs about a microsecond.
+        n = self.n
+        self._watchdog = p["watchdog_s"] + 1e-9
+        self._has_stops = bool(self.k_stop.any())
+        self._brake_a = np.isfinite(self.amax)
+        self._step1 = self.vmax * self.ctx.dt * 1 * 1.001 + 1e-9   # _enforce_limits at gap 1
+        # command bounds of (q, qd, tau_ff) end to end; the q part is set per command
+        self._lo3, self._hi3 = np.empty(3 * n), np.empty(3 * n)
+        self._lo3[n:2 * n], self._hi3[n:2 * n] = -self.vmax, self.vmax
+        self._lo3[2 * n:], self._hi3[2 * n:] = -self.effort, self.effort
+        self._lo_q, self._hi_q = self._lo3[:n], self._hi3[:n]
+        self._tmp = np.empty(n)
+        # sensor sample before noise, one row per field (q in encoder counts, qd, tau); the
+        # torque row is the torque sensor's reading, written after each step
+        self._raw = np.empty((3, n))
+        self._raw_counts, self._raw_qd, self.tau_sensor = self._raw
+        self.tau_sensor[:] = self.sim.gravity_torques(q0)   # at rest: the servo holds gravity
+        self._meas = np.empty((3, n))
+        self._meas_q = self._meas[0]
+        self._clamp_keys = tuple(
+            (what, [f"{what}:{name}" for name in self.names])
+            for what in ("clamped_position", "clamped_velocity", "clamped_torque"))
+        self._stop_keys = [f"stop_contact:{name}" for name in self.names]
+        self._sat_keys = [f"saturated:{name}" for name in self.names]
+        self._zero_tau = [0.0] * n
+        # graph time span in which any push acts (outside it, and with no push force still
+        # set on the simulator, a tick has no push work)
+        self._push_span = ((min(e.start for e in self.pushes), max(e.end for e in self.pushes))
+                           if self.pushes else None)
+        # Encoder jitter and sensor noise are drawn from the seeded generator in blocks of
+        # NOISE_BLOCK ticks (one draw of each kind per block, in a fixed order: deterministic),
+        # as rows matching the sample's (counts, qd, tau).
+        self._noise = np.zeros((self.NOISE_BLOCK, 3, n))
+        self._noise_row = self.NOISE_BLOCK
+
+    #: Ticks of sensor noise drawn at once (a refill costs ~0.1 ms: well inside one tick).
+    NOISE_BLOCK = 256
+
+    def _refill_noise(self) -> None:
+        b, n, rng, block = self.NOISE_BLOCK, self.n, self.rng, self._noise
+        if self.jitter:
+            block[:, 0] = rng.integers(-self.jitter, self.jitter + 1, (b, n))
+        block[:, 1] = rng.normal(0.0, self.params["velocity_noise"], (b, n))
+        block[:, 2] = rng.normal(0.0, self.params["torque_noise"], (b, n))
+        self._noise_row = 0
 
     def _now(self, k: int) -> float:
-        import time
         return time.monotonic() if self.realtime else k * self.ctx.dt
 
     # ------------------------------------------------------------------ commands
@@ -214,14 +261,15 @@ class RobotEmulator(Node):
                 self._hold()
                 self.last_cmd_time = now
                 return
-            why = check_names(msg, self.names)
-            if why is None and not finite(msg.q, msg.qd, msg.tau_ff):
-                why = "non-finite values"
-            if why is not None:
-                # The bridge never acts on a bad packet: hold and count.
-                c["bad_command"] += 1
-                self._hold()
-                return
+            if not self._well_formed(msg):
+                why = check_names(msg, self.names)
+                if why is None and not finite(msg.q, msg.qd, msg.tau_ff):
+                    why = "non-finite values"
+                if why is not None:
+                    # The bridge never acts on a bad packet: hold and count.
+                    c["bad_command"] += 1
+                    self._hold()
+                    return
             if int(msg.n_gains):
                 c["gains_ignored"] += 1
             q, qd, ff = self._enforce_limits(msg)
@@ -229,48 +277,71 @@ class RobotEmulator(Node):
             self.last_cmd_time = now
             self.ff = ff
             self.sim.set_targets(q, qd)
-            self.sim.set_feedforward(self.ff)
+            self.sim.set_feedforward(ff)
             c["commands"] += 1
             return
         if (not self.holding and self.last_cmd_time is not None
-                and now - self.last_cmd_time > self.params["watchdog_s"] + 1e-9):
+                and now - self.last_cmd_time > self._watchdog):
             c["watchdog_hold"] += 1
             self._hold()
+
+    def _well_formed(self, msg) -> bool:
+        """The common case, decided fast: a decoded command of the robot's joints in model
+        order with finite values. ``False`` means "not shown": the full checks
+        (``check_names``, ``finite``) then decide, and say why."""
+        if type(msg) is not joint_command_t:
+            return False
+        n = self.n
+        q, qd, ff = msg.q, msg.qd, msg.tau_ff
+        if not (msg.n == n and len(q) == n and len(qd) == n and len(ff) == n
+                and msg.names == self.names):
+            return False
+        try:
+            s = sum(q) + sum(qd) + sum(ff)
+        except (TypeError, OverflowError):
+            return False
+        # any nan or inf makes the sum nan or inf (so can an overflow of finite values; the
+        # full check then decides)
+        return type(s) is float and s - s == 0.0
 
     def _enforce_limits(self, msg):
         """The robot's own limits, whatever the bus says: the target into the joint range (a
         robot already outside may stay where it is), its step per tick under the velocity
         limit, the target velocity and the feedforward under their limits; counted per joint."""
-        q = np.asarray(msg.q, dtype=float)
-        qd = np.asarray(msg.qd, dtype=float)
-        ff = np.asarray(msg.tau_ff, dtype=float)
+        n = self.n
+        x = np.fromiter(chain(msg.q, msg.qd, msg.tau_ff), float, 3 * n)
         prev = self.target_q
         gap = 1 if self.target_tick is None else max(1, int(msg.tick) - self.target_tick)
-        step = self.vmax * self.ctx.dt * gap * 1.001 + 1e-9
-        lo = np.maximum(np.minimum(self.lower, prev), prev - step)
-        hi = np.minimum(np.maximum(self.upper, prev), prev + step)
-        qc = np.minimum(np.maximum(q, lo), hi)
-        qdc = np.minimum(np.maximum(qd, -self.vmax), self.vmax)
-        ffc = np.minimum(np.maximum(ff, -self.effort), self.effort)
-        for what, a, b in (("clamped_position", q, qc), ("clamped_velocity", qd, qdc),
-                           ("clamped_torque", ff, ffc)):
-            bad = a != b
-            if bad.any():
-                self.ctx.counters[what] += 1
-                for j in np.flatnonzero(bad):
-                    self.ctx.counters[f"{what}:{self.names[j]}"] += 1
+        step = self._step1 if gap == 1 else self.vmax * self.ctx.dt * gap * 1.001 + 1e-9
+        lo, hi, tmp = self._lo_q, self._hi_q, self._tmp
+        # lo = max(min(lower, prev), prev - step), hi = min(max(upper, prev), prev + step)
+        np.minimum(self.lower, prev, out=lo)
+        np.maximum(lo, np.subtract(prev, step, out=tmp), out=lo)
+        np.maximum(self.upper, prev, out=hi)
+        np.minimum(hi, np.add(prev, step, out=tmp), out=hi)
+        xc = np.maximum(x, self._lo3)      # a new array: its rows become the held targets
+        np.minimum(xc, self._hi3, out=xc)
+        bad = x != xc
+        if np.count_nonzero(bad):
+            counters, row = self.ctx.counters, -1
+            for i in np.flatnonzero(bad).tolist():
+                if i // n != row:
+                    row = i // n
+                    what, keys = self._clamp_keys[row]
+                    counters[what] += 1
+                counters[keys[i % n]] += 1
+        qc, qdc, ffc = xc[:n], xc[n:2 * n], xc[2 * n:]
         self.target_q, self.target_qd, self.target_tick = qc, qdc, int(msg.tick)
         return qc, qdc, ffc
 
-    def _joint_stops(self) -> None:
+    def _joint_stops(self, q, qd) -> None:
         """Stiff one-sided spring-damper at the joint limits (the mechanical stops), from the
-        state at the start of the step; the damper only resists motion into the stop."""
-        if not self.k_stop.any():
+        state ``q, qd`` at the start of the step; the damper only resists motion into the stop."""
+        if not self._has_stops:
             return
-        q, qd = self.sim.q, self.sim.qd
         lo, hi = self.stop_lo, self.stop_hi
         below, above = q < lo, q > hi
-        if below.any() or above.any():
+        if np.count_nonzero(below) or np.count_nonzero(above):
             tau = np.where(below, self.k_stop * (lo - q) - self.d_stop * np.minimum(qd, 0.0), 0.0)
             tau = np.where(above, self.k_stop * (hi - q) - self.d_stop * np.maximum(qd, 0.0),
                            tau)
@@ -279,8 +350,8 @@ class RobotEmulator(Node):
             contact = below | above
             self.stop_ticks += contact
             self.ctx.counters["stop_contact_ticks"] += 1
-            for j in np.flatnonzero(contact):
-                self.ctx.counters[f"stop_contact:{self.names[j]}"] += 1
+            for j in np.flatnonzero(contact).tolist():
+                self.ctx.counters[self._stop_keys[j]] += 1
         elif self.stop_force:
             self.sim.set_generalized_force(np.zeros(self.n))
             self.stop_force = False
@@ -292,14 +363,14 @@ class RobotEmulator(Node):
             # gives no acceleration limit). The feedforward (gravity) is kept to avoid a jolt.
             self.holding = True
             self.hold_q = self.target_q.copy()
-            self.brake_v = np.where(np.isfinite(self.amax), self.target_qd, 0.0)
+            self.brake_v = np.where(self._brake_a, self.target_qd, 0.0)
             if not self.brake_v.any():
                 self.sim.set_targets(self.hold_q)
         self.ctx.counters["held_ticks"] += 1
 
     def _brake(self) -> None:
         """One tick of the robot side's controlled stop."""
-        a_dt = np.where(np.isfinite(self.amax), self.amax, 0.0) * self.ctx.dt
+        a_dt = np.where(self._brake_a, self.amax, 0.0) * self.ctx.dt
         v = self.brake_v
         v = v - np.minimum(np.maximum(v, -a_dt), a_dt)
         q = self.hold_q + v * self.ctx.dt
@@ -313,6 +384,9 @@ class RobotEmulator(Node):
     # ------------------------------------------------------------------ pushes
     def _apply_pushes(self, t: float):
         """Set this tick's push forces on the simulator; return the wrenches applied."""
+        span = self._push_span
+        if not self.active_links and (span is None or not span[0] <= t < span[1]):
+            return ()   # no push acts now and none is left set: nothing to do
         by_link: dict[str, tuple[np.ndarray, tuple]] = {}
         for push in self.pushes:
             f = push.force_vector(t)
@@ -335,43 +409,57 @@ class RobotEmulator(Node):
         """Publish the sensor sample at ``t_k``, then apply the command and the push over one
         step."""
         t = k * self.ctx.dt
-        q, qd = self.sim.q, self.sim.qd
-        # Sensors: absolute encoders (quantised, zero = model zero), velocity with white noise,
-        # torque sensors at the joint output (motor + friction minus the rotor's own inertia
-        # torque, i.e. what the link side feels) with white noise.
-        counts = np.round(q / self.resolution)
-        if self.jitter:
-            counts += self.rng.integers(-self.jitter, self.jitter + 1, self.n)
-        q_meas = counts * self.resolution
-        qd_meas = qd + self.rng.normal(0.0, self.params["velocity_noise"], self.n)
-        tau_meas = self.tau_sensor + self.rng.normal(0.0, self.params["torque_noise"], self.n)
-        out: dict[str, Any] = {"state": joint_state(self.names, q_meas, qd_meas, tau_meas)}
+        sim, n = self.sim, self.n
+        q, qd = sim.q, sim.qd
+        if self._noise_row == self.NOISE_BLOCK:
+            self._refill_noise()
+        noise = self._noise[self._noise_row]
+        self._noise_row += 1
+        # Sensors: absolute encoders (quantised, zero = model zero, jitter in counts), velocity
+        # with white noise, torque sensors at the joint output (motor + friction minus the
+        # rotor's own inertia torque, i.e. what the link side feels) with white noise.
+        counts = np.divide(q, self.resolution, out=self._raw_counts)
+        np.rint(counts, out=counts)
+        np.copyto(self._raw_qd, qd)
+        meas = np.add(self._raw, noise, out=self._meas)
+        np.multiply(self._meas_q, self.resolution, out=self._meas_q)
+        state = joint_state_t()
+        state.n, state.names = n, list(self.names)
+        state.q, state.qd, state.tau = meas.tolist()
+        out: dict[str, Any] = {"state": state}
 
-        self._apply_command(inputs.get("command"), self._now(k))
+        self._apply_command(inputs.get("command"), time.monotonic() if self.realtime else t)
         applied = self._apply_pushes(t)
-        tau_ext = np.zeros(self.n)
-        wrenches = []
-        for link, f, point in applied:
-            J = self.sim.link_jacobian(link, point)
-            tau_ext += J[:3].T @ f
-            wrenches.append(wrench(link, f, point))
-        out["truth"] = external_force(self.names, tau_ext, wrenches,
-                                      confidence=1.0 if wrenches else 0.0)
+        if applied:
+            tau_ext = np.zeros(n)
+            wrenches = []
+            for link, f, point in applied:
+                J = sim.link_jacobian(link, point)
+                tau_ext += J[:3].T @ f
+                wrenches.append(wrench(link, f, point))
+            out["truth"] = external_force(self.names, tau_ext, wrenches, confidence=1.0)
+        else:   # external_force(names, zeros, [], confidence=0.0), built directly
+            truth = external_force_t()
+            truth.n, truth.names, truth.tau_ext = n, list(self.names), self._zero_tau.copy()
+            truth.wrenches, truth.n_wrenches, truth.confidence = [], 0, 0.0
+            out["truth"] = truth
         if self.holding and self.brake_v.any():
             self._brake()
-        self._joint_stops()
-        self.sim.step(self.ctx.dt)
-        self.tau_sensor = self.sim.tau_applied - self.rotor * self.sim.qdd
+        self._joint_stops(q, qd)
+        sim.step(self.ctx.dt)
+        np.subtract(sim.tau_applied, np.multiply(self.rotor, sim.qdd, out=self._tmp),
+                    out=self.tau_sensor)
         # ``saturated`` is an exudyn-backend extra (a method or a property), not interface.
-        sat = getattr(self.sim, "saturated", None)
+        sat = getattr(sim, "saturated", None)
         sat = sat() if callable(sat) else sat
-        if sat is not None and np.any(sat):
+        if sat is not None and (np.count_nonzero(sat) if type(sat) is np.ndarray
+                                else np.any(sat)):
             self.saturated_ticks += 1
             self.ctx.counters["saturated_ticks"] += 1
             sat = np.asarray(sat, dtype=bool)
             self.sat_ticks += sat
-            for j in np.flatnonzero(sat):
-                self.ctx.counters[f"saturated:{self.names[j]}"] += 1
+            for j in np.flatnonzero(sat).tolist():
+                self.ctx.counters[self._sat_keys[j]] += 1
         return out
 
     def summary(self) -> list[str]:
