@@ -7,8 +7,9 @@ object per tick, numbered like the driver's stream (one session, growing ``seq``
 command's sample) and carrying the gravity feedforward. The tick includes the backend's own
 simulator step; that step alone is timed too (``sim step``) so the emulator's share shows.
 
-Prints the median and the 99th percentile per backend beside its target; exits 1 when a median
-misses its target (a backend that is not installed is skipped).
+Prints the median and the 99th percentile per backend (of the best of ``--rounds`` rounds: the
+machine's load varies) beside its target; exits 1 when a median misses its target (a backend
+that is not installed is skipped).
 
     python bench/bench_emulator.py [--ticks N] [--backend mujoco]
 """
@@ -26,7 +27,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 #: Median us per tick, simulator step included (issue 18: the emulator's share of a ~100 us
 #: tennis_ff tick with MuJoCo; exudyn's own step is ~2-3x MuJoCo's through its wrapper).
-TARGET_US = {"mujoco": 45.0, "exudyn": 90.0}
+TARGET_US = {"mujoco": 45.0, "exudyn": 85.0}
 
 
 def make_emulator(robot_file: Path, backend: str, params=None):
@@ -68,42 +69,49 @@ def commands(model, ticks: int, tau_g):
     return out
 
 
-def run(backend: str, robot_file: Path, ticks: int):
-    """(median us per tick, p99, median us per bare simulator step) or ``None``."""
-    emu, model = make_emulator(robot_file, backend)
-    if emu is None:
-        return None
-    cmds = commands(model, ticks, emu.sim.gravity_torques(np.zeros(model.dof)))
-    times = np.empty(ticks)
-    for k in range(ticks):
-        inputs = {"command": cmds[k - 1] if k else None}   # delay: 1, as the graphs bind it
-        t0 = time.perf_counter()
-        emu.tick(k, inputs)
-        times[k] = time.perf_counter() - t0
-    assert emu.ctx.counters["commands"] == ticks - 1, dict(emu.ctx.counters)
-    # the backend's step alone, in the state the run left it
-    sim, dt = emu.sim, emu.ctx.dt
-    steps = np.empty(max(ticks // 2, 1))
-    for i in range(len(steps)):
-        t0 = time.perf_counter()
-        sim.step(dt)
-        steps[i] = time.perf_counter() - t0
-    us = times[ticks // 10:] * 1e6   # after warm-up
-    return (float(np.median(us)), float(np.percentile(us, 99)),
-            float(np.median(steps[len(steps) // 10:])) * 1e6)
+def run(backend: str, robot_file: Path, ticks: int, rounds: int = 3):
+    """(median us per tick, p99, median us per bare simulator step) of the round with the
+    lowest median (a fresh emulator each round: the machine's load varies), or ``None``."""
+    best = None
+    for _ in range(rounds):
+        emu, model = make_emulator(robot_file, backend)
+        if emu is None:
+            return None
+        cmds = commands(model, ticks, emu.sim.gravity_torques(np.zeros(model.dof)))
+        times = np.empty(ticks)
+        for k in range(ticks):
+            inputs = {"command": cmds[k - 1] if k else None}   # delay: 1, as the graphs bind it
+            t0 = time.perf_counter()
+            emu.tick(k, inputs)
+            times[k] = time.perf_counter() - t0
+        assert emu.ctx.counters["commands"] == ticks - 1, dict(emu.ctx.counters)
+        # the backend's step alone, in the state the run left it
+        sim, dt = emu.sim, emu.ctx.dt
+        steps = np.empty(max(ticks // 2, 1))
+        for i in range(len(steps)):
+            t0 = time.perf_counter()
+            sim.step(dt)
+            steps[i] = time.perf_counter() - t0
+        us = times[ticks // 10:] * 1e6   # after warm-up
+        res = (float(np.median(us)), float(np.percentile(us, 99)),
+               float(np.median(steps[len(steps) // 10:])) * 1e6)
+        if best is None or res[0] < best[0]:
+            best = res
+    return best
 
 
 def main(argv=None) -> int:
     """Time ``ticks`` emulator ticks per backend; print us per tick against the targets."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--ticks", type=int, default=5000)
+    ap.add_argument("--rounds", type=int, default=3, help="the best round's figures count")
     ap.add_argument("--backend", choices=sorted(TARGET_US), action="append",
                     help="repeatable; default: both")
     ap.add_argument("--robot", default=str(REPO / "configs" / "robots" / "simon.yaml"))
     args = ap.parse_args(argv)
     ok = True
     for backend in args.backend or ["exudyn", "mujoco"]:
-        res = run(backend, Path(args.robot), args.ticks)
+        res = run(backend, Path(args.robot), args.ticks, args.rounds)
         if res is None:
             print(f"robot_emulator tick, {backend}: backend not installed, skipped")
             continue

@@ -49,6 +49,12 @@ from .protocol import SessionGate, check_names, finite
 from .pushes import PUSH_SCHEMA, Push, build_pushes, load_push_file, push_errors
 
 
+def _any(mask: np.ndarray) -> bool:
+    """``mask.any()`` for a boolean array, ~25x faster on short ones (numpy stores a bool as
+    one byte, 0 or 1)."""
+    return 1 in mask.tobytes()
+
+
 class RobotEmulator(Node):
     """Emulated robot hardware (any robot file): stiff PD servo, rotor inertia, friction, saturation, encoder
     quantisation, sensor noise (seeded), scripted pushes, ground truth of the applied force."""
@@ -201,6 +207,9 @@ class RobotEmulator(Node):
         self._has_stops = bool(self.k_stop.any())
         self._brake_a = np.isfinite(self.amax)
         self._step1 = self.vmax * self.ctx.dt * 1 * 1.001 + 1e-9   # _enforce_limits at gap 1
+        # a robot started outside its range may stay outside (the general bounds then apply)
+        self._target_in_range = bool(np.all((self.lower <= self.target_q)
+                                            & (self.target_q <= self.upper)))
         # command bounds of (q, qd, tau_ff) end to end; the q part is set per command
         self._lo3, self._hi3 = np.empty(3 * n), np.empty(3 * n)
         self._lo3[n:2 * n], self._hi3[n:2 * n] = -self.vmax, self.vmax
@@ -315,14 +324,20 @@ class RobotEmulator(Node):
         step = self._step1 if gap == 1 else self.vmax * self.ctx.dt * gap * 1.001 + 1e-9
         lo, hi, tmp = self._lo_q, self._hi_q, self._tmp
         # lo = max(min(lower, prev), prev - step), hi = min(max(upper, prev), prev + step)
-        np.minimum(self.lower, prev, out=lo)
-        np.maximum(lo, np.subtract(prev, step, out=tmp), out=lo)
-        np.maximum(self.upper, prev, out=hi)
-        np.minimum(hi, np.add(prev, step, out=tmp), out=hi)
+        if self._target_in_range:
+            # min(lower, prev) is lower and max(upper, prev) is upper; the clamped target
+            # stays in the range, as do the hold and the controlled stop, which start from it
+            np.maximum(self.lower, np.subtract(prev, step, out=tmp), out=lo)
+            np.minimum(self.upper, np.add(prev, step, out=tmp), out=hi)
+        else:
+            np.minimum(self.lower, prev, out=lo)
+            np.maximum(lo, np.subtract(prev, step, out=tmp), out=lo)
+            np.maximum(self.upper, prev, out=hi)
+            np.minimum(hi, np.add(prev, step, out=tmp), out=hi)
         xc = np.maximum(x, self._lo3)      # a new array: its rows become the held targets
         np.minimum(xc, self._hi3, out=xc)
         bad = x != xc
-        if np.count_nonzero(bad):
+        if _any(bad):
             counters, row = self.ctx.counters, -1
             for i in np.flatnonzero(bad).tolist():
                 if i // n != row:
@@ -341,7 +356,7 @@ class RobotEmulator(Node):
             return
         lo, hi = self.stop_lo, self.stop_hi
         below, above = q < lo, q > hi
-        if np.count_nonzero(below) or np.count_nonzero(above):
+        if _any(below) or _any(above):
             tau = np.where(below, self.k_stop * (lo - q) - self.d_stop * np.minimum(qd, 0.0), 0.0)
             tau = np.where(above, self.k_stop * (hi - q) - self.d_stop * np.maximum(qd, 0.0),
                            tau)
@@ -452,7 +467,7 @@ class RobotEmulator(Node):
         # ``saturated`` is an exudyn-backend extra (a method or a property), not interface.
         sat = getattr(sim, "saturated", None)
         sat = sat() if callable(sat) else sat
-        if sat is not None and (np.count_nonzero(sat) if type(sat) is np.ndarray
+        if sat is not None and (_any(sat) if type(sat) is np.ndarray and sat.dtype == bool
                                 else np.any(sat)):
             self.saturated_ticks += 1
             self.ctx.counters["saturated_ticks"] += 1
