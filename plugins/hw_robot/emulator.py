@@ -250,9 +250,6 @@ class RobotEmulator(Node):
         block[:, 2] = rng.normal(0.0, self.params["torque_noise"], (b, n))
         self._noise_row = 0
 
-    def _now(self, k: int) -> float:
-        return time.monotonic() if self.realtime else k * self.ctx.dt
-
     # ------------------------------------------------------------------ commands
     def _apply_command(self, msg, now: float) -> None:
         c = self.ctx.counters
@@ -443,6 +440,7 @@ class RobotEmulator(Node):
         state.q, state.qd, state.tau = meas.tolist()
         out: dict[str, Any] = {"state": state}
 
+        # the command's time: wall clock in realtime, graph time in lockstep (the watchdog's)
         self._apply_command(inputs.get("command"), time.monotonic() if self.realtime else t)
         applied = self._apply_pushes(t)
         if applied:

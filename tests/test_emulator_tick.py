@@ -1,0 +1,132 @@
+"""The emulator's tick, driven directly (as bench/bench_emulator.py builds it): the fast checks
+of a command decide exactly as the full ones, and the block-drawn sensor noise is seeded,
+bounded and distributed as configured."""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "bench"))
+
+from bench_emulator import make_emulator  # noqa: E402
+
+from secact.msgtools import joint_command  # noqa: E402
+
+ROBOT = REPO / "configs" / "robots" / "simon.yaml"
+
+
+def _emulator(**params):
+    for backend in ("mujoco", "exudyn"):
+        emu, model = make_emulator(ROBOT, backend, params)
+        if emu is not None:
+            return emu, model
+    pytest.skip("no simulator backend installed")
+
+
+def _drive(emu, model, edit, ticks=40):
+    """Tick ``emu`` with a still command at the start pose; ``edit(k, cmd)`` spoils some."""
+    names, n = list(model.joint_names), model.dof
+    q0 = emu.target_q.copy()
+    for k in range(ticks):
+        c = joint_command(names, q0, np.zeros(n), np.zeros(n))
+        c.tick, c.session, c.seq = k, 3, k + 1
+        edit(k, c)
+        emu.tick(k, {"command": c})
+    return emu.ctx.counters
+
+
+@pytest.mark.parametrize("field", ["q", "qd", "tau_ff"])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_a_non_finite_value_in_any_field_holds(field, value):
+    emu, model = _emulator()
+
+    def spoil(k, c):
+        if k == 20:
+            getattr(c, field)[5] = value
+    c = _drive(emu, model, spoil)
+    assert c["bad_command"] == 1 and c["commands"] == 39 and c["held_ticks"] == 1
+
+
+def test_finite_values_whose_sum_overflows_are_clamped_not_refused():
+    """1e308 + 1e308 is inf: the fast finiteness test cannot tell, the full one accepts."""
+    emu, model = _emulator()
+
+    def big(k, c):
+        if k == 20:
+            c.tau_ff[2] = c.tau_ff[3] = 1e308
+    c = _drive(emu, model, big)
+    assert c["bad_command"] == 0 and c["commands"] == 40
+    assert c["clamped_torque"] == 1
+    assert c[f"clamped_torque:{model.joint_names[2]}"] == 1
+    assert c[f"clamped_torque:{model.joint_names[3]}"] == 1
+
+
+def test_other_sequences_are_checked_in_full():
+    """A tuple of names or integer values (not what the decoder makes) go through the full
+    checks: right ones are used, wrong ones refused."""
+    emu, model = _emulator()
+    names = list(model.joint_names)
+
+    def odd(k, c):
+        if k == 10:
+            c.names = tuple(c.names)
+        if k == 11:
+            c.qd = [0] * len(names)
+        if k == 12:
+            c.names = names[1:] + names[:1]
+        if k == 13:
+            c.q = c.q[:-1]
+    c = _drive(emu, model, odd)
+    assert c["bad_command"] == 2 and c["commands"] == 38
+
+
+def test_command_clamps_are_counted_per_field_and_joint():
+    emu, model = _emulator()
+    names = list(model.joint_names)
+    vmax, effort = model.velocity_limit, model.effort_limit
+
+    def over(k, c):
+        if k == 20:
+            c.q[1] = float(model.upper[1]) + 1.0
+            c.qd[4], c.qd[7] = 2 * float(vmax[4]), -2 * float(vmax[7])
+            c.tau_ff[0] = -2 * float(effort[0])
+    c = _drive(emu, model, over)
+    assert c["clamped_position"] == 1 and c[f"clamped_position:{names[1]}"] == 1
+    assert c["clamped_velocity"] == 1
+    assert c[f"clamped_velocity:{names[4]}"] == c[f"clamped_velocity:{names[7]}"] == 1
+    assert c["clamped_torque"] == 1 and c[f"clamped_torque:{names[0]}"] == 1
+    assert emu.target_q[1] < float(model.upper[1]) + 1e-9
+
+
+def _noise(seed, ticks):
+    emu, model = _emulator(seed=seed, encoder_jitter=2, velocity_noise=0.01, torque_noise=0.5)
+    q, qd, tau = [], [], []
+    for k in range(ticks):
+        s = emu.tick(k, {"command": None})["state"]
+        q.append(s.q)
+        qd.append(s.qd)
+        tau.append(s.tau)
+    return emu, np.array(q), np.array(qd), np.array(tau)
+
+
+def test_sensor_noise_is_seeded_and_as_configured():
+    ticks = 2 * type(_emulator()[0]).NOISE_BLOCK + 37   # across refills
+    emu, q, qd, tau = _noise(5, ticks)
+    _, q2, qd2, tau2 = _noise(5, ticks)
+    _, q3, _, _ = _noise(6, ticks)
+    assert np.array_equal(q, q2) and np.array_equal(qd, qd2) and np.array_equal(tau, tau2)
+    assert not np.array_equal(q, q3)
+    # encoder: whole counts, off by at most the jitter from the true (held, barely moving) pose
+    counts = q / emu.resolution
+    assert np.allclose(counts, np.round(counts), atol=1e-6)
+    spread = counts.max(axis=0) - counts.min(axis=0)
+    assert spread.max() <= 4 + 2 and spread.min() >= 1
+    # velocity and torque noise: the configured standard deviation (the robot holds still)
+    assert 0.008 < np.std(qd - qd.mean(axis=0)) < 0.012
+    dtau = np.diff(tau, axis=0)   # the true torque barely changes from tick to tick
+    assert 0.4 < np.std(dtau) / math.sqrt(2) < 0.6
