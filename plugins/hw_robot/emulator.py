@@ -49,6 +49,19 @@ from .protocol import SessionGate, check_names, finite
 from .pushes import PUSH_SCHEMA, Push, build_pushes, load_push_file, push_errors
 
 
+_BOOL = np.dtype(bool)
+
+try:   # numpy's clip ufunc: min(max(x, lo), hi) in one call (np.clip wraps it in Python)
+    from numpy._core.umath import clip as _clip
+except ImportError:   # numpy 1.x
+    try:
+        from numpy.core.umath import clip as _clip
+    except ImportError:
+        def _clip(x, lo, hi, out):
+            """``min(max(x, lo), hi)`` into ``out``."""
+            return np.minimum(np.maximum(x, lo, out=out), hi, out=out)
+
+
 def _any(mask: np.ndarray) -> bool:
     """``mask.any()`` for a boolean array, ~25x faster on short ones (numpy stores a bool as
     one byte, 0 or 1)."""
@@ -215,7 +228,14 @@ class RobotEmulator(Node):
         self._lo3[n:2 * n], self._hi3[n:2 * n] = -self.vmax, self.vmax
         self._lo3[2 * n:], self._hi3[2 * n:] = -self.effort, self.effort
         self._lo_q, self._hi_q = self._lo3[:n], self._hi3[:n]
-        self._tmp = np.empty(n)
+        self._tmp, self._tmp2 = np.empty(n), np.empty(n)
+        self._range_lo3 = np.concatenate([self.lower, -self.vmax, -self.effort])
+        self._range_hi3 = np.concatenate([self.upper, self.vmax, self.effort])
+        self._flip = False
+        self._clamped = []
+        for _ in range(2):
+            buf = np.empty(3 * n)
+            self._clamped.append((buf, buf[:n], buf[n:2 * n], buf[2 * n:]))
         # sensor sample before noise, one row per field (q in encoder counts, qd, tau); the
         # torque row is the torque sensor's reading, written after each step
         self._raw = np.empty((3, n))
@@ -317,22 +337,30 @@ class RobotEmulator(Node):
         n = self.n
         x = np.fromiter(chain(msg.q, msg.qd, msg.tau_ff), float, 3 * n)
         prev = self.target_q
-        gap = 1 if self.target_tick is None else max(1, int(msg.tick) - self.target_tick)
+        tick = int(msg.tick)
+        gap = 1 if self.target_tick is None else max(1, tick - self.target_tick)
         step = self._step1 if gap == 1 else self.vmax * self.ctx.dt * gap * 1.001 + 1e-9
-        lo, hi, tmp = self._lo_q, self._hi_q, self._tmp
-        # lo = max(min(lower, prev), prev - step), hi = min(max(upper, prev), prev + step)
+        # Two result buffers taken in turn: this command's clamped values must not overwrite
+        # the previous target (``prev``), and nothing keeps one longer.
+        self._flip = flip = not self._flip
+        xc, qc, qdc, ffc = self._clamped[flip]
         if self._target_in_range:
-            # min(lower, prev) is lower and max(upper, prev) is upper; the clamped target
-            # stays in the range, as do the hold and the controlled stop, which start from it
-            np.maximum(self.lower, np.subtract(prev, step, out=tmp), out=lo)
-            np.minimum(self.upper, np.add(prev, step, out=tmp), out=hi)
+            # The target's bounds are [max(lower, prev - step), min(upper, prev + step)] here:
+            # clamping into the joint range (with qd and tau_ff into theirs), then into the
+            # step window around prev, gives the same (the two intervals overlap at prev). The
+            # clamped target stays in the range, as do the hold and the controlled stop.
+            _clip(x, self._range_lo3, self._range_hi3, out=xc)
+            _clip(qc, np.subtract(prev, step, out=self._tmp),
+                  np.add(prev, step, out=self._tmp2), out=qc)
         else:
+            # lo = max(min(lower, prev), prev - step), hi = min(max(upper, prev), prev + step)
+            lo, hi, tmp = self._lo_q, self._hi_q, self._tmp
             np.minimum(self.lower, prev, out=lo)
             np.maximum(lo, np.subtract(prev, step, out=tmp), out=lo)
             np.maximum(self.upper, prev, out=hi)
             np.minimum(hi, np.add(prev, step, out=tmp), out=hi)
-        xc = np.maximum(x, self._lo3)      # a new array: its rows become the held targets
-        np.minimum(xc, self._hi3, out=xc)
+            np.maximum(x, self._lo3, out=xc)
+            np.minimum(xc, self._hi3, out=xc)
         bad = x != xc
         if _any(bad):
             counters, row = self.ctx.counters, -1
@@ -342,8 +370,7 @@ class RobotEmulator(Node):
                     what, keys = self._clamp_keys[row]
                     counters[what] += 1
                 counters[keys[i % n]] += 1
-        qc, qdc, ffc = xc[:n], xc[n:2 * n], xc[2 * n:]
-        self.target_q, self.target_qd, self.target_tick = qc, qdc, int(msg.tick)
+        self.target_q, self.target_qd, self.target_tick = qc, qdc, tick
         return qc, qdc, ffc
 
     def _joint_stops(self, q, qd) -> None:
@@ -465,7 +492,7 @@ class RobotEmulator(Node):
         # ``saturated`` is an exudyn-backend extra (a method or a property), not interface.
         sat = getattr(sim, "saturated", None)
         sat = sat() if callable(sat) else sat
-        if sat is not None and (_any(sat) if type(sat) is np.ndarray and sat.dtype == bool
+        if sat is not None and (_any(sat) if type(sat) is np.ndarray and sat.dtype is _BOOL
                                 else np.any(sat)):
             self.saturated_ticks += 1
             self.ctx.counters["saturated_ticks"] += 1
