@@ -243,6 +243,8 @@ class RobotEmulator(Node):
         self.tau_sensor[:] = self.sim.gravity_torques(q0)   # at rest: the servo holds gravity
         self._meas = np.empty((3, n))
         self._meas_q = self._meas[0]
+        # the resolution as a vector: numpy takes a scalar operand ~0.2 us slower per call
+        self._resolution_n = np.full(n, self.resolution)
         self._clamp_keys = tuple(
             (what, [f"{what}:{name}" for name in self.names])
             for what in ("clamped_position", "clamped_velocity", "clamped_torque"))
@@ -457,11 +459,12 @@ class RobotEmulator(Node):
         # Sensors: absolute encoders (quantised, zero = model zero, jitter in counts), velocity
         # with white noise, torque sensors at the joint output (motor + friction minus the
         # rotor's own inertia torque, i.e. what the link side feels) with white noise.
-        counts = np.divide(q, self.resolution, out=self._raw_counts)
+        res = self._resolution_n
+        counts = np.divide(q, res, out=self._raw_counts)
         np.rint(counts, out=counts)
         np.copyto(self._raw_qd, qd)
         meas = np.add(self._raw, noise, out=self._meas)
-        np.multiply(self._meas_q, self.resolution, out=self._meas_q)
+        np.multiply(self._meas_q, res, out=self._meas_q)
         state = joint_state_t()
         state.n, state.names = n, list(self.names)
         state.q, state.qd, state.tau = meas.tolist()
