@@ -30,9 +30,9 @@ REPO = Path(__file__).resolve().parent.parent
 TARGET_US = {"mujoco": 45.0, "exudyn": 85.0}
 
 
-def make_emulator(robot_file: Path, backend: str, params=None):
-    """An emulator outside a graph, as the runner builds it, and the robot model; ``None`` if
-    the backend is not installed."""
+def make_emulator(robot_file: Path, backend: str, params=None, model=None):
+    """An emulator outside a graph, as the runner builds it, and the robot model (``model``:
+    this one instead of the file's); ``None`` if the backend is not installed."""
     from secact.graph import fill_defaults
     from secact.model import load_robot
     from secact.node import NodeContext
@@ -44,7 +44,7 @@ def make_emulator(robot_file: Path, backend: str, params=None):
     (be,) = plugin.secact_simulator_backends()
     if not be.available():
         return None, None
-    model = load_robot(robot_file)
+    model = load_robot(robot_file) if model is None else model
     ctx = NodeContext("emulator", "bench", 1000.0, REPO, robot_loader=lambda: model,
                       simulator_factory=lambda m, o=None: be.create(m, o),
                       defaults={"robot": str(robot_file), "simulator": backend})

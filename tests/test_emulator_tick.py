@@ -20,9 +20,9 @@ from secact.msgtools import joint_command  # noqa: E402
 ROBOT = REPO / "configs" / "robots" / "simon.yaml"
 
 
-def _emulator(**params):
+def _emulator(model=None, **params):
     for backend in ("mujoco", "exudyn"):
-        emu, model = make_emulator(ROBOT, backend, params)
+        emu, model = make_emulator(ROBOT, backend, params, model)
         if emu is not None:
             return emu, model
     pytest.skip("no simulator backend installed")
@@ -50,6 +50,28 @@ def test_a_non_finite_value_in_any_field_holds(field, value):
             getattr(c, field)[5] = value
     c = _drive(emu, model, spoil)
     assert c["bad_command"] == 1 and c["commands"] == 39 and c["held_ticks"] == 1
+
+
+def test_a_joint_without_limits_still_refuses_non_finite_values():
+    """An unlimited joint (here: no effort limit) cannot clamp an inf away, so the clamp does
+    not show it: the values are checked in full."""
+    from secact.model import load_robot
+    model = load_robot(ROBOT)
+    over = 2 * float(model.effort_limit[4])
+    model.effort_limit = model.effort_limit.copy()
+    model.effort_limit[4] = math.inf
+    emu, model = _emulator(model)
+    assert not emu._limits_finite
+
+    def spoil(k, c):
+        if k == 10:
+            c.tau_ff[4] = math.inf
+        if k == 11:
+            c.tau_ff[4] = math.nan
+        if k == 12:
+            c.tau_ff[4] = over    # over the former limit, now unlimited: used as it is
+    c = _drive(emu, model, spoil)
+    assert c["bad_command"] == 2 and c["commands"] == 38 and c["clamped_torque"] == 0
 
 
 def test_finite_values_whose_sum_overflows_are_clamped_not_refused():

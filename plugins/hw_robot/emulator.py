@@ -231,6 +231,8 @@ class RobotEmulator(Node):
         self._tmp, self._tmp2 = np.empty(n), np.empty(n)
         self._range_lo3 = np.concatenate([self.lower, -self.vmax, -self.effort])
         self._range_hi3 = np.concatenate([self.upper, self.vmax, self.effort])
+        self._limits_finite = bool(np.isfinite(self._range_lo3).all()
+                                   and np.isfinite(self._range_hi3).all())
         self._flip = False
         self._clamped = []
         for _ in range(2):
@@ -289,10 +291,16 @@ class RobotEmulator(Node):
                 self._hold()
                 self.last_cmd_time = now
                 return
-            if not self._well_formed(msg):
+            # the common case decided fast; None: the full checks decide, and say why
+            clamped = self._clamp(msg) if self._well_formed(msg) else None
+            if clamped is None:
                 why = check_names(msg, self.names)
                 if why is None and not finite(msg.q, msg.qd, msg.tau_ff):
                     why = "non-finite values"
+                if why is None:
+                    clamped = self._clamp(msg)
+                    if clamped is None:
+                        why = "values are not numbers"
                 if why is not None:
                     # The bridge never acts on a bad packet: hold and count.
                     c["bad_command"] += 1
@@ -300,7 +308,7 @@ class RobotEmulator(Node):
                     return
             if int(msg.n_gains):
                 c["gains_ignored"] += 1
-            q, qd, ff = self._enforce_limits(msg)
+            q, qd, ff = self._enforce_limits(msg, clamped)
             self.holding = False
             self.last_cmd_time = now
             self.ff = ff
@@ -315,37 +323,33 @@ class RobotEmulator(Node):
 
     def _well_formed(self, msg) -> bool:
         """The common case, decided fast: a decoded command of the robot's joints in model
-        order with finite values. ``False`` means "not shown": the full checks
-        (``check_names``, ``finite``) then decide, and say why."""
+        order (its values' finiteness :meth:`_clamp` shows). ``False`` means "not shown": the
+        full checks (``check_names``, ``finite``) then decide, and say why."""
         if type(msg) is not joint_command_t:
             return False
         n = self.n
         q, qd, ff = msg.q, msg.qd, msg.tau_ff
-        if not (msg.n == n and len(q) == n and len(qd) == n and len(ff) == n
-                and msg.names == self.names):
-            return False
-        try:
-            s = sum(q) + sum(qd) + sum(ff)
-        except (TypeError, OverflowError):
-            return False
-        # any nan or inf makes the sum nan or inf (so can an overflow of finite values; the
-        # full check then decides)
-        return type(s) is float and s - s == 0.0
+        return (msg.n == n and len(q) == n and len(qd) == n and len(ff) == n
+                and msg.names == self.names)
 
-    def _enforce_limits(self, msg):
+    def _clamp(self, msg):
         """The robot's own limits, whatever the bus says: the target into the joint range (a
         robot already outside may stay where it is), its step per tick under the velocity
-        limit, the target velocity and the feedforward under their limits; counted per joint."""
+        limit, the target velocity and the feedforward under their limits, into the next result
+        buffer. Returns ``(values, clamped mask or None, tick)``, or ``None`` if a value is not
+        finite (or not a number). Nothing is kept: :meth:`_enforce_limits` does that."""
         n = self.n
-        x = np.fromiter(chain(msg.q, msg.qd, msg.tau_ff), float, 3 * n)
+        try:
+            x = np.fromiter(chain(msg.q, msg.qd, msg.tau_ff), float, 3 * n)
+        except (TypeError, ValueError, OverflowError):
+            return None
         prev = self.target_q
         tick = int(msg.tick)
         gap = 1 if self.target_tick is None else max(1, tick - self.target_tick)
         step = self._step1 if gap == 1 else self.vmax * self.ctx.dt * gap * 1.001 + 1e-9
         # Two result buffers taken in turn: this command's clamped values must not overwrite
         # the previous target (``prev``), and nothing keeps one longer.
-        self._flip = flip = not self._flip
-        xc, qc, qdc, ffc = self._clamped[flip]
+        xc, qc, _, _ = self._clamped[not self._flip]
         if self._target_in_range:
             # The target's bounds are [max(lower, prev - step), min(upper, prev + step)] here:
             # clamping into the joint range (with qd and tau_ff into theirs), then into the
@@ -363,9 +367,22 @@ class RobotEmulator(Node):
             np.minimum(hi, np.add(prev, step, out=tmp), out=hi)
             np.maximum(x, self._lo3, out=xc)
             np.minimum(xc, self._hi3, out=xc)
+        # With finite limits (checked at start) a nan stays nan and an inf is clamped: either
+        # differs from its clamped value, so finiteness needs checking only then.
         bad = x != xc
-        if _any(bad):
-            counters, row = self.ctx.counters, -1
+        clamped = _any(bad)
+        if (clamped or not self._limits_finite) and not bool(np.isfinite(x).all()):
+            return None
+        return x, (bad if clamped else None), tick
+
+    def _enforce_limits(self, msg, clamped):
+        """Keep the clamped command of :meth:`_clamp` as the target, count its clamps per
+        joint; returns the target ``q, qd, tau_ff``."""
+        _, bad, tick = clamped
+        self._flip = flip = not self._flip
+        _, qc, qdc, ffc = self._clamped[flip]
+        if bad is not None:
+            counters, n, row = self.ctx.counters, self.n, -1
             for i in np.flatnonzero(bad).tolist():
                 if i // n != row:
                     row = i // n
