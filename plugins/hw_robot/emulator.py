@@ -444,7 +444,7 @@ class RobotEmulator(Node):
         """Set this tick's push forces on the simulator; return the wrenches applied."""
         span = self._push_span
         if not self.active_links and (span is None or not span[0] <= t < span[1]):
-            return ()   # no push acts now and none is left set: nothing to do
+            return []   # no push acts now and none is left set: nothing to do (tick skips it)
         by_link: dict[str, tuple[np.ndarray, tuple]] = {}
         for push in self.pushes:
             f = push.force_vector(t)
@@ -489,7 +489,9 @@ class RobotEmulator(Node):
 
         # the command's time: wall clock in realtime, graph time in lockstep (the watchdog's)
         self._apply_command(inputs.get("command"), time.monotonic() if self.realtime else t)
-        applied = self._apply_pushes(t)
+        span = self._push_span
+        applied = (self._apply_pushes(t) if self.active_links
+                   or (span is not None and span[0] <= t < span[1]) else ())
         if applied:
             tau_ext = np.zeros(n)
             wrenches = []

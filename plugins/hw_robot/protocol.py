@@ -113,7 +113,8 @@ class SessionGate:
             self.pending.clear()
         elif seq <= self.last_seq:
             return "replayed"
-        self.followed_spoke()
+        if self.pending:   # (the common case, nobody refused, without a call)
+            self.followed_spoke()
         self.last_seq, self.last_time = seq, now
         return None
 
