@@ -219,7 +219,7 @@ class RobotEmulator(Node):
         self._watchdog = p["watchdog_s"] + 1e-9
         self._has_stops = bool(self.k_stop.any())
         self._brake_a = np.isfinite(self.amax)
-        self._step1 = self.vmax * self.ctx.dt * 1 * 1.001 + 1e-9   # _enforce_limits at gap 1
+        self._step1 = self.vmax * self.ctx.dt * 1 * 1.001 + 1e-9   # _clamp at gap 1
         # a robot started outside its range may stay outside (the general bounds then apply)
         self._target_in_range = bool(np.all((self.lower <= self.target_q)
                                             & (self.target_q <= self.upper)))
@@ -308,7 +308,7 @@ class RobotEmulator(Node):
                     return
             if int(msg.n_gains):
                 c["gains_ignored"] += 1
-            q, qd, ff = self._enforce_limits(msg, clamped)
+            q, qd, ff = self._enforce_limits(clamped)
             self.holding = False
             self.last_cmd_time = now
             self.ff = ff
@@ -336,7 +336,7 @@ class RobotEmulator(Node):
         """The robot's own limits, whatever the bus says: the target into the joint range (a
         robot already outside may stay where it is), its step per tick under the velocity
         limit, the target velocity and the feedforward under their limits, into the next result
-        buffer. Returns ``(values, clamped mask or None, tick)``, or ``None`` if a value is not
+        buffer. Returns ``(clamped mask or None, tick)``, or ``None`` if a value is not
         finite (or not a number). Nothing is kept: :meth:`_enforce_limits` does that."""
         n = self.n
         try:
@@ -373,12 +373,12 @@ class RobotEmulator(Node):
         clamped = _any(bad)
         if (clamped or not self._limits_finite) and not bool(np.isfinite(x).all()):
             return None
-        return x, (bad if clamped else None), tick
+        return (bad if clamped else None), tick
 
-    def _enforce_limits(self, msg, clamped):
+    def _enforce_limits(self, clamped):
         """Keep the clamped command of :meth:`_clamp` as the target, count its clamps per
         joint; returns the target ``q, qd, tau_ff``."""
-        _, bad, tick = clamped
+        bad, tick = clamped
         self._flip = flip = not self._flip
         _, qc, qdc, ffc = self._clamped[flip]
         if bad is not None:
