@@ -346,14 +346,15 @@ def test_stage_sets_the_generalized_force_as_before(tmp_path):
 
 def test_stage_leaves_out_sim_state_nobody_reads(tmp_path):
     """A runner that says the ``sim_state`` output is not wanted (NodeContext.output_wanted)
-    gets the command alone; without that hook the output is always built."""
+    gets the command alone; when the runner does not know, the output is always built."""
     _, tech = _ff_nodes("mujoco", tmp_path, f"nodes.technique.params.cache_dir={tmp_path / 'ff'}")
     from secact.msgtools import motion_sample
     names = list(SIMON.joint_names)
+    tech.ctx.wanted_outputs = None   # not known: every output is built
     tech.start()
     out = tech.tick(0, {"motion": motion_sample(names, np.zeros(SIMON.dof)), "external": None})
     assert set(out) == {"command", "sim_state"}
-    tech.ctx.output_wanted = lambda port: port != "sim_state"
+    tech.ctx.wanted_outputs = {"command"}
     tech.start()
     out = tech.tick(0, {"motion": motion_sample(names, np.zeros(SIMON.dof)), "external": None})
     assert set(out) == {"command"}
