@@ -14,37 +14,44 @@ _FIELDS = {"motion": ("q", "qd", "qdd"), "state": ("q", "qd", "tau"),
 #: (port, its fields) in the order tick() looks at them; None for a port with one field
 _PLAN = tuple((port, *fields, *(None,) * (3 - len(fields))) for port, fields in _FIELDS.items())
 
-#: Rows allocated for a port's first message; the arrays double whenever they are full (the
-#: node does not know the run's duration), so a run of T ticks copies less than 2 T rows.
-_FIRST_ROWS = 1024
+#: Rows per buffer chunk (~0.4 MB for a 16-joint state): a full chunk is followed by a new one,
+#: nothing is copied mid-run, and allocating (and, with locked memory, faulting in) one chunk
+#: takes ~0.1 ms, where one buffer for a whole 60 s run took ~25 ms on its first tick.
+_CHUNK_ROWS = 1024
 
 
 class _PortRows:
-    """The rows of one port in one preallocated buffer: per row the tick (int64) and every
+    """The rows of one port in fixed-size buffer chunks: per row the tick (int64) and every
     field's values (doubles), written in place by one ``struct.pack_into`` (no per-tick Python
-    objects for the garbage collector to walk, no numpy call per tick)."""
+    objects for the garbage collector to walk, no numpy call per tick, no copy when full)."""
 
-    def __init__(self, names: list, nfields: int, capacity: int = _FIRST_ROWS):
+    def __init__(self, names: list, nfields: int, chunk_rows: int | None = None):
         self.names = names
         self.n = len(names)
         self.nfields = nfields
-        self.cap = capacity
         self.row = struct.Struct(f"=q{nfields * self.n}d")
         self.size = self.row.size
-        self.buf = bytearray(capacity * self.size)
-        self.len = 0
+        self.chunk_rows = chunk_rows or _CHUNK_ROWS
+        self.chunks: list[bytearray] = []
+        self.new_chunk()
 
-    def grow(self) -> None:
-        """Double the capacity (the rows so far copied once)."""
-        self.buf += bytes(self.cap * self.size)
-        self.cap *= 2
+    def new_chunk(self) -> None:
+        """Start a new chunk (the rows so far stay where they are)."""
+        self.buf = bytearray(self.chunk_rows * self.size)
+        self.chunks.append(self.buf)
+        self.i = 0   # rows used in the current chunk
+
+    @property
+    def len(self) -> int:
+        """Rows so far."""
+        return (len(self.chunks) - 1) * self.chunk_rows + self.i
 
     def arrays(self) -> tuple:
         """``(ticks, data)`` of the rows so far: ``(len,)`` int64 and ``(len, fields, joints)``
-        float64 (copies, independent of the buffer)."""
+        float64 (copies, independent of the buffers)."""
         # native order without padding, as the struct's "=" packs it
         dt = np.dtype([("tick", "=i8"), ("data", "=f8", (self.nfields, self.n))])
-        rec = np.frombuffer(self.buf, dtype=dt, count=self.len)
+        rec = np.frombuffer(b"".join(self.chunks), dtype=dt, count=self.len)
         return rec["tick"].astype(np.int64), rec["data"].astype(np.float64)
 
 
@@ -71,9 +78,7 @@ class NpzSink(Node):
                 continue
             r = rows.get(port)
             if r is None:
-                # As many rows as the run has ticks when that is known: no growing mid-run.
-                cap = (self.ctx.ticks + 1) if self.ctx.ticks else _FIRST_ROWS
-                r = rows[port] = _PortRows(list(msg.names), 1 if f1 is None else 3, cap)
+                r = rows[port] = _PortRows(list(msg.names), 1 if f1 is None else 3)
             n = r.n
             a = getattr(msg, f0)
             # explicit lengths (the row would not notice one field short and another long)
@@ -86,14 +91,15 @@ class NpzSink(Node):
                 if msg.names != r.names or len(a) != n or len(b) != n or len(c) != n:
                     self.ctx.counters[f"{port}_mismatched"] += 1
                     continue
-            i = r.len
-            if i == r.cap:
-                r.grow()
+            i = r.i
+            if i == r.chunk_rows:
+                r.new_chunk()
+                i = 0
             if f1 is None:
                 r.row.pack_into(r.buf, i * r.size, msg.tick, *a)
             else:
                 r.row.pack_into(r.buf, i * r.size, msg.tick, *a, *b, *c)
-            r.len = i + 1
+            r.i = i + 1
         return None
 
     def stop(self):
