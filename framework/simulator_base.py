@@ -371,17 +371,7 @@ class SimulatorBase(Simulator):
     @property
     def tau_applied(self) -> np.ndarray:
         """``tau_motor + tau_friction`` (copy)."""
-        # _tau_motor inline (called every tick): the same operations
-        if self._dirty:
-            self._refresh_effective()
-        a = np.subtract(self._qt, self._q, out=self._tm_a)
-        a *= self._kp_e
-        b = np.subtract(self._qdt, self._qd, out=self._tm_b)
-        b *= self._kd_e
-        tm = np.add(self._ff, a)
-        tm += b
-        if self._sat_step_any and self._sat_step is not None:
-            tm = np.where(self._sat_step, self._sat_tau_step, tm)
+        tm = self._tau_motor()
         if not self._any_friction:
             return tm  # friction off or all passive: tau_friction is zero
         tm += self._tau_friction()  # tm is a new array: adding in place is the same sum
