@@ -16,7 +16,7 @@ from typing import Sequence
 from . import __version__, describe, precheck
 from .errors import ConfigError, PluginError
 from .graph import (GRAPH_SCHEMA, Graph, bus_problem, duration_problem, load_graph,
-                    record_problem)
+                    record_problem, trace_problem)
 from .host import Host
 from .scheduler import RuntimeFault, Runner
 
@@ -83,7 +83,7 @@ def _parser(extra_commands=None) -> argparse.ArgumentParser:
                    help="override duration (seconds; finite, positive, at most a day)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--summary-json", metavar="PATH", help="write the run summary as JSON")
-    p.add_argument("--trace-ticks", metavar="PATH.npz",
+    p.add_argument("--trace-ticks", metavar="PATH.npz", type=_checked(trace_problem),
                    help="write a per-tick trace (start, per-node time, end vs deadline) and "
                         "print the late ticks by cause")
     p.add_argument("--skip-checks", action="store_true",

@@ -419,42 +419,59 @@ def record_problem(path: Any) -> str | None:
     mounts are caught), the disk must have
     :data:`MIN_FREE_BYTES` free, and an existing file is only overwritten if it is an LCM log
     (its first bytes are the LCM event magic) or empty."""
+    return output_problem(path, "record", (LCM_LOG_MAGIC,), "an LCM log", "run.lcmlog")
+
+
+def trace_problem(path: Any) -> str | None:
+    """Why a run cannot write its tick trace (``--trace-ticks``) to ``path``, or ``None``."""
+    return output_problem(path, "trace", (ZIP_MAGIC,), "an .npz file", "trace.npz")
+
+
+#: First bytes of a zip archive (an ``.npz`` file).
+ZIP_MAGIC = b"PK\x03\x04"
+
+
+def output_problem(path: Any, what: str, magics: tuple[bytes, ...], kind: str,
+                   example: str) -> str | None:
+    """Why a run cannot write its ``what`` output (``record``, ``trace``) to ``path``, or
+    ``None``: the checks of :func:`record_problem`, an existing file being overwritten only if
+    it starts with one of ``magics`` (it is ``kind``) or is empty."""
     if path in (None, ""):
         return None
     if not isinstance(path, str):
-        return "record must be a path"
+        return f"{what} must be a path"
     target = Path(path).expanduser()
     if target.is_dir():
-        return f"record target {target} is a directory; name a file, e.g. {target}/run.lcmlog"
+        return f"{what} target {target} is a directory; name a file, e.g. {target}/{example}"
     if target.exists():
         if not target.is_file():
-            return f"record target {target} is not a regular file"
+            return f"{what} target {target} is not a regular file"
         try:
             with open(target, "rb") as fh:
                 head = fh.read(4)
         except OSError as exc:
-            return f"record target {target} cannot be read: {exc.strerror}"
-        if head and head != LCM_LOG_MAGIC:
-            return (f"record target {target} exists and is not an LCM log; refusing to "
+            return f"{what} target {target} cannot be read: {exc.strerror}"
+        if head and head not in magics:
+            return (f"{what} target {target} exists and is not {kind}; refusing to "
                     f"overwrite it (choose another path or delete it)")
     folder = target.parent if str(target.parent) else Path(".")
     # The run creates missing folders: the nearest existing ancestor must be a writable folder.
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent
     if not folder.is_dir():
-        return f"record folder {folder} is not a directory"
+        return f"{what} folder {folder} is not a directory"
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".secact-write-test-")
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
-        return f"cannot write in record folder {folder}: {exc.strerror or exc}"
+        return f"cannot write in {what} folder {folder}: {exc.strerror or exc}"
     try:
         free = shutil.disk_usage(folder).free
     except OSError:
         free = None
     if free is not None and free < MIN_FREE_BYTES:
-        return (f"record folder {folder} has {free // (1024 * 1024)} MB free; at least "
+        return (f"{what} folder {folder} has {free // (1024 * 1024)} MB free; at least "
                 f"{MIN_FREE_BYTES // (1024 * 1024)} MB needed")
     return None
 

@@ -484,7 +484,13 @@ class Runner:
         wall = time.perf_counter() - t0
         result = self._result(nodes, bus, wall, time.process_time() - cpu0, fault)
         if self._trace is not None:
-            path = self._trace.save(self.trace_ticks)
+            try:
+                path = self._trace.save(self.trace_ticks)
+            except OSError as exc:  # the run itself went fine: say so, and fail its exit code
+                why = f"could not write the tick trace to {self.trace_ticks}: {exc}"
+                log.error("%s", why)
+                result.faults.setdefault("tick trace", []).append(why)
+                path = f"{self.trace_ticks} (NOT written)"
             result.trace_lines = [f"tick trace: {path}"] + format_explanation(
                 explain({"nodes": self._trace.nodes, "period_us": self._trace.period_us,
                          "start": self._trace.start, "node": self._trace.node,

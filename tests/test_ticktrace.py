@@ -95,3 +95,16 @@ def test_realtime_trace_counts_the_late_ticks_the_runner_counts(tmp_path):
     line = next(l for l in r.stdout.splitlines() if "late ticks:" in l and "cause" not in l)
     assert line.split("late ticks: ")[1].split()[0] == str(late)
     assert f"tick trace: {out}" in r.stdout
+
+
+def test_a_bad_trace_target_is_refused_before_the_run_and_a_failed_write_fails_it(tmp_path):
+    other = tmp_path / "notes.txt"
+    other.write_text("keep me")
+    for target, words in ((tmp_path, "is a directory"), (other, "is not an .npz file")):
+        r = run_cli("run", str(DEMO), "--no-record", "--trace-ticks", str(target))
+        assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr
+    assert other.read_text() == "keep me"
+    reg = Host().registry
+    res = Runner(load_graph(DEMO, reg, sets=["duration=0.05"]), reg, record="",
+                 trace_ticks="/dev/full").run()
+    assert not res.ok and "could not write the tick trace" in res.faults["tick trace"][0]
