@@ -478,7 +478,6 @@ class Runner:
                     writer.close()
                 except RecordError as exc:
                     fault = fault or RuntimeFault(str(exc))
-                self._recorder_backlog = writer.max_backlog
             bus.handle(0.0)  # deliver (and so drop) what is still queued for this run
             bus.close()
         wall = time.perf_counter() - t0
@@ -492,10 +491,7 @@ class Runner:
                 result.faults.setdefault("tick trace", []).append(why)
                 path = f"{self.trace_ticks} (NOT written)"
             result.trace_lines = [f"tick trace: {path}"] + format_explanation(
-                explain({"nodes": self._trace.nodes, "period_us": self._trace.period_us,
-                         "start": self._trace.start, "node": self._trace.node,
-                         "total": self._trace.total, "end": self._trace.end,
-                         "extra": self._trace.extra, "ran": self._trace.ran}))
+                explain(self._trace.arrays()))
         if fault is not None:
             fault.result = result
             raise fault
@@ -617,16 +613,14 @@ class Runner:
 
     # ------------------------------------------------------------------ sync between processes
     def _publish_sync(self, bus: Bus, tick: int) -> None:
-        msg = node_status_t()
-        msg.tick, msg.graph, msg.node = tick, self.graph.name, self.label
-        msg.process = f"{socket.gethostname()}:{os.getpid()}"
-        msg.state = node_status_t.RUNNING if tick >= 0 else node_status_t.READY
-        msg.message = ",".join(self.local)
+        names = ",".join(self.local)
         if tick >= 0 and self._epoch_wall is not None:  # for processes that join later
-            msg.message = f"@epoch {int(self._epoch_wall * 1e6)} " + msg.message
+            names = f"@epoch {int(self._epoch_wall * 1e6)} " + names
+        msg = self._sync_message(tick, node_status_t.RUNNING if tick >= 0 else
+                                 node_status_t.READY, names)
         # Before the start, utime carries this process's proposed epoch (realtime split).
-        msg.utime = (int(self._proposal * 1e6) if tick < 0 and self._proposal
-                     else int(time.time() * 1e6))
+        if tick < 0 and self._proposal:
+            msg.utime = int(self._proposal * 1e6)
         bus.lc.publish(bus.wire_name(SYNC_CHANNEL), msg.encode())  # not recorded
         self._last_sync = time.perf_counter()
 
@@ -648,14 +642,19 @@ class Runner:
             if time.perf_counter() > deadline:
                 raise RuntimeFault(f"waited {self.graph.timeout_s:g} s for {what}")
 
-    def _ask_resend(self, bus: Bus, channel: str, tick: int) -> None:
+    def _sync_message(self, tick: int, state: int, message: str) -> node_status_t:
+        """A message of this process on the sync channel (not recorded)."""
         msg = node_status_t()
-        msg.tick, msg.graph, msg.node = self._last_tick, self.graph.name, self.label
+        msg.tick, msg.graph, msg.node = tick, self.graph.name, self.label
         msg.process = f"{socket.gethostname()}:{os.getpid()}"
-        msg.state = node_status_t.RUNNING
-        msg.message = f"@resend {channel} {tick}"
+        msg.state, msg.message = state, message
         msg.utime = int(time.time() * 1e6)
-        bus.lc.publish(bus.wire_name(SYNC_CHANNEL), msg.encode())  # not recorded
+        return msg
+
+    def _ask_resend(self, bus: Bus, channel: str, tick: int) -> None:
+        msg = self._sync_message(self._last_tick, node_status_t.RUNNING,
+                                 f"@resend {channel} {tick}")
+        bus.lc.publish(bus.wire_name(SYNC_CHANNEL), msg.encode())
         self._resend_requests += 1
 
     def _remote_hint(self, channel: str) -> str:
@@ -777,7 +776,7 @@ class Runner:
             extra |= EXTRA_STATUS
         if self._end_tick is not None:
             try:
-                self._end_tick()  # the tick's log events to the recorder's thread
+                self._end_tick()  # the tick's log events on to the recorder's writer
             except RecordError as exc:
                 raise RuntimeFault(str(exc)) from exc
         if row is not None:

@@ -53,14 +53,18 @@ class TickTrace:
             if end_s is not None:
                 self.end[k] = end_s * 1e6
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The trace as :func:`load` returns it (what :func:`explain` reads)."""
+        return {"nodes": np.array(self.nodes), "period_us": np.float64(self.period_us),
+                "start": self.start, "node": self.node, "total": self.total, "end": self.end,
+                "extra": self.extra, "ran": self.ran}
+
     def save(self, path: str | Path) -> Path:
         """Write the trace as an ``.npz`` file; returns its path."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "wb") as fh:
-            np.savez(fh, nodes=np.array(self.nodes), period_us=np.float64(self.period_us),
-                     start=self.start, node=self.node, total=self.total, end=self.end,
-                     extra=self.extra, ran=self.ran)
+            np.savez(fh, **self.arrays())
         return path
 
 
