@@ -73,6 +73,11 @@ class _StringArrayCache:
         return list(names), off
 
 
+def _count(dim) -> str:
+    """The generated code's expression for an array's length: its count field or a constant."""
+    return f"m.{dim}" if isinstance(dim, str) and not dim.isdigit() else str(int(dim))
+
+
 def _build_encoder(cls, env: dict) -> list[str]:
     """Source of ``encode_one(msg) -> list[bytes]``.
 
@@ -126,9 +131,7 @@ def _build_encoder(cls, env: dict) -> list[str]:
             run.append((_PRIMITIVE[typ], field, None))
             continue
         if dim is not None and len(dim) == 1 and typ in _PRIMITIVE and typ != "byte":
-            d = dim[0]
-            count = f"m.{d}" if isinstance(d, str) and not d.isdigit() else str(int(d))
-            run.append((_PRIMITIVE[typ], field, count))
+            run.append((_PRIMITIVE[typ], field, _count(dim[0])))
             continue
         flush()
         if dim is None:
@@ -142,8 +145,7 @@ def _build_encoder(cls, env: dict) -> list[str]:
             continue
         if len(dim) != 1:
             raise NotImplementedError(f"{cls.__name__}.{field}: multi-dimensional arrays")
-        d = dim[0]
-        count = f"m.{d}" if isinstance(d, str) and not d.isdigit() else str(int(d))
+        count = _count(dim[0])
         if typ == "byte":  # lcm-gen writes byte arrays as raw bytes
             enc.append(f"    parts.append(bytes(bytearray(m.{field}[:{count}])))")
         elif typ == "string":
@@ -199,8 +201,7 @@ def _build(cls) -> tuple[Any, Any]:
         flush()
         if len(dim) != 1:
             raise NotImplementedError(f"{cls.__name__}.{field}: multi-dimensional arrays")
-        d = dim[0]
-        count = f"m.{d}" if isinstance(d, str) and not d.isdigit() else str(int(d))
+        count = _count(dim[0])
         if typ == "byte":  # lcm-gen writes and reads byte arrays as raw bytes
             dec.append(f"    _c = {count}")
             dec.append(f"    if _c < 0 or off + _c > len(data): raise ValueError('Decode error')")
