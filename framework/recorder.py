@@ -9,7 +9,7 @@ each event (header, channel, data: the layout of ``lcm_eventlog_write_event``, s
 byte-identical to what ``lcm.EventLog`` writes, event numbers included) and :meth:`LogRecorder.end_tick` puts them,
 64 kB at a time, into a non-blocking pipe (1 MB where the kernel allows) read by a small writer
 process. Nothing is dropped: what the pipe cannot take yet
-waits in memory for the next tick (the largest such backlog is reported), and a writer that
+waits in memory for the next tick, and a writer that
 fails (disk full) is raised at the next tick as :class:`RecordError`, so the run stops and its
 nodes stop safely (the driver's final hold is still published).
 """
@@ -77,11 +77,8 @@ class LogRecorder:
         self._pending: list[bytes] = []
         self._pending_bytes = 0
         self._backlog: deque[bytes] = deque()
-        self._backlog_bytes = 0
         self._channels: dict[str, bytes] = {}
         self._events = 0
-        #: the most bytes that waited in memory for the pipe at once
-        self.max_backlog = 0
 
     def write_event(self, utime: int, channel: str, data: bytes) -> None:
         """Record ``data`` published on ``channel`` at ``utime`` (graph time in lockstep)."""
@@ -91,7 +88,7 @@ class LogRecorder:
         self._pending.append(_HEADER.pack(_SYNC, self._events, utime, len(ch), len(data)))
         self._pending.append(ch)
         self._pending.append(data)
-        self._pending_bytes += 28 + len(ch) + len(data)
+        self._pending_bytes += _HEADER.size + len(ch) + len(data)
         self._events += 1
 
     def end_tick(self) -> None:
@@ -106,12 +103,10 @@ class LogRecorder:
             self._pending.clear()
             self._pending_bytes = 0
             self._backlog.append(chunk)
-            self._backlog_bytes += len(chunk)
         backlog = self._backlog
         try:
             while backlog:
                 sent = os.write(self._fd, backlog[0])
-                self._backlog_bytes -= sent
                 if sent < len(backlog[0]):
                     backlog[0] = backlog[0][sent:]
                     break
@@ -120,8 +115,6 @@ class LogRecorder:
             pass
         except OSError as exc:  # EPIPE: the writer exited
             raise RecordError(self._failure(exc)) from None
-        if self._backlog_bytes > self.max_backlog:
-            self.max_backlog = self._backlog_bytes
 
     def _failure(self, exc: BaseException | None = None) -> str:
         try:
@@ -142,11 +135,10 @@ class LogRecorder:
                 while rest:
                     rest = rest[os.write(self._fd, rest):]
         except OSError as exc:
+            raise RecordError(self._failure(exc)) from None
+        finally:
             os.close(self._fd)
             self._fd = -1
-            raise RecordError(self._failure(exc)) from None
-        os.close(self._fd)
-        self._fd = -1
         if self._proc.wait() != 0:
             raise RecordError(self._failure())
         self._proc.stderr.close()
