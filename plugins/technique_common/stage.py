@@ -359,10 +359,8 @@ class SimulatedRobotStage(Node):
         self._command_gains = bool(self.params.get("command_gains"))
         self._names_list = list(self.names)
         # the sim_state output costs a torque evaluation and a message every tick: skipped when
-        # the runner says that nothing reads or records it (NodeContext.output_wanted, if the
-        # runner offers it; without it the output is always built)
-        wanted = getattr(self.ctx, "output_wanted", None)
-        self._send_sim_state = True if wanted is None else bool(wanted("sim_state"))
+        # the runner says that nothing reads or records it
+        self._send_sim_state = self.ctx.output_wanted("sim_state")
 
     def motion_rows(self, samples) -> tuple:
         """The per-tick table :meth:`motion_arrays` recognises, from ``(Q, QD, QDD)`` (model
