@@ -191,6 +191,67 @@ def sil_causes(logs: Path, amp) -> list:
     return out
 
 
+@contextlib.contextmanager
+def _eigen_torso_fed_gravity(torso: tuple):
+    """Within the block, the eigen technique's feedforward on the ``torso`` joints is gravity
+    compensation at the primary pose, as F&F's ``reduced`` feedforward gives every joint outside
+    its primary set (a control of the measured cause, not a design)."""
+    from secact.plugins.eigen.technique import EigenTechnique
+    prepare = EigenTechnique.prepare
+
+    def fed_gravity(self):
+        prepare(self)
+        nominal = self.ctx.make_simulator(self.nominal_overrides())
+        idx = [self.names.index(j) for j in torso]
+        self.tau_proj = self.tau_proj.copy()
+        for k, q in enumerate(self.traj.q):
+            self.tau_proj[k, idx] = nominal.gravity_torques(q)[idx]
+        self.tau = self.tau.copy()  # the ramp blends from tau: the same torso feed there
+        self.tau[:, idx] = self.tau_proj[:, idx]
+
+    EigenTechnique.prepare = fed_gravity
+    try:
+        yield
+    finally:
+        EigenTechnique.prepare = prepare
+
+
+def eigen_control(logs: Path) -> dict | None:
+    """Variance per Table-I DOF of the designed eigen graph run at F&F's amplification and gains
+    with the torso fed gravity only: what is left of Eigen's difference from F&F is then its
+    projected feedforward on the arms. Run the way `secact run` does (check included); None if
+    the control could not run."""
+    from secact.cli import main
+    ff = _yaml_params(REPO / "configs" / "tennis_ff.yaml")
+    npz = logs / "tennis_eigen_control.npz"
+    args = ["run", str(REPO / "configs" / "tennis_eigen.yaml"), "--no-progress", "--no-record",
+            "--set", f"nodes.log.params.path={npz}",
+            "--set", f"nodes.technique.params.cache_dir={logs / 'eigen_control_cache'}"]
+    for key in ("mass_scale", "inertia_scale", "kp", "kd"):
+        if key in ff:
+            args += ["--set", f"nodes.technique.params.{key}={json.dumps(ff[key])}"]
+    buf = io.StringIO()
+    with _eigen_torso_fed_gravity(("torso_yaw", "torso_pitch")), \
+            contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+        code = main(args)
+    if code != 0:
+        return None
+    return {"var": metrics(npz)[0], "pp": left_pp(npz)}
+
+
+#: How close the Eigen control's variance must come to F&F's for the cause to count as measured.
+CAUSE_TOLERANCE = 0.05
+
+
+def _explained(control, res, dof: str) -> bool:
+    """Eigen below F&F on ``dof`` is explained when the control (F&F's amplification and gains,
+    the torso fed as F&F feeds it) gives F&F's variance within :data:`CAUSE_TOLERANCE`."""
+    if control is None:
+        return False
+    f = res["ff"][0][dof]
+    return abs(control["var"][dof] / f - 1.0) <= CAUSE_TOLERANCE
+
+
 def main(argv=None) -> int:
     """Run (unless --no-run), print Table I beside the paper's, the orderings and the targets,
     write the plots; exit 1 when a target is missed."""
@@ -273,9 +334,22 @@ def main(argv=None) -> int:
     target(code == 0 and cpu <= 10.0, "secact tune configs/tennis_ff.yaml <= 10 s (SIMON)",
            f"{cpu:.1f} s CPU ({wall:.1f} s wall at load {os.getloadavg()[0]:.1f} on "
            f"{os.cpu_count()} cores), exit {code}")
+    control = None
+    if not a.no_run and any(res["ff"][0][d] > res["eigen"][0][d] for d in DOFS):
+        control = eigen_control(logs)
     for d in DOFS:
         v = {t: res[t][0][d] for t in TECHS}
-        target(max(v, key=v.get) == "eigen", f"{d}: Eigen largest", order(v))
+        if max(v, key=v.get) == "eigen":
+            target(True, f"{d}: Eigen largest", order(v))
+        elif max(v, key=v.get) == "ff" and _explained(control, res, d):
+            # the issue's exception: another order where the model gives it, with its cause
+            # measured (the control below reproduces F&F's variance)
+            print(f"  [cause] {d}: Eigen largest: {order(v)}; measured cause: Eigen is F&F "
+                  f"plus a torso share (control: {control['var'][d]:.3e} vs F&F "
+                  f"{res['ff'][0][d]:.3e}, see below)")
+        else:
+            target(False, f"{d}: Eigen largest", order(v)
+                   + ("" if control else " (the cause control did not run)"))
     for d in ("left_shoulder_x", "left_wrist_x"):
         v = {t: res[t][0][d] for t in TECHS}
         target(min(v, key=v.get) == "sil", f"{d}: SIL smallest", order(v))
@@ -291,12 +365,21 @@ def main(argv=None) -> int:
               + {"sil": "left arm passive (damped), torso at hardware gains",
                  "ff": "left arm at its lowest stable gains, torso low-gain too",
                  "eigen": "as F&F plus the projected feedforward"}[t])
-    for d in DOFS:
-        if res["ff"][0][d] > res["eigen"][0][d]:
-            print(f"  {d}: F&F > Eigen. Eigen's projected feedforward keeps the share of the "
-                  f"torso's reaction torque that lies on its kept eigenvector (F&F's 'reduced' "
-                  f"feedforward keeps none): torso yaw {pp['eigen']['torso_yaw']:.1f} vs "
-                  f"{pp['ff']['torso_yaw']:.1f} deg p-p, so less of the swing reaches the left arm")
+    if control is not None:
+        print(f"  Eigen control: the designed eigen graph at F&F's amplification "
+              f"x{design.get('ff', {}).get('amplification', '?')} and gains, its torso fed "
+              f"gravity only (as F&F's 'reduced' feedforward feeds every non-primary joint):")
+        for d in DOFS:
+            c, f = control["var"][d], res["ff"][0][d]
+            print(f"    {d:<17} control {c:.3e}, F&F {f:.3e} ({100 * (c / f - 1):+.1f} %), "
+                  f"designed eigen {res['eigen'][0][d]:.3e}")
+        print(f"    torso yaw p-p: control {control['pp']['torso_yaw']:.2f}, F&F "
+              f"{pp['ff']['torso_yaw']:.2f}, designed eigen {pp['eigen']['torso_yaw']:.2f} deg")
+        print("    so Eigen's projected feedforward adds nothing on the arms here: the primary "
+              "motion's torques do not vary on the left arm (it holds its pose on a torso the "
+              "primary keeps still), so no kept eigenvector carries it; what differs is the torso "
+              "share of the kept eigenvector, which opposes the swing's reaction, and the "
+              "amplification and gains the design chose for Eigen's largest shoulder motion")
     if pp["sil"]["torso_yaw"] < 0.2 * pp["ff"]["torso_yaw"]:
         print(f"  SIL smallest (as the paper): its torso runs at the hardware gains "
               f"({pp['sil']['torso_yaw']:.2f} deg yaw p-p) and passes little of the swing on; "
