@@ -79,3 +79,24 @@ def test_sil_box_closes_the_loop_between_the_hands(tmp_path):
                                     "right_hand], mass: 0.5, com: [0.0, 0.0, -0.08]}]",
                                     duration=2.3), *PUSH)
     assert free["sep_dev_cm"] > f["sep_dev_cm"]
+
+
+def test_eigen_moves_the_pushed_arms_otherwise_than_ff(tmp_path):
+    """Eigen and F&F meet the same push with the same low-gain feedback (the projection acts on
+    the primary motion's torques only), yet what the arms do after the push differs by more
+    than the report's 10 %, and by the projection itself: started at the primary pose like F&F,
+    Eigen still differs, while keeping every eigenvector (the projection is then the identity)
+    gives F&F's run to the hundredth of a degree."""
+    ff = report.push_figures(_run("box_push_ff", tmp_path, "ff"), *PUSH)
+    ei = report.push_figures(_run("box_push_eigen", tmp_path, "eigen"), *PUSH)
+    assert report._differs(ei["arm_sum"], ff["arm_sum"]), (ei["arm_sum"], ff["arm_sum"])
+    assert ei["left_arm"] > 1.0 and ei["right_arm"] > 1.0
+    assert ei["sep_dev_cm"] < 2.0
+    at_primary = ("nodes.technique.params.start=primary",)
+    own = report.push_figures(_run("box_push_eigen", tmp_path, "own", *at_primary), *PUSH)
+    assert report._differs(own["arm_sum"], ff["arm_sum"]), (own["arm_sum"], ff["arm_sum"])
+    full = report.push_figures(_run("box_push_eigen", tmp_path, "all", *at_primary,
+                                    "nodes.technique.params.split=count",
+                                    "nodes.technique.params.keep=16"), *PUSH)
+    assert abs(full["arm_sum"] - ff["arm_sum"]) < 0.01, (full["arm_sum"], ff["arm_sum"])
+    assert abs(full["torso"] - ff["torso"]) < 0.01
