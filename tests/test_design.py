@@ -362,3 +362,32 @@ def test_sil_keeps_actuated_a_passive_joint_the_check_refuses(registry, tmp_path
                for n in d.sil_notes)
     i = names.index("left_shoulder_pitch_joint")
     assert math.degrees(c.figures.pp[i]) > 0.5          # the passive shoulder lags the waist
+
+
+def test_amplification_ladder_stops_where_the_check_refuses(registry, simon_analysis, tmp_path):
+    """The amplification rule on SIMON's SIL: the geometric ladder goes on past x8 up to the
+    first factor the stability check refuses (x12: the torso_yaw loop's phase margin), bisects
+    below it (x9.8, refused too) and keeps the largest designed factor; the stop and its reason
+    come from the check, and the shipped graph is that design. A constant cap on the ladder
+    (stopping at x8 without the check's word), or a design that skips the check, fails here."""
+    from secact.plugins.design import search
+    model, an = simon_analysis
+    ladder = search.AMPLIFICATION
+    assert ladder[0] == 1.0 and ladder[-1] == search.AMPLIFICATION_CEILING >= 32
+    assert all(b / a in (1.5, 2.0, 4 / 3) for a, b in zip(ladder, ladder[1:]))   # 1, 1.5 x 2^k
+    info = json.loads((CONFIGS / "tennis_design.json").read_text())
+    # start at x8 (the old cap) to keep the test short: the rule must carry on above it
+    d = search.Designer(registry, model, SIMON, TENNIS, an, tmp_path, "a", zeta=info["zeta"],
+                        amplification=[a for a in ladder if a >= 8.0], log=lambda *a: None)
+    d.zeta_passive = info["zeta_passive"]
+    td = d.design("sil")
+    stop = td.stop
+    assert stop["factor"] == 12.0, stop
+    assert "stability check: FAIL" in stop["reason"] and "torso_yaw" in stop["reason"], stop
+    refused = [c for c in td.candidates if c.amplification == 12.0]
+    assert refused and not refused[-1].figures.ran          # refused by the check, not run
+    assert stop["bisected"] and stop["bisected"][0].startswith("x9.8 fails (stability check: FAIL")
+    assert td.chosen.amplification == 8.0 and td.chosen.ok
+    assert any(n.startswith("amplification ladder 8/12/") and "stopped at x12" in n for n in td.notes)
+    shipped = info["techniques"]["sil"]
+    assert shipped["amplification"] == 8.0 and shipped["amplification_stop"]["factor"] == 12.0

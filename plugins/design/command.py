@@ -16,7 +16,7 @@ from secact.errors import ConfigError
 from .analysis import analyse_motion, primary_ramps
 from .evaluate import run_graph
 from .graphs import write_graph
-from .search import AMPLIFICATION, MAX_RAISES, Designer
+from .search import AMPLIFICATION, BISECT_RATIO, MAX_RAISES, Designer
 
 TECHNIQUES = ("sil", "ff", "eigen")
 
@@ -43,7 +43,9 @@ def add_arguments(p) -> None:
                    "of 0.2/0.3/0.4/0.5/0.7/1 whose low-gain loop passes the check)")
     p.add_argument("--amplification", metavar="A,B,..", default=",".join(f"{a:g}" for a in AMPLIFICATION),
                    help="mass/inertia factors tried in order, up to the first that cannot be "
-                   "designed (the one with the largest secondary motion is kept)")
+                   "designed (bisected below it while the motion still grew; the one with the "
+                   "largest secondary motion is kept); default: 1 and 1.5 times the powers of 2 up "
+                   "to the ladder's safety ceiling")
     p.add_argument("--max-raises", type=int, default=MAX_RAISES, metavar="N",
                    help="how often a failing joint's gains (or passive damping) may be doubled in "
                    f"simulation (default {MAX_RAISES})")
@@ -135,8 +137,10 @@ def run(args, registry) -> int:
         f"joints (reached through the body, neither carrying nor riding on a primary joint), else "
         f"the reached ones it carries;",
         f"amplification = the mass/inertia factor of {'/'.join(f'{a:g}' for a in d.amp_ladder)} "
-        f"(up to the first that cannot be designed) with the largest secondary motion (most-moving "
-        f"free DOF, peak to peak)",
+        f"(the geometric ladder up to its safety ceiling, climbed up to the first factor that "
+        f"cannot be designed: loops failing the check, or primary, limits or clamps out of their "
+        f"bounds; bisected below it while the motion still grew, to within x{BISECT_RATIO:g}) "
+        f"with the largest secondary motion (most-moving free DOF, peak to peak)",
     ]
     for r in rules:
         log("  " + r)
@@ -189,6 +193,7 @@ def run(args, registry) -> int:
                     d.graph(f"{prefix}_{tech}", {"type": tech, "params": c.params}), lines)
         summary["techniques"][tech] = {
             "amplification": c.amplification, "variant": c.variant,
+            "amplification_stop": td.stop,
             "raised": {n: float(m) for n, m in zip(d.names, c.mult) if m != 1.0},
             "x1": None if c1 is None else {n: math.degrees(v) for n, v in zip(d.names, c1.figures.pp)},
             "chosen": {n: math.degrees(v) for n, v in zip(d.names, c.figures.pp)},

@@ -17,18 +17,31 @@ Rules (each printed with the figures that verified it):
   low-gain joint that is the smallest with which the low-gain loop (F&F's, x1) has secondary
   gains meeting the check's margins (its phase margin needs about 0.5 here); a passive joint
   has no loop the check could reject (SIL's passive joints), so it gets the ladder's first,
-  0.2 (the amplitude falls to 28 % in one period: a follow-through, no lasting ringing), as
-  its ``passive_damping``; SIL's search doubles it on a joint that comes near its stop.
+  0.2 (its own mode's amplitude falls to 28 % in one period), as its ``passive_damping``; SIL's
+  search doubles it on a joint that comes near its stop. The passive chain's coupled modes
+  (:func:`passive_modes`) are printed beside it: each joint's own ratio is not theirs. Measured
+  on SIMON's tennis swing (SIL x8, by scaling the designed damping; most-moving left-arm DOF
+  p-p, and the largest p-p of a left-arm DOF in the run's last 0.5 s): the chain's modes get
+  0.08-0.39 (the slowest, 0.65 Hz, least), 1.69 deg with the wrist still swinging 0.74 deg at
+  the end; less damping moves more and rings more (own ratio 0.1: 2.23 / 1.14 deg; 0.05:
+  2.89 / 1.12; undamped: 5.13 / 1.94), more moves less (0.3: 1.50 / 0.46; 0.5: 1.31 / 0.21).
+  No ratio gives more motion without more ringing, so the ladder's first stays.
 - **F&F feedforward**: each source in :data:`FF_SOURCES` is designed at x1; the one whose
   secondary motion is largest (with every requirement met) is kept.
 - **eigen split**: the paper's, the mostly-actuated eigenvectors up to the largest gap of the
   eigenvalues (:attr:`MotionAnalysis.gap_keep`); if that run misses a requirement, the fewest
   more kept eigenvectors whose run meets every requirement.
-- **amplification** (mass and inertia x a): each factor of :data:`AMPLIFICATION` is designed
-  in turn (up to the first that cannot be: loops failing the check, or no raise of the gains
-  keeping the primary within its bound, the commands off the limits and the driver from
-  clamping); the one whose secondary motion (most-moving judged DOF, peak to peak) is largest
-  is kept. Heavier is not always more: the low-gain torso needs more gain to hold a heavier
+- **amplification** (mass and inertia x a): the factors of :data:`AMPLIFICATION`, a geometric
+  ladder (1, 2, 3, 4, 6, 8, 12, ...: 1 and 1.5 times the powers of 2, steps of x1.5 and x4/3
+  in turn after the first x2) up to the safety ceiling :data:`AMPLIFICATION_CEILING`, are designed in turn up to the
+  first that cannot be designed (loops failing the check with its margins, or no raise of the
+  gains keeping the primary within its bound, the commands off the limits and the driver from
+  clamping): the check and the requirements set the top, not the ladder. When the motion was
+  still growing at the last factor designed, the interval up to the failing one is bisected
+  (geometric mean, 2 significant digits) until its ends are within :data:`BISECT_RATIO`. Of every
+  factor designed, the one whose secondary motion (most-moving judged DOF, peak to peak) is
+  largest is kept; where the ladder stopped and why (the failing check's or run's line) is
+  printed. Heavier is not always more: the low-gain torso needs more gain to hold a heavier
   upper body, and that stiffer torso passes less of the swing to the free arm.
 """
 from __future__ import annotations
@@ -49,10 +62,38 @@ ZETA_LADDER = (0.2, 0.3, 0.4, 0.5, 0.7, 1.0)
 #: Escalation in simulation: the stability-lowest secondary gains (or SIL's passive damping) of
 #: the joints that failed are doubled up to this many times (x1 .. x16).
 MAX_RAISES = 4
-#: Mass/inertia amplification factors tried, in order.
-AMPLIFICATION = (1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
+#: Safety ceiling of the amplification ladder: a simulated robot 64 times its own mass and
+#: inertia is far outside anything its motors or its model were made for; a design the check
+#: admits up there says the robot (not the ladder) needs a look.
+AMPLIFICATION_CEILING = 64.0
+#: Mass/inertia amplification factors tried, in order, up to the first that cannot be designed:
+#: 1 and 1.5 times the powers of 2 (1, 2, 3, 4, 6, 8, 12, ...) up to :data:`AMPLIFICATION_CEILING`.
+AMPLIFICATION = tuple(float(m * 2 ** k) for k in range(7) for m in (1, 1.5)
+                      if m * 2 ** k != 1.5 and m * 2 ** k <= AMPLIFICATION_CEILING)
+#: The interval between the last designed and the first failing factor is bisected until its
+#: ends are within this ratio (one bisection of a x1.5 or x4/3 step, two of the x2 step).
+BISECT_RATIO = 1.25
 #: F&F feedforward sources evaluated (``channel`` needs torques measured on the robot).
 FF_SOURCES = ("nominal_id", "reduced")
+
+
+def passive_modes(lin, passive, damping) -> list:
+    """(frequency [Hz], damping ratio) of each oscillating mode of the passive joints ``passive``
+    (mask) with viscous ``damping`` [N m s/rad] (per joint), the actuated joints held: the
+    coupled chain ``M_pp q'' + C q' + Kg_pp q = 0`` (mass matrix and gravity stiffness averaged
+    over the linearization's poses), slowest first."""
+    p = np.flatnonzero(np.asarray(passive, bool))
+    if not len(p):
+        return []
+    m = np.asarray(lin.M, float).mean(axis=0)[np.ix_(p, p)]
+    k = np.asarray(lin.Kg, float).mean(axis=0)[np.ix_(p, p)]
+    c = np.diag(np.asarray(damping, float)[p])
+    mi = np.linalg.inv(m)
+    n = len(p)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-mi @ k, -mi @ c]])
+    lam = np.linalg.eigvals(a)
+    lam = lam[lam.imag > 1e-9]          # one of each conjugate pair; overdamped modes have none
+    return sorted((float(abs(x) / (2 * math.pi)), float(-x.real / abs(x))) for x in lam)
 
 
 @dataclass
@@ -96,6 +137,8 @@ class TechniqueDesign:
     candidates: list = field(default_factory=list)
     notes: list = field(default_factory=list)
     seconds: float = 0.0
+    #: where the amplification ladder stopped: ``{"factor", "reason", "bisected"}``
+    stop: dict = field(default_factory=dict)
 
 
 class Designer:
@@ -119,6 +162,7 @@ class Designer:
         self.hw_kd = np.asarray(model.hw_kd, float)
         self.names = list(model.joint_names)
         self._n = 0
+        self.tune_note = ""
         # judged secondary joints: SIL's passive set (free, or the reached carried ones), else
         # every reached secondary joint
         ps = analysis.passive_set
@@ -215,6 +259,8 @@ class Designer:
                          linearizer=lin_of)
         t = res.loops[0]
         if not t.tuned_joints:
+            # kept for the amplification rule's stop line: the tuner's words on the check
+            self.tune_note = t.note or "the check refuses every fraction"
             return None
         return np.array(t.tuned.kp), np.array(t.tuned.kd), lin_of(spec), time.perf_counter() - t0
 
@@ -260,7 +306,8 @@ class Designer:
         base = {**base, "mass_scale": amp, "inertia_scale": amp}
         st = self.stability_gains(tech, base)
         if st is None:
-            self.log(f"    {tech:<6} {variant:<12} x{amp:<4g} no secondary gains pass the check")
+            self.log(f"    {tech:<6} {variant:<12} x{amp:<4g} no secondary gains pass the check: "
+                     f"{self.tune_note}")
             return None, []
         kp, kd, lin, secs = st
 
@@ -305,14 +352,35 @@ class Designer:
                 f"check finds {'their modes' if len(bad) > 1 else 'its mode'} unstable at "
                 f"x{amp:g} ({last.check_line.split('worst: ')[-1]})")
 
+    def sil_mode_note(self, c: Candidate) -> str:
+        """The coupled modes of SIL candidate ``c``'s passive chain with its damping."""
+        base = {k: v for k, v in c.params.items() if k != "passive_damping"}
+        spec, lin_of, _ = self.loops_of("sil", base)
+        mask = np.isin(self.names, c.params["passive"])
+        damp = np.array([c.params["passive_damping"].get(n, 0.0) for n in self.names])
+        modes = passive_modes(lin_of(spec), mask, damp)
+        return ("SIL passive chain's coupled modes (actuated joints held) [Hz, damping ratio]: "
+                + (", ".join(f"{f:.2f} Hz {z:.2f}" for f, z in modes) or "none oscillating")
+                + f" (each joint's own mode: {self.zeta_passive:g})")
+
     # -------------------------------------------------------------- techniques
+    def _why(self, runs) -> str:
+        """Why a factor could not be designed: the last candidate's failures (the check's line
+        when it refused the loops)."""
+        if not runs:
+            return f"no secondary gains pass the stability check ({self.tune_note})"
+        return "; ".join(runs[-1].failures) or "no candidate met every requirement"
+
     def amplify(self, design_at, first=None):
-        """The factor of the ladder (up to the first that cannot be designed) whose design
-        gives the largest secondary motion: ``(chosen, at x1, runs)``.
-        ``design_at(a, start)`` designs at factor ``a`` starting from the multipliers ``start``
-        (each factor starts from the previous one's raised gains: a heavier robot needs no
-        less); ``first`` is an x1 design already made."""
-        last, at1, runs, ok = None, None, [], []
+        """The amplification rule (module docstring): the factors of the ladder up to the first
+        that cannot be designed, bisected below it while the motion still grew, the one whose
+        design gives the largest secondary motion kept. ``(chosen, at x1, runs, stop)`` with
+        ``stop`` = ``{"factor", "reason", "bisected", "notes"}`` (factor None: the whole ladder
+        was designed). ``design_at(a, start)`` designs at factor ``a`` starting from the
+        multipliers ``start`` (each factor starts from the previous one's raised gains: a
+        heavier robot needs no less); ``first`` is an x1 design already made."""
+        last, runs, ok = None, [], []
+        fail, why = None, ""
         for a in self.amp_ladder:
             if a == 1.0 and first is not None:
                 c, r = first, []
@@ -320,22 +388,61 @@ class Designer:
                 c, r = design_at(a, None if last is None else last.mult)
             runs += r
             if c is None:
+                fail, why = a, self._why(r)
                 break
             last = c
             ok.append(c)
-            if at1 is None:
-                at1 = c
+        at1 = ok[0] if ok else None
         # max() keeps the first of equals: ties go to the smaller factor
-        chosen = max(ok, key=lambda c: c.magnitude) if ok else None
-        return chosen, at1, runs
+        best = (lambda: max(ok, key=lambda c: c.magnitude))
+        bisected = []
+        if fail is not None and last is not None:
+            lo, hi = last.amplification, fail
+            # only while the motion still grew up to the last designed factor: past its peak a
+            # factor between cannot be the largest
+            while best() is last and hi / lo > BISECT_RATIO:
+                mid = float(f"{math.sqrt(lo * hi):.2g}")
+                if not lo < mid < hi:
+                    break
+                c, r = design_at(mid, last.mult)
+                runs += r
+                if c is None:
+                    hi = mid
+                    bisected.append(f"x{mid:g} fails ({self._why(r)})")
+                else:
+                    lo, last = mid, c
+                    ok.append(c)
+                    bisected.append(f"x{mid:g} designed ({c.magnitude_joint} "
+                                    f"{math.degrees(c.magnitude):.2f} deg p-p)")
+        chosen = best() if ok else None
+        ladder = "/".join(f"{a:g}" for a in self.amp_ladder)
+        if fail is None:
+            top = self.amp_ladder[-1]
+            stop = (f"every factor designed up to x{top:g}"
+                    + (" (the ladder's safety ceiling)" if top >= AMPLIFICATION_CEILING else
+                       " (the last factor given)"))
+        else:
+            stop = f"stopped at x{fail:g}, the first factor that cannot be designed: {why}"
+        notes = [f"amplification ladder {ladder}: {stop}"]
+        if bisected:
+            notes.append("bisected below it (the motion still grew): " + "; ".join(bisected))
+        if ok:
+            notes.append("amplification: secondary motion per factor designed [deg p-p]: " + ", ".join(
+                f"x{c.amplification:g} {math.degrees(c.magnitude):.2f}"
+                for c in sorted(ok, key=lambda c: c.amplification))
+                + (f"; kept x{chosen.amplification:g} (the largest)" if chosen else ""))
+        return chosen, at1, runs, {"factor": fail, "reason": why, "bisected": bisected,
+                                   "notes": notes}
 
     def design(self, tech: str) -> TechniqueDesign:
         """Design one technique (``sil``, ``ff`` or ``eigen``)."""
         t0 = time.perf_counter()
         notes = []
         if tech == "sil":
-            chosen, at1, runs = self.amplify(lambda a, m: self.sil(a, start=m))
+            chosen, at1, runs, stop = self.amplify(lambda a, m: self.sil(a, start=m))
             notes += self.sil_notes
+            if chosen is not None:
+                notes.append(self.sil_mode_note(chosen))
         elif tech == "ff":
             runs, best = [], None
             for src in FF_SOURCES:
@@ -353,7 +460,7 @@ class Designer:
                 return TechniqueDesign(tech, None, None, runs, notes, time.perf_counter() - t0)
             base = best[0]
             notes.append(f"feedforward: {base['feedforward']} (largest secondary motion at x1)")
-            chosen, at1, r2 = self.amplify(
+            chosen, at1, r2, stop = self.amplify(
                 lambda a, m: self.low_gain("ff", base["feedforward"], a, base, start=m), best[1])
             runs += r2
         elif tech == "eigen":
@@ -375,12 +482,14 @@ class Designer:
                          f"of the torque variance kept); ramp-in over the motion's initial rest "
                          f"{base['ramp_s']:g} s")
             first = c
-            chosen, at1, r2 = self.amplify(
+            chosen, at1, r2, stop = self.amplify(
                 lambda a, m: self.low_gain("eigen", first.variant, a, base, start=m), first)
             runs += r2
         else:
             raise ValueError(f"unknown technique {tech!r}")
-        return TechniqueDesign(tech, chosen, at1, runs, notes, time.perf_counter() - t0)
+        notes += stop["notes"]
+        return TechniqueDesign(tech, chosen, at1, runs, notes, time.perf_counter() - t0,
+                               {k: v for k, v in stop.items() if k != "notes"})
 
     def tradeoff(self, d: TechniqueDesign, extra=(2.0, 4.0)) -> list:
         """Candidates at the chosen amplification for the trade-off figure: those run, plus the
