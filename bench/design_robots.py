@@ -7,7 +7,7 @@ secondary motion (peak to peak of the measured position minus the primary motion
 DOFs the design chose beside the baseline's; exit 1 on a miss.
 
     python bench/design_robots.py                    # amplification 1,2 (faster)
-    python bench/design_robots.py --amplification 1,2,3,4,6,8
+    python bench/design_robots.py --amplification 1,2,3,4,6,8,12,16   # more of the ladder (slower)
 """
 from __future__ import annotations
 
