@@ -142,25 +142,24 @@ def _yaml_params(graph: Path) -> dict:
     return load_yaml(graph)[0]["nodes"]["technique"]["params"]
 
 
-def pp_sil_end(logs: Path) -> float:
-    """Peak to peak [deg] of SIL's most-moving left-arm joint in the run's last 0.5 s."""
-    z = np.load(logs / "tennis_sil.npz")
+def pp_end(npz: Path, joint: str) -> float:
+    """Peak to peak [deg] of ``joint`` in a run's last 0.5 s."""
+    z = np.load(npz)
     names, q, t = list(z["state_names"]), z["state_q"], z["state_tick"] / 1000.0
     end = t >= t[-1] - 0.5
-    j = max(LEFT, key=lambda x: np.ptp(q[:, names.index(x)]))
-    return float(np.degrees(np.ptp(q[end, names.index(j)])))
+    return float(np.degrees(np.ptp(q[end, names.index(joint)])))
 
 
-def sil_causes(logs: Path, amp) -> list:
-    """Lines measuring why SIL's left arm stays small, from two controls of the designed graph
-    (not designs): its passive joints undamped (how much the damping rule takes, and whether the
-    arm then still rings at the run's end), and its amplification doubled (whether the check
-    would admit more)."""
+def sil_causes(logs: Path) -> list:
+    """Lines measuring how much SIL's damping rule takes, from two controls of the designed
+    graph (not designs): its passive joints undamped and with a quarter of the damping, each
+    with the most-moving left-arm joint's peak to peak and how much of it is still there in the
+    run's last 0.5 s (beside the designed graph's figure for the same joint)."""
     from secact.cli import main
     g = REPO / "configs" / "tennis_sil.yaml"
     damp = _yaml_params(g)["passive_damping"]
     out = []
-    for share, label in ((0.0, "undamped"), (0.25, "damping / 4 (zeta 0.05)")):
+    for share, label in ((0.0, "undamped"), (0.25, "damping / 4")):
         npz = logs / f"tennis_sil_damping{share:g}.npz"
         pd = json.dumps({k: v * share for k, v in damp.items()}) if share else "0.0"
         buf = io.StringIO()
@@ -172,22 +171,12 @@ def sil_causes(logs: Path, amp) -> list:
             out.append(f"SIL control, passive joints {label}: exit {code}")
             continue
         z = np.load(npz)
-        names, q, t = list(z["state_names"]), z["state_q"], z["state_tick"] / 1000.0
-        end = t >= t[-1] - 0.5
+        names, q = list(z["state_names"]), z["state_q"]
         j = max(LEFT, key=lambda x: np.ptp(q[:, names.index(x)]))
-        i = names.index(j)
-        out.append(f"SIL control, passive joints {label}: {j} {np.degrees(np.ptp(q[:, i])):.2f} "
-                   f"deg p-p, {np.degrees(np.ptp(q[end, i])):.2f} deg p-p still in the run's last "
-                   f"0.5 s (the design's zeta 0.2: {pp_sil_end(logs):.2f})")
-    if amp:
-        a2 = 2 * float(amp)
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
-            code = main(["check", str(g), "--set", f"nodes.technique.params.mass_scale={a2:g}",
-                         "--set", f"nodes.technique.params.inertia_scale={a2:g}"])
-        verdict = next((ln.strip() for ln in buf.getvalue().splitlines()
-                        if "stability check:" in ln), f"exit {code}")
-        out.append(f"SIL control, amplification x{a2:g} (twice the design's): {verdict}")
+        out.append(f"SIL control, passive joints {label}: {j} "
+                   f"{np.degrees(np.ptp(q[:, names.index(j)])):.2f} deg p-p, {pp_end(npz, j):.2f} "
+                   f"deg p-p still in the run's last 0.5 s (the designed graph: "
+                   f"{pp_end(logs / 'tennis_sil.npz', j):.2f})")
     return out
 
 
@@ -383,10 +372,15 @@ def main(argv=None) -> int:
     if pp["sil"]["torso_yaw"] < 0.2 * pp["ff"]["torso_yaw"]:
         print(f"  SIL smallest (as the paper): its torso runs at the hardware gains "
               f"({pp['sil']['torso_yaw']:.2f} deg yaw p-p) and passes little of the swing on; "
-              f"amplification x{design.get('sil', {}).get('amplification', '?')} is the ladder's top")
+              f"amplification x{design.get('sil', {}).get('amplification', '?')}")
+        stop = design.get("sil", {}).get("amplification_stop") or {}
+        if stop:
+            print(f"  SIL amplification: the design's ladder stopped at x{stop.get('factor', '?'):g}"
+                  f" ({stop.get('reason', '?')})"
+                  + "".join(f"; bisected: {b}" for b in stop.get("bisected", ())))
     j_sil = max(LEFT, key=lambda x: pp["sil"][x])
     if pp["sil"][j_sil] < PP_TARGET["sil"] and not a.no_run:
-        for ln in sil_causes(logs, design.get("sil", {}).get("amplification")):
+        for ln in sil_causes(logs):
             print("  " + ln)
     import matplotlib
     matplotlib.use("Agg")
