@@ -277,6 +277,26 @@ def test_designed_tennis_graphs_orderings(tennis_runs):
         assert v["ff"][d] > v["eigen"][d] > v["sil"][d]
 
 
+def test_eigen_below_ff_is_the_torso_share_measured(tennis_runs, tmp_path):
+    """The measured cause bench/tennis_table.py prints for F&F > Eigen on elbow X and wrist X:
+    the designed eigen graph run at F&F's amplification and gains with its torso fed gravity
+    only (as F&F's 'reduced' feedforward feeds it) gives F&F's variances within 5 % on all
+    three Table I DOFs, so Eigen's projection adds nothing on the arms of this motion. A change
+    that made the projection act on the arms (or F&F's feedforward other than stated) fails."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("tennis_table", REPO / "bench" / "tennis_table.py")
+    table = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(table)
+    control = table.eigen_control(tmp_path)
+    assert control is not None, "the control graph did not run"
+    for d in ("left_shoulder_x", "left_elbow_x", "left_wrist_x"):
+        ff = tennis_runs["ff"]["var"][d]
+        assert abs(control["var"][d] / ff - 1.0) <= table.CAUSE_TOLERANCE, (d, control["var"][d], ff)
+    # and the control is what lifts Eigen to F&F where the designed graph is below it
+    for d in ("left_elbow_x", "left_wrist_x"):
+        assert control["var"][d] > 1.1 * tennis_runs["eigen"]["var"][d], d
+
+
 def test_a_clip_cut_mid_swing_gets_ramps_by_the_rule(tmp_path):
     """The humanoid's recorded-style clip starts and ends mid-swing: the design adds C2 ramps
     from the zero pose, the shortest of the ladder within the limits (not a constant: a motion
