@@ -89,3 +89,27 @@ def test_wrong_fingerprint_and_truncation_raise_value_error(cls):
             continue
         # lcm-gen decodes some prefixes too (a string array read short): the same then.
         assert _fields(cls.decode(data[:cut])) == _fields(cls._lcmgen_decode(data[:cut]))
+
+
+def test_encoder_shortcuts_follow_changed_names_and_odd_lengths():
+    """The encoder reuses the last names' bytes and skips slicing arrays of the right length;
+    names changed in place, longer arrays (numpy too) and bytes or list MACs still encode as
+    lcm-gen does, and an array shorter than its count fails as it does in lcm-gen."""
+    import numpy as np
+    m = joint_state_t()
+    m.n, m.names, m.q, m.qd, m.tau = 2, ["a", "b"], [1.0, 2.0], [0.0, 0.0], [0.0, 0.0]
+    assert m.encode() == joint_state_t._lcmgen_encode(m)
+    m.names[1] = "c"  # the same list object, changed: must not reuse the cached bytes
+    assert joint_state_t.decode(m.encode()).names == ["a", "c"]
+    m.q = np.array([1.0, 2.0, 3.0])  # longer than n: cut to n
+    assert m.encode() == joint_state_t._lcmgen_encode(m)
+    m.q = [1.0]
+    with pytest.raises(Exception) as ours:
+        m.encode()
+    with pytest.raises(Exception) as theirs:
+        joint_state_t._lcmgen_encode(m)
+    assert type(ours.value) is type(theirs.value)
+    c = joint_command_t()
+    for mac, mac_len in ((b"xyz", 2), ([1, 2, 3], 3), (b"", 0)):
+        c.mac, c.mac_len = mac, mac_len
+        assert c.encode() == joint_command_t._lcmgen_encode(c)

@@ -17,6 +17,7 @@ The generated classes in this folder stay exactly as lcm-gen writes them.
 """
 from __future__ import annotations
 
+import operator
 import struct
 from typing import Any
 
@@ -37,14 +38,22 @@ def _names_chunk(names: tuple) -> bytes:
 
 
 class _StringArrayCache:
-    """Encoded form of recently used string arrays, and the decoded form of the last one seen."""
+    """Encoded form of recently used string arrays, and the decoded form of the last one seen.
 
-    __slots__ = ("encoded", "last_bytes", "last_list")
+    The encoder's common case is the names of the last message encoded: a list comparison with
+    a private copy of them (``sent_list``, equal element by element, which costs a pointer
+    comparison per name when the strings are the same objects) instead of building and hashing
+    a tuple."""
+
+    __slots__ = ("encoded", "last_bytes", "last_list", "sent_list", "sent_chunk")
 
     def __init__(self):
         self.encoded: dict[tuple, bytes] = {}
         self.last_bytes = b""
         self.last_list: list[str] = []
+        #: a copy of the names last encoded (never the caller's list, which it may change)
+        self.sent_list: list[str] | None = None
+        self.sent_chunk = b""
 
     def encode(self, names) -> bytes:
         key = tuple(names)
@@ -53,6 +62,13 @@ class _StringArrayCache:
             if len(self.encoded) > 64:  # a channel whose names change every message
                 self.encoded.clear()
             chunk = self.encoded[key] = _names_chunk(key)
+        return chunk
+
+    def encode_first(self, names, count) -> bytes:
+        """The encoding of ``names[:count]``, remembered as the last names sent."""
+        key = tuple(names[:count])
+        chunk = self.encode(key)
+        self.sent_list, self.sent_chunk = list(key), chunk
         return chunk
 
     def decode(self, data: bytes, off: int, count: int) -> tuple[list[str], int]:
@@ -78,13 +94,21 @@ def _count(dim) -> str:
     return f"m.{dim}" if isinstance(dim, str) and not dim.isdigit() else str(int(dim))
 
 
+def _checked_counts(key) -> tuple:
+    """``key`` (array counts) as ints; a count that is not an integer raises the ``TypeError``
+    that lcm-gen's slice ``array[:count]`` raises."""
+    return tuple(operator.index(c) for c in key)
+
+
 def _build_encoder(cls, env: dict) -> list[str]:
     """Source of ``encode_one(msg) -> list[bytes]``.
 
     Consecutive numeric fields (scalars and numeric arrays, whatever their count fields) go
     through one precompiled ``struct.Struct`` per distinct tuple of counts, so a 16-joint state
-    is three ``pack`` calls (head, names, the three arrays) instead of five. Each array is
-    sliced to its count as lcm-gen does, so a short array still fails as it does in lcm-gen."""
+    is three ``pack`` calls (head, names, the three arrays) instead of five. An array is
+    sliced to its count as lcm-gen does only when it is longer or shorter than that (slicing a
+    list of the right length would copy it for nothing), so a short array still fails as it
+    does in lcm-gen."""
     slots, types, dims = cls.__slots__, cls.__typenames__, cls.__dimensions__
     enc = ["def encode_one(m):", "    parts = []"]
     run: list[tuple[str, str, str | None]] = []  # (format char, field, count expr or None)
@@ -101,16 +125,20 @@ def _build_encoder(cls, env: dict) -> list[str]:
             enc.append(f"    parts.append(st_{i}.pack(" + ", ".join(f"m.{f}" for _, f, _ in run)
                        + "))")
         else:
-            # the format of this run for a tuple of counts, compiled once per tuple
-            chars = [(ch, c is not None) for ch, _, c in run]
+            # the format of this run for a tuple of distinct counts, compiled once per tuple
+            distinct = list(dict.fromkeys(counts))
+            slot = {c: j for j, c in enumerate(distinct)}
+            chars = [(ch, None if c is None else slot[c]) for ch, _, c in run]
 
             def make(key, chars=chars):
-                it = iter(key)
-                fmt = ">" + "".join((f"{int(next(it))}{ch}" if arr else ch) for ch, arr in chars)
+                key = _checked_counts(key)
+                fmt = ">" + "".join(ch if j is None else f"{key[j]}{ch}" for ch, j in chars)
                 return struct.Struct(fmt)
             env[f"make_{i}"] = make
             env[f"structs_{i}"] = {}
-            enc.append("    _k = (" + ", ".join(counts) + ",)")
+            for c in distinct:
+                enc.append(f"    _c{slot[c]} = {c}")
+            enc.append("    _k = (" + ", ".join(f"_c{j}" for j in range(len(distinct))) + ",)")
             enc.append(f"    _s = structs_{i}.get(_k)")
             enc.append("    if _s is None:")
             enc.append(f"        if len(structs_{i}) > 64: structs_{i}.clear()")
@@ -121,7 +149,10 @@ def _build_encoder(cls, env: dict) -> list[str]:
                 if c is None:
                     pieces.append(f"m.{f}")
                 else:
-                    pieces.append(f"*m.{f}[:_k[{a}]]")
+                    n = f"_c{slot[c]}"
+                    enc.append(f"    _a{a} = m.{f}")
+                    enc.append(f"    if len(_a{a}) != {n}: _a{a} = _a{a}[:{n}]")
+                    pieces.append(f"*_a{a}")
                     a += 1
             enc.append("    parts.append(_s.pack(" + ", ".join(pieces) + "))")
         run.clear()
@@ -146,14 +177,18 @@ def _build_encoder(cls, env: dict) -> list[str]:
         if len(dim) != 1:
             raise NotImplementedError(f"{cls.__name__}.{field}: multi-dimensional arrays")
         count = _count(dim[0])
-        if typ == "byte":  # lcm-gen writes byte arrays as raw bytes
-            enc.append(f"    parts.append(bytes(bytearray(m.{field}[:{count}])))")
+        if typ == "byte":  # lcm-gen writes byte arrays as raw bytes (bytes: already they)
+            enc.append(f"    _y = m.{field}[:{count}]")
+            enc.append("    parts.append(_y if type(_y) is bytes else bytes(bytearray(_y)))")
         elif typ == "string":
             env[f"cache_{i}"] = _StringArrayCache()
-            # the common case inline: the names seen before (one tuple, one dict lookup)
-            enc.append(f"    _key = tuple(m.{field}[:{count}])")
-            enc.append(f"    _b = cache_{i}.encoded.get(_key)")
-            enc.append(f"    parts.append(_b if _b is not None else cache_{i}.encode(_key))")
+            # the common case inline: the names of the last message (one list comparison)
+            enc.append(f"    _x = m.{field}")
+            enc.append(f"    if type(_x) is list and len(_x) == {count} and "
+                       f"_x == cache_{i}.sent_list:")
+            enc.append(f"        parts.append(cache_{i}.sent_chunk)")
+            enc.append("    else:")
+            enc.append(f"        parts.append(cache_{i}.encode_first(_x, {count}))")
         else:
             env[f"sub_{i}"] = _resolve(cls, typ)
             enc.append(f"    for _x in m.{field}[:{count}]:")
