@@ -21,7 +21,7 @@ from typing import Any, Callable, Iterable
 import lcm
 
 from .errors import ConfigError
-from .msgauth import Sealer, load_key
+from .msgauth import Sealer, load_key, sealed
 
 log = logging.getLogger("secact.bus")
 
@@ -113,11 +113,15 @@ class _LocalHub:
     """
 
     def __init__(self):
-        #: wire channel -> [(bus, callback, echo)] of typed subscribers in this process; ``echo``
-        #: holds the bytes this process put on LCM that the subscription must not take twice.
-        self.typed: dict[str, list[tuple["Bus", Callable[[Any], None], deque]]] = {}
+        #: wire channel -> [(bus, callback, echo, direct)] of typed subscribers in this process;
+        #: ``echo`` holds the bytes this process put on LCM that the subscription must not take
+        #: twice; ``direct``: the callback may be called inside its own bus's publish.
+        self.typed: dict[str, list[tuple["Bus", Callable[[Any], None], deque, bool]]] = {}
         #: How many raw (bytes) subscriptions exist; while there are none, memq needs no LCM.
         self.raw_subscriptions = 0
+        #: Changed by every change of the above (and of any bus's taps): a publisher built for
+        #: one version rebuilds its plan when it sees another.
+        self.version = 0
 
 
 _hubs: dict[str, _LocalHub] = {}
@@ -155,6 +159,8 @@ class Bus:
         self._subs: list[Any] = []
         self._typed: list[tuple[str, Callable]] = []
         self._pending: deque = deque()
+        #: graph-local channel -> its publish function (:meth:`publisher`)
+        self._publishers: dict[str, Callable[[Any], bytes | None]] = {}
         self._fd = self.lc.fileno()
         #: Stamps session, sequence number and MAC on command-like messages (msgauth.py).
         self.seal = Sealer(load_key())
@@ -170,27 +176,76 @@ class Bus:
     def add_publish_tap(self, tap: Callable[[str, bytes], None]) -> None:
         """Call ``tap(wire_channel, data)`` for every message this bus publishes (recording)."""
         self._taps.append(tap)
+        self._hub.version += 1
 
     def publish(self, channel: str, msg: Any) -> bytes | None:
         """Publish ``msg`` on ``channel``: to this process's subscribers as the object, and
         encoded to the taps and the wire where they need it. Returns the bytes if it encoded."""
+        pub = self._publishers.get(channel)
+        if pub is None:
+            pub = self.publisher(channel)
+        return pub(msg)
+
+    def publisher(self, channel: str) -> Callable[[Any], bytes | None]:
+        """The function ``pub(msg)`` that does what ``publish(channel, msg)`` does, for a caller
+        that publishes on one channel every tick (the scheduler keeps one per output port).
+
+        Who takes the channel (subscribers here, the wire, the taps) is worked out once and
+        again only after a subscription or tap changed anywhere in the process; a message is
+        then sealed, handed to the direct subscribers of this bus at once, queued for the other
+        subscribers in this process, and encoded once if a tap or the wire needs the bytes."""
+        pub = self._publishers.get(channel)
+        if pub is not None:
+            return pub
         wire = self.prefix + channel
         hub = self._hub
-        signed = self.seal(channel, msg)  # session, sequence number, MAC (stamped in place)
-        for bus, callback, _ in hub.typed.get(wire, ()):
-            bus._pending.append((callback, msg))
-        on_wire = (hub.raw_subscriptions > 0 or
-                   (self.multicast and (self.wire is None or wire in self.wire)))
-        if not (on_wire or self._taps):
-            return None
-        data = signed or msg.encode()
-        if on_wire:
-            self._send(wire, data)
-            if self.resend_memory:
-                self._remember(wire, msg.tick, data)
-        for tap in self._taps:
-            tap(wire, data)
-        return data
+        stamp = self.seal.stamp
+        seen_type: type | None = None  # the type of the last message, and whether it is sealed
+        seen_sealed = False
+        version = -1
+        direct: tuple = ()
+        queued: tuple = ()
+        on_wire = False
+        taps: tuple = ()
+
+        def plan() -> None:
+            nonlocal version, direct, queued, on_wire, taps, stamp
+            stamp = self.seal.stamp
+            entries = hub.typed.get(wire, ())
+            direct = tuple(cb for bus, cb, _, d in entries if d and bus is self)
+            queued = tuple((bus._pending.append, cb) for bus, cb, _, d in entries
+                           if not (d and bus is self))
+            on_wire = (hub.raw_subscriptions > 0 or
+                       (self.multicast and (self.wire is None or wire in self.wire)))
+            taps = tuple(self._taps)
+            version = hub.version
+
+        def pub(msg: Any) -> bytes | None:
+            nonlocal seen_type, seen_sealed
+            if hub.version != version:
+                plan()
+            if type(msg) is not seen_type:
+                seen_type, seen_sealed = type(msg), sealed(msg)
+            # session, sequence number, MAC (stamped in place)
+            signed = stamp(channel, msg) if seen_sealed else None
+            for callback in direct:
+                callback(msg)
+            for append, callback in queued:
+                append((callback, msg))
+            if not (on_wire or taps):
+                return None
+            data = signed or msg.encode()
+            if on_wire:
+                self._send(wire, data)
+                if self.resend_memory:
+                    self._remember(wire, msg.tick, data)
+            for tap in taps:
+                tap(wire, data)
+            return data
+
+        pub.__doc__ = f"Publish a message on channel {channel!r} (Bus.publisher)."
+        self._publishers[channel] = pub
+        return pub
 
     def publish_raw(self, channel: str, data: bytes) -> None:
         """Publish already encoded bytes on ``channel`` (replayed logs, tools): through LCM, so
@@ -221,7 +276,7 @@ class Bus:
     def _send(self, wire: str, data: bytes) -> None:
         """Put a message this process also delivered as an object on LCM, remembering it so
         that this process's typed subscriptions drop it when it comes back."""
-        for _, _, echo in self._hub.typed.get(wire, ()):
+        for _, _, echo, _ in self._hub.typed.get(wire, ()):
             echo.append(data)
         self.lc.publish(wire, data)
 
@@ -239,17 +294,24 @@ class Bus:
             callback(msg)
         return on_data
 
-    def subscribe(self, channel: str, msg_type: type, callback: Callable[[Any], None]):
+    def subscribe(self, channel: str, msg_type: type, callback: Callable[[Any], None],
+                  direct: bool = False):
         """Deliver every message on ``channel`` decoded as ``msg_type`` to ``callback(msg)``.
 
         A packet that fails to decode (wrong type fingerprint, truncated) is counted in
         :attr:`decode_errors` and logged with its channel; it never raises.
+
+        A message published on this same bus reaches ``callback`` at the next :meth:`handle`
+        or :meth:`dispatch_local`; with ``direct=True`` already inside :meth:`publish` (for a
+        callback that only stores the message, such as the scheduler's mailboxes: it must not
+        publish, nor expect to run after the publisher's other work).
         """
         wire = self.prefix + channel
         hub = self._hub
         echo: deque = deque(maxlen=ECHO_MEMORY)
-        entry = (self, callback, echo)
+        entry = (self, callback, echo, bool(direct))
         hub.typed.setdefault(wire, []).append(entry)
+        hub.version += 1
         self._typed.append((wire, entry))
         decode = self._decoder(channel, msg_type, callback)
 
@@ -273,6 +335,7 @@ class Bus:
         sub.set_queue_capacity(QUEUE_CAPACITY)
         self._subs.append(sub)
         self._hub.raw_subscriptions += 1
+        self._hub.version += 1
         sub._secact_raw = True
         return sub
 
@@ -307,6 +370,7 @@ class Bus:
     def close(self) -> None:
         """Drop this bus's subscriptions (the shared memq instance stays open)."""
         hub = self._hub
+        hub.version += 1
         for wire, entry in self._typed:
             subs = hub.typed.get(wire, [])
             subs[:] = [e for e in subs if e is not entry]  # by identity: entries hold deques
@@ -322,3 +386,4 @@ class Bus:
                 pass
         self._subs.clear()
         self._pending.clear()
+        hub.version += 1  # (raw subscriptions counted down above)

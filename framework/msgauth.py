@@ -112,6 +112,10 @@ class Sealer:
         Returns the final encoding when it signed (so the bus need not encode again)."""
         if not sealed(msg):
             return None
+        return self.stamp(channel, msg)
+
+    def stamp(self, channel: str, msg) -> bytes | None:
+        """:meth:`__call__` for a message known to be sealed (the bus checks its type once)."""
         if not msg.session:
             st = self._streams.get(channel)
             if st is None:

@@ -431,7 +431,9 @@ class Runner:
         self._end_tick = writer.end_tick if writer is not None else None
         nodes: dict[str, Node] = {}
         self._late_inputs: Counter[str] = Counter()
-        self._last_out: dict[tuple[str, str], Any] = {}
+        #: node -> its publish function (``_node_publisher``), made on first use
+        self._publishers: dict[str, Any] = {}
+        self._entries_lockstep: bool | None = None
         self._lateness = Lateness()
         self._jitter = DurationStats()
         self._timing: dict[str, DurationStats] = {}
@@ -549,7 +551,8 @@ class Runner:
                 box = self.mailboxes.get(b.channel)
                 if box is None:
                     box = self.mailboxes[b.channel] = _Mailbox(keep=b.delay + 1)
-                    bus.subscribe(b.channel, g.channel_types[b.channel], box.put)
+                    # direct: a mailbox only stores, so it can take the message inside publish
+                    bus.subscribe(b.channel, g.channel_types[b.channel], box.put, direct=True)
                 box.keep = max(box.keep, b.delay + 1)
         self.remote_done: dict[str, int] = {}
         if self.remote:
@@ -671,13 +674,12 @@ class Runner:
         self._ticks_run = 0
         self._status_every = max(1, int(round(g.rate_hz / g.status_hz)))
         self._progress = _Progress(self.ticks, self.progress, realtime=self.mode != "lockstep")
-        self._plans = {name: self._input_plan(name) for name in nodes}
         self._boxes = list(self.mailboxes.values())
-        # One process: outputs reach their readers as objects, no LCM in between; a split
-        # graph also has to take in what the other processes send.
+        # One process: outputs reach their readers as objects, no LCM in between (the
+        # mailboxes take them inside publish; this delivers what other subscribers in the
+        # process wait for); a split graph also has to take in what the other processes send.
         self._deliver = (lambda: bus.handle(0.0)) if self.remote else bus.dispatch_local
-        self._entries = [(name, node, self._timing[name].add, g.nodes[name].outputs)
-                         for name, node in nodes.items()]
+        self._entries_for(bus, nodes, self.mode == "lockstep")
         if self.trace_ticks:
             self._trace = TickTrace(self.ticks, nodes, 1.0 / g.rate_hz)
         if self.remote:
@@ -736,6 +738,17 @@ class Runner:
             return True
         return False
 
+    def _entries_for(self, bus: Bus, nodes: dict[str, Node], lockstep: bool) -> list:
+        """Per local node, in graph order, everything its tick needs bound once: ``(name, its
+        tick method, its gather function, its timing, its publish function, its column in
+        the trace)``; made again only if asked for the other kind of gathering."""
+        if self._entries_lockstep is not lockstep:
+            self._entries = [(name, node.tick, self._make_gather(bus, name, lockstep),
+                              self._timing[name].add, self._node_publisher(bus, node, name), i)
+                             for i, (name, node) in enumerate(nodes.items())]
+            self._entries_lockstep = lockstep
+        return self._entries
+
     def _run_tick(self, bus: Bus, nodes: dict[str, Node], k: int, lockstep: bool) -> None:
         """Every local node's tick ``k``, in graph order, with the outputs delivered between."""
         if self._replay:
@@ -743,15 +756,16 @@ class Runner:
                 bus.publish_raw(ch, data)
             bus.handle(0.0)
         perf = time.perf_counter
-        gather = self._gather
         deliver = self._deliver
         trace = self._trace
         row = trace.node[k] if trace is not None and k < len(trace.node) else None
-        for i, (name, node, add_time, outputs) in enumerate(self._entries):
-            inputs = gather(bus, name, k, lockstep)
+        entries = (self._entries if self._entries_lockstep is lockstep
+                   else self._entries_for(bus, nodes, lockstep))
+        for name, tick, gather, add_time, publish, i in entries:
+            inputs = gather(k)
             t = perf()
             try:
-                out = node.tick(k, inputs)
+                out = tick(k, inputs)
             except Exception as exc:
                 raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed at tick {k} "
                                    f"(t = {k / self.graph.rate_hz:.3f} s): "
@@ -761,13 +775,14 @@ class Runner:
             if row is not None:
                 row[i] = d * 1e6
             if out:
-                self._publish_outputs(bus, node, name, outputs, out, k)
+                publish(out, k)
                 deliver()
         extra = 0
         # Every tick: a mailbox drops the one message that fell out of its window, so freeing
         # old messages costs a few us per tick instead of a ~0.4 ms burst every 64 ticks.
         for box in self._boxes:
-            if box.prune(k):
+            # (the test of _Mailbox.prune inline: most ticks drop nothing from most boxes)
+            if k - box.keep > box.low and box.prune(k):
                 extra |= EXTRA_PRUNE
         self._last_tick = k
         self._ticks_run += 1
@@ -889,7 +904,7 @@ class Runner:
         if box is None:
             box = self.mailboxes[channel] = _Mailbox(keep=1)
             self._boxes.append(box)
-            bus.subscribe(channel, self.graph.channel_types[channel], box.put)
+            bus.subscribe(channel, self.graph.channel_types[channel], box.put, direct=True)
         perf = time.perf_counter
         dt = 1.0 / self.graph.rate_hz
         late = self._lateness
@@ -939,9 +954,44 @@ class Runner:
             plan.append((port, self.mailboxes[b.channel], b.delay, newest, b.channel))
         return tuple(g.nodes[name].node_type.inputs), plan
 
-    def _gather(self, bus: Bus, name: str, k: int, lockstep: bool) -> dict[str, Any]:
-        ports, plan = self._plans[name]
-        inputs: dict[str, Any] = dict.fromkeys(ports)
+    def _make_gather(self, bus: Bus, name: str, lockstep: bool):
+        """The function ``gather(k)`` that returns node ``name``'s inputs for tick ``k``: every
+        input port of its type, ``None`` for an unbound one or one whose delayed tick is before
+        0, else the message it reads (see :meth:`_gather`)."""
+        ports, plan = self._input_plan(name)
+        template: dict[str, Any] = dict.fromkeys(ports)
+        if not (lockstep and not any(newest for _, _, _, newest, _ in plan)):
+            def gather(k: int) -> dict[str, Any]:
+                return self._gather(bus, name, k, lockstep, template, plan)
+            return gather
+        # Lockstep, every input read by tick (the usual graph in one process): the tick's
+        # message from its mailbox, waited for only when it is not there yet.
+        reads = tuple((port, box.by_tick.get, delay, box, channel)
+                      for port, box, delay, _, channel in plan)
+
+        def gather(k: int) -> dict[str, Any]:
+            inputs = template.copy()
+            for port, get, delay, box, channel in reads:
+                want = k - delay
+                if want >= 0:
+                    msg = get(want)
+                    inputs[port] = (msg if msg is not None else
+                                    self._wait_input(bus, name, box, channel, want))
+            return inputs
+        return gather
+
+    def _wait_input(self, bus: Bus, name: str, box: "_Mailbox", channel: str, want: int):
+        """Lockstep: wait for the message of tick ``want`` on ``channel`` (another process
+        writes it, or it is late), asking its writer again if it seems lost."""
+        self._wait(bus, lambda: want in box.by_tick, lost=(channel, want), what=
+                   f"channel '{channel}' tick {want} for node '{name}'"
+                   + self._remote_hint(channel))
+        return box.by_tick[want]
+
+    def _gather(self, bus: Bus, name: str, k: int, lockstep: bool, template: dict,
+                plan: list) -> dict[str, Any]:
+        """Node ``name``'s inputs for tick ``k`` in general (any mode, newest reads)."""
+        inputs = template.copy()
         for port, box, delay, newest, channel in plan:
             want = k - delay
             if want < 0:
@@ -959,35 +1009,66 @@ class Runner:
                     self._late_inputs[name] += 1
                 self._last_seen[key] = msg
             elif msg is None and lockstep:
-                self._wait(bus, lambda: want in box.by_tick, lost=(channel, want), what=
-                           f"channel '{channel}' tick {want} for node '{name}'"
-                           + self._remote_hint(channel))
-                msg = box.by_tick[want]
+                msg = self._wait_input(bus, name, box, channel, want)
             elif msg is None:
                 msg = box.latest
                 self._late_inputs[name] += 1
             inputs[port] = msg
         return inputs
 
+    def _node_publisher(self, bus: Bus, node: Node, name: str):
+        """The function ``publish(out, k)`` for the outputs ``out`` node ``name`` returns at
+        tick ``k``: each message on the channel its port is bound to, with one function per
+        port (:meth:`_port_publisher`); ports bound to nothing and ``None`` are skipped."""
+        publish = self._publishers.get(name)
+        if publish is not None:
+            return publish
+        ports = {port: self._port_publisher(bus, node, name, port, channel)
+                 for port, channel in self.graph.nodes[name].outputs.items()
+                 if channel is not None}
+        get = ports.get
+
+        def publish(out, k: int) -> None:
+            for port, msg in out.items():
+                if msg is not None:
+                    emit = get(port)
+                    if emit is not None:
+                        emit(msg, k)
+        self._publishers[name] = publish
+        return publish
+
+    def _port_publisher(self, bus: Bus, node: Node, name: str, port: str, channel: str):
+        """The function ``emit(msg, k)`` of one output port: count a non-finite message, copy
+        one returned again (stamping it would rewrite what readers hold), stamp ``utime`` and
+        tick ``k``, publish on ``channel``."""
+        bus_publish = bus.publisher(channel)
+        last = None          # the object the node returned last (not the copy published)
+        checked = None       # the type of the last message, and its finite check
+        finite = None
+
+        def emit(msg, k: int) -> None:
+            nonlocal last, checked, finite
+            if type(msg) is not checked:
+                checked, finite = type(msg), _finite_check(type(msg))
+            if not finite(msg):
+                self._nonfinite(node, name, port, k)
+            if msg is last:             # the same object as last tick: stamping it
+                msg = copy.copy(msg)    # would rewrite what readers hold
+            else:
+                # (remembering the node's object, not a copy: returned on every tick, it is
+                # copied on every tick, never stamped again every other one)
+                last = msg
+            msg.utime = self._now_us
+            msg.tick = k
+            bus_publish(msg)
+        return emit
+
     def _publish_outputs(self, bus: Bus, node: Node, name: str, outputs, out, k: int) -> None:
         """Stamp ``utime`` and tick ``k`` on a node's output messages and publish them on the
-        channels ``outputs`` binds; a non-finite message is counted, an object returned again
-        is copied first."""
-        now_us = self._now_us
-        last_out = self._last_out
-        for port, msg in out.items():
-            channel = outputs.get(port)
-            if channel is None or msg is None:
-                continue
-            if not _finite(msg):
-                self._nonfinite(node, name, port, k)
-            key = (name, port)
-            if msg is last_out.get(key):  # the same object as last tick: stamping it
-                msg = copy.copy(msg)      # would rewrite what readers hold
-            last_out[key] = msg
-            msg.utime = now_us
-            msg.tick = k
-            bus.publish(channel, msg)
+        channels its ports are bound to (the graph's ``outputs`` of the node, which
+        ``outputs`` must be); a non-finite message is counted, an object returned again is
+        copied first."""
+        self._node_publisher(bus, node, name)(out, k)
 
     def _publish_status(self, bus: Bus, nodes: dict[str, Node], k: int, state: int) -> None:
         g = self.graph

@@ -57,3 +57,34 @@ def test_ttl_above_zero_is_warned():
 def test_bad_url_is_a_clear_error():
     with pytest.raises(BusError, match="unsupported LCM URL"):
         Bus("http://example")
+
+
+def test_publisher_follows_subscriptions_and_taps_made_after_it():
+    """A channel's publish function works out its subscribers once, and again after any change:
+    a direct subscriber has the message when publish returns, a queued one at dispatch, one
+    added later is served, a closed one no more, and a tap added later gets the bytes."""
+    bus = Bus("memq://", prefix=f"test_pub_{os.getpid()}/")
+    pub = bus.publisher("S")
+    assert bus.publisher("S") is pub
+    msg = msgtools.joint_state(["j"], [1.0])
+    assert pub(msg) is None  # nobody needs the bytes: nothing encoded
+    direct, queued, taps = [], [], []
+    bus.subscribe("S", joint_state_t, direct.append, direct=True)
+    pub(msg)
+    assert direct == [msg]
+    bus.subscribe("S", joint_state_t, queued.append)
+    pub(msg)
+    assert len(direct) == 2 and queued == []
+    assert bus.dispatch_local() == 1 and queued == [msg]
+    other = Bus("memq://", prefix=bus.prefix)
+    theirs = []
+    other.subscribe("S", joint_state_t, theirs.append, direct=True)  # direct only on its own bus
+    bus.add_publish_tap(lambda ch, data: taps.append((ch, data)))
+    assert pub(msg) == msg.encode()
+    assert taps == [(bus.prefix + "S", msg.encode())] and theirs == []
+    other.dispatch_local()
+    assert theirs == [msg]
+    other.close()
+    pub(msg)
+    assert len(theirs) == 1 and len(direct) == 4
+    bus.close()

@@ -354,3 +354,34 @@ def test_an_output_nobody_takes_is_not_wanted_and_not_published(tmp_path):
     Runner(graph, reg, record=str(tmp_path / "x.lcmlog")).run()
     channels = {e[1] for e in _events(tmp_path / "x.lcmlog")}
     assert "TECH_SIM_STATE" in channels and "TECH_COMMAND" in channels
+
+
+class _Same(Node):
+    """Returns one and the same message object every tick (test-only node)."""
+
+    seen: list[int] = []  # the tick the scheduler left in the node's own object, per tick
+
+    def start(self):
+        self.msg = msgtools.motion_sample(["j1", "j2", "j3"], [0.1, 0.2, 0.3])
+        _Same.seen = []
+
+    def tick(self, k, inputs):
+        _Same.seen.append(self.msg.tick)
+        return {"motion": self.msg}
+
+
+def test_an_object_returned_again_is_published_as_a_copy(tmp_path):
+    """Stamping a re-returned object would rewrite what its readers hold: the scheduler
+    publishes a copy from the second time on, so every tick's message keeps its own tick."""
+    registry = _registry_with("same", _Same, {"motion": PortSpec(motion_sample_t)})
+    graph = load_graph(DEMO, registry, sets=["nodes.filter.type=same", "nodes.filter.params={}",
+                                             "duration=0.05", f"nodes.sink.params.path="
+                                             f"{tmp_path}/x.npz"])
+    runner = Runner(graph, registry, record=str(tmp_path / "x.lcmlog"))
+    result = runner.run()
+    assert result.ok and result.ticks == 50
+    ticks = [motion_sample_t.decode(d).tick for _, c, d in _events(tmp_path / "x.lcmlog")
+             if c == "FILTERED"]
+    assert ticks == list(range(50))
+    # the node's own object was stamped at tick 0 only; later ticks went out as copies
+    assert _Same.seen == [0] * 50
