@@ -74,35 +74,37 @@ class LogRecorder:
                                       stdin=read_end, stderr=subprocess.PIPE, close_fds=True)
         os.close(read_end)
         os.set_blocking(self._fd, False)
-        self._pending: list[bytes] = []
-        self._pending_bytes = 0
+        #: the events not yet handed to the writer, packed one after the other
+        self._pending = bytearray()
         self._backlog: deque[bytes] = deque()
-        self._channels: dict[str, bytes] = {}
+        #: channel -> (pack of the header and the channel name, the name, its length)
+        self._channels: dict[str, tuple] = {}
         self._events = 0
 
     def write_event(self, utime: int, channel: str, data: bytes) -> None:
         """Record ``data`` published on ``channel`` at ``utime`` (graph time in lockstep)."""
         ch = self._channels.get(channel)
         if ch is None:
-            ch = self._channels[channel] = channel.encode("utf-8")
-        self._pending.append(_HEADER.pack(_SYNC, self._events, utime, len(ch), len(data)))
-        self._pending.append(ch)
-        self._pending.append(data)
-        self._pending_bytes += _HEADER.size + len(ch) + len(data)
+            name = channel.encode("utf-8")
+            # header and channel name in one pack: one Struct per channel
+            fmt = _HEADER.format + f"{len(name)}s"
+            ch = self._channels[channel] = (struct.Struct(fmt).pack, name, len(name))
+        pack, name, size = ch
+        pending = self._pending
+        pending += pack(_SYNC, self._events, utime, size, len(data), name)
+        pending += data
         self._events += 1
 
     def end_tick(self) -> None:
         """Hand the events so far to the writer once they fill a chunk, without waiting;
         raises :class:`RecordError` if the writer failed."""
-        if self._pending_bytes >= _CHUNK or self._backlog:
+        if len(self._pending) >= _CHUNK or self._backlog:
             self._flush()
 
     def _flush(self) -> None:
         if self._pending:
-            chunk = b"".join(self._pending)
+            self._backlog.append(bytes(self._pending))
             self._pending.clear()
-            self._pending_bytes = 0
-            self._backlog.append(chunk)
         backlog = self._backlog
         try:
             while backlog:
