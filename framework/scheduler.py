@@ -78,6 +78,8 @@ SPIN_MAX_S = 0.0004
 GC_BACKLOG = 2000
 GC_SLACK_S = 0.0005
 GC_BACKLOG_LOCKSTEP = 20000
+#: Lockstep: a node's tick times are counted into its statistics this many at a time.
+TIME_BATCH = 4096
 
 
 class RuntimeFault(RuntimeError):
@@ -434,6 +436,7 @@ class Runner:
         #: node -> its publish function (``_node_publisher``), made on first use
         self._publishers: dict[str, Any] = {}
         self._entries_lockstep: bool | None = None
+        self._raw_times: list[tuple[list[float], DurationStats]] = []
         self._lateness = Lateness()
         self._jitter = DurationStats()
         self._timing: dict[str, DurationStats] = {}
@@ -459,6 +462,7 @@ class Runner:
                 self._loop(bus, nodes)
             finally:
                 self._loop_s = time.perf_counter() - loop_t0
+                self._flush_times()
         except RuntimeFault as exc:
             fault = exc
         finally:
@@ -743,11 +747,26 @@ class Runner:
         tick method, its gather function, its timing, its publish function, its column in
         the trace)``; made again only if asked for the other kind of gathering."""
         if self._entries_lockstep is not lockstep:
+            self._flush_times()
+            self._raw_times = [([], self._timing[name]) for name in nodes] if lockstep else []
+            # Lockstep: a node's tick times are kept as they come and counted into its
+            # statistics in batches (nothing reads them while the loop runs); otherwise counted
+            # at once (the status messages carry them).
+            adds = ([raw.append for raw, _ in self._raw_times] if lockstep else
+                    [self._timing[name].add for name in nodes])
             self._entries = [(name, node.tick, self._make_gather(bus, name, lockstep),
-                              self._timing[name].add, self._node_publisher(bus, node, name), i)
-                             for i, (name, node) in enumerate(nodes.items())]
+                              add, self._node_publisher(bus, node, name), i)
+                             for i, ((name, node), add) in enumerate(zip(nodes.items(), adds))]
             self._entries_lockstep = lockstep
         return self._entries
+
+    def _flush_times(self, batch: int = 0) -> None:
+        """Count the tick times kept for batching into the nodes' statistics (those that have
+        at least ``batch`` waiting)."""
+        for raw, stats in self._raw_times:
+            if len(raw) >= batch:
+                stats.add_many(raw)
+                raw.clear()
 
     def _run_tick(self, bus: Bus, nodes: dict[str, Node], k: int, lockstep: bool) -> None:
         """Every local node's tick ``k``, in graph order, with the outputs delivered between."""
@@ -781,14 +800,15 @@ class Runner:
         # Every tick: a mailbox drops the one message that fell out of its window, so freeing
         # old messages costs a few us per tick instead of a ~0.4 ms burst every 64 ticks.
         for box in self._boxes:
-            # (the test of _Mailbox.prune inline: most ticks drop nothing from most boxes)
-            if k - box.keep > box.low and box.prune(k):
+            if box.prune(k):
                 extra |= EXTRA_PRUNE
         self._last_tick = k
         self._ticks_run += 1
         if (self._ticks_run % self._status_every) == 0:
             self._publish_status(bus, nodes, k, node_status_t.RUNNING)
             extra |= EXTRA_STATUS
+            if self._raw_times:
+                self._flush_times(TIME_BATCH)
         if self._end_tick is not None:
             try:
                 self._end_tick()  # the tick's log events on to the recorder's writer

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 _MIN_S = 1e-7
 _STEP = math.log(1.02)
 _BINS = int(math.log(100.0 / _MIN_S) / _STEP) + 2
@@ -43,6 +45,31 @@ class DurationStats:
         else:
             j = int(math.log(max(seconds, _MIN_S) / _MIN_S) / _STEP) + 1
             self.coarse[j if j < _BINS else _BINS - 1] += 1
+
+    def add_many(self, durations) -> None:
+        """Record a batch of durations: the same figures as :meth:`add` on each in turn, at a
+        fraction of the cost per duration (the bins counted by numpy)."""
+        if not len(durations):
+            return
+        total = self.total
+        for seconds in durations:  # in turn, as add() sums: the same total to the last bit
+            total += seconds
+        self.total = total
+        self.n += len(durations)
+        top = max(durations)
+        if top > self.max:
+            self.max = top
+        a = np.asarray(durations, dtype=float)
+        i = (a * 1e6).astype(np.int64)  # truncated toward zero, as int() does
+        fine = (i >= 0) & (i < _FINE_BINS)
+        counts = np.bincount(i[fine])
+        bins = self.fine
+        for j in np.flatnonzero(counts).tolist():
+            bins[j] += int(counts[j])
+        if not fine.all():
+            for seconds in a[~fine].tolist():
+                j = int(math.log(max(seconds, _MIN_S) / _MIN_S) / _STEP) + 1
+                self.coarse[j if j < _BINS else _BINS - 1] += 1
 
     def percentile(self, p: float) -> float:
         """The ``p``-th percentile (0..100), in seconds (upper edge of its bin, capped at max)."""

@@ -385,3 +385,33 @@ def test_an_object_returned_again_is_published_as_a_copy(tmp_path):
     assert ticks == list(range(50))
     # the node's own object was stamped at tick 0 only; later ticks went out as copies
     assert _Same.seen == [0] * 50
+
+
+def test_batched_tick_times_count_as_one_by_one():
+    """Lockstep counts tick times in batches (DurationStats.add_many): the same bins, count,
+    max and total as adding them one by one, also for durations beyond the fine bins."""
+    import random
+    from secact.timing import DurationStats
+    rng = random.Random(3)
+    values = [rng.expovariate(1 / 2e-5) for _ in range(3000)] + [0.0, 0.05, 3.0, 1e-9, 250.0]
+    one, batched = DurationStats(), DurationStats()
+    for v in values:
+        one.add(v)
+    batched.add_many(values[:100])
+    batched.add_many([])
+    batched.add_many(values[100:])
+    assert (one.fine, one.coarse, one.n, one.max, one.total) == \
+        (batched.fine, batched.coarse, batched.n, batched.max, batched.total)
+    assert one.summary_us() == batched.summary_us()
+
+
+def test_lockstep_node_timing_counts_every_tick():
+    registry = Host().registry
+    runner = Runner(load_graph(DEMO, registry, sets=["duration=0.3",
+                                                     "nodes.sink.params.path=/dev/null"]),
+                    registry, record="")
+    result = runner.run()
+    assert result.ticks == 300
+    assert [t.n for t in runner._timing.values()] == [300, 300, 300]
+    assert set(result.node_timing) == {"source", "filter", "sink"}
+    assert all(t["max"] > 0 and t["p50"] <= t["max"] for t in result.node_timing.values())
