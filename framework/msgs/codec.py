@@ -198,6 +198,88 @@ def _build_encoder(cls, env: dict) -> list[str]:
     return enc
 
 
+def _build_flat_encoder(cls, env: dict) -> list[str] | None:
+    """Source of ``encode(m) -> bytes`` as one ``struct`` pack of the whole message, fingerprint
+    included, for a type without nested types (``None`` for one with them).
+
+    Every part of the message is a field of one format: scalars and numeric arrays as
+    themselves, a string as its length, its bytes and a pad byte, a string array and a byte
+    array as a run of bytes. The format depends on the array counts and on the lengths of
+    those byte runs; it is compiled once per distinct tuple of them."""
+    slots, types, dims = cls.__slots__, cls.__typenames__, cls.__dimensions__
+    if any(t not in _PRIMITIVE and t != "string" for t in types):
+        return None
+    body: list[str] = []
+    fmt: list[tuple[str, int | None]] = [("8s", None)]  # (format, key index it is prefixed by)
+    args = ["fp[0] if fp else fingerprint()"]
+    key: list[str] = []   # the runtime ints the format depends on
+    counts: dict[str, int] = {}  # count expression -> its key index
+
+    def key_of(expr: str) -> int:
+        if expr not in counts:
+            counts[expr] = len(key)
+            body.append(f"    _c{len(key)} = {expr}")
+            key.append(f"_c{len(key)}")
+        return counts[expr]
+
+    for i, (field, typ, dim) in enumerate(zip(slots, types, dims)):
+        if dim is None:
+            if typ in _PRIMITIVE:
+                fmt.append((_PRIMITIVE[typ], None))
+                args.append(f"m.{field}")
+            else:  # a string: length with its NUL, bytes, NUL
+                j = len(key)
+                body.append(f"    _b{i} = m.{field}.encode('utf-8')")
+                body.append(f"    _c{j} = len(_b{i})")
+                key.append(f"_c{j}")
+                fmt += [("I", None), ("s", j), ("x", None)]
+                args += [f"_c{j} + 1", f"_b{i}"]
+            continue
+        if len(dim) != 1:
+            raise NotImplementedError(f"{cls.__name__}.{field}: multi-dimensional arrays")
+        count = _count(dim[0])
+        if typ == "byte":  # lcm-gen writes byte arrays as raw bytes (bytes: already they)
+            body.append(f"    _y{i} = m.{field}[:{count}]")
+            body.append(f"    if type(_y{i}) is not bytes: _y{i} = bytes(bytearray(_y{i}))")
+            j = len(key)
+            body.append(f"    _c{j} = len(_y{i})")
+            key.append(f"_c{j}")
+            fmt.append(("s", j))
+            args.append(f"_y{i}")
+        elif typ == "string":
+            env[f"fcache_{i}"] = cache = _StringArrayCache()
+            body.append(f"    _x = m.{field}")
+            body.append(f"    if type(_x) is list and len(_x) == {count} and "
+                        f"_x == fcache_{i}.sent_list:")
+            body.append(f"        _y{i} = fcache_{i}.sent_chunk")
+            body.append("    else:")
+            body.append(f"        _y{i} = fcache_{i}.encode_first(_x, {count})")
+            j = len(key)
+            body.append(f"    _c{j} = len(_y{i})")
+            key.append(f"_c{j}")
+            fmt.append(("s", j))
+            args.append(f"_y{i}")
+        else:
+            j = key_of(count)
+            fmt.append((_PRIMITIVE[typ], j))
+            body.append(f"    _a{i} = m.{field}")
+            body.append(f"    if len(_a{i}) != _c{j}: _a{i} = _a{i}[:_c{j}]")
+            args.append(f"*_a{i}")
+
+    def make(k, fmt=tuple(fmt)):
+        k = _checked_counts(k)
+        return struct.Struct(">" + "".join(f if j is None else f"{k[j]}{f}" for f, j in fmt))
+    env["make_flat"] = make
+    env["structs_flat"] = {}
+    return (["def encode(m):"] + body +
+            ["    _k = (" + "".join(f"{k}, " for k in key) + ")",
+             "    _s = structs_flat.get(_k)",
+             "    if _s is None:",
+             "        if len(structs_flat) > 64: structs_flat.clear()",
+             "        _s = structs_flat[_k] = make_flat(_k)",
+             "    return _s.pack(" + ", ".join(args) + ")"])
+
+
 def _build(cls) -> tuple[Any, Any]:
     """Generate ``(encode_one(msg) -> list[bytes], decode_one(data, off) -> (msg, off))``."""
     slots, types, dims = cls.__slots__, cls.__typenames__, cls.__dimensions__
@@ -264,8 +346,9 @@ def _build(cls) -> tuple[Any, Any]:
     enc = _build_encoder(cls, env)
     # encode(m): the same body with the fingerprint first and the parts joined (one frame
     # per message instead of three)
-    top = ["def encode(m):", "    parts = [fp[0] if fp else fingerprint()]"] + enc[2:-1] + \
-        ['    return b"".join(parts)']
+    top = _build_flat_encoder(cls, env) or (
+        ["def encode(m):", "    parts = [fp[0] if fp else fingerprint()]"] + enc[2:-1] +
+        ['    return b"".join(parts)'])
     exec(compile("\n".join(enc) + "\n\n" + "\n".join(top) + "\n\n" + "\n".join(dec) + "\n",
                  f"<codec {cls.__name__}>", "exec"), env)
     return env["encode_one"], env["decode_one"], env
