@@ -268,11 +268,6 @@ def _finite_check(cls):
     return check
 
 
-def _finite(msg) -> bool:
-    """No NaN or infinity in the message's float fields."""
-    return _finite_check(type(msg))(msg)
-
-
 class _Progress:
     """A plain progress bar on stderr (with the late-tick count in realtime)."""
 
@@ -980,14 +975,16 @@ class Runner:
         0, else the message it reads (see :meth:`_gather`)."""
         ports, plan = self._input_plan(name)
         template: dict[str, Any] = dict.fromkeys(ports)
-        if not (lockstep and not any(newest for _, _, _, newest, _ in plan)):
+        if any(newest for _, _, _, newest, _ in plan):
             def gather(k: int) -> dict[str, Any]:
                 return self._gather(bus, name, k, lockstep, template, plan)
             return gather
-        # Lockstep, every input read by tick (the usual graph in one process): the tick's
-        # message from its mailbox, waited for only when it is not there yet.
+        # Every input read by tick (the usual graph in one process): the tick's message from
+        # its mailbox; when it is not there yet, lockstep waits for it, the other modes take
+        # the newest and count a late input.
         reads = tuple((port, box.by_tick.get, delay, box, channel)
                       for port, box, delay, _, channel in plan)
+        missing = self._wait_input if lockstep else self._late_input
 
         def gather(k: int) -> dict[str, Any]:
             inputs = template.copy()
@@ -996,9 +993,15 @@ class Runner:
                 if want >= 0:
                     msg = get(want)
                     inputs[port] = (msg if msg is not None else
-                                    self._wait_input(bus, name, box, channel, want))
+                                    missing(bus, name, box, channel, want))
             return inputs
         return gather
+
+    def _late_input(self, bus: Bus, name: str, box: "_Mailbox", channel: str, want: int):
+        """Realtime: the message of tick ``want`` is not there; the newest instead, counted
+        as a late input of node ``name``."""
+        self._late_inputs[name] += 1
+        return box.latest
 
     def _wait_input(self, bus: Bus, name: str, box: "_Mailbox", channel: str, want: int):
         """Lockstep: wait for the message of tick ``want`` on ``channel`` (another process
@@ -1031,8 +1034,7 @@ class Runner:
             elif msg is None and lockstep:
                 msg = self._wait_input(bus, name, box, channel, want)
             elif msg is None:
-                msg = box.latest
-                self._late_inputs[name] += 1
+                msg = self._late_input(bus, name, box, channel, want)
             inputs[port] = msg
         return inputs
 

@@ -415,3 +415,20 @@ def test_lockstep_node_timing_counts_every_tick():
     assert [t.n for t in runner._timing.values()] == [300, 300, 300]
     assert set(result.node_timing) == {"source", "filter", "sink"}
     assert all(t["max"] > 0 and t["p50"] <= t["max"] for t in result.node_timing.values())
+
+
+class _EvenTicks(Node):
+    """Passes its input on even ticks only (test-only node)."""
+
+    def tick(self, k, inputs):
+        return {"motion": inputs["motion"]} if k % 2 == 0 else None
+
+
+def test_realtime_input_missing_for_its_tick_is_the_newest_and_counted_late():
+    registry = _registry_with("even", _EvenTicks, {"motion": PortSpec(motion_sample_t)})
+    graph = load_graph(DEMO, registry, sets=["nodes.filter.type=even", "nodes.filter.params={}",
+                                             "duration=0.1", "nodes.sink.params.path=/dev/null"])
+    result = Runner(graph, registry, record="", mode="realtime").run()
+    odd_ticks_run = result.ticks // 2  # about half the ticks that ran had no FILTERED message
+    assert result.late_inputs["filter"] == 0
+    assert 0.5 * odd_ticks_run <= result.late_inputs["sink"] <= result.ticks
