@@ -354,3 +354,81 @@ def test_an_output_nobody_takes_is_not_wanted_and_not_published(tmp_path):
     Runner(graph, reg, record=str(tmp_path / "x.lcmlog")).run()
     channels = {e[1] for e in _events(tmp_path / "x.lcmlog")}
     assert "TECH_SIM_STATE" in channels and "TECH_COMMAND" in channels
+
+
+class _Same(Node):
+    """Returns one and the same message object every tick (test-only node)."""
+
+    seen: list[int] = []  # the tick the scheduler left in the node's own object, per tick
+
+    def start(self):
+        self.msg = msgtools.motion_sample(["j1", "j2", "j3"], [0.1, 0.2, 0.3])
+        _Same.seen = []
+
+    def tick(self, k, inputs):
+        _Same.seen.append(self.msg.tick)
+        return {"motion": self.msg}
+
+
+def test_an_object_returned_again_is_published_as_a_copy(tmp_path):
+    """Stamping a re-returned object would rewrite what its readers hold: the scheduler
+    publishes a copy from the second time on, so every tick's message keeps its own tick."""
+    registry = _registry_with("same", _Same, {"motion": PortSpec(motion_sample_t)})
+    graph = load_graph(DEMO, registry, sets=["nodes.filter.type=same", "nodes.filter.params={}",
+                                             "duration=0.05", f"nodes.sink.params.path="
+                                             f"{tmp_path}/x.npz"])
+    runner = Runner(graph, registry, record=str(tmp_path / "x.lcmlog"))
+    result = runner.run()
+    assert result.ok and result.ticks == 50
+    ticks = [motion_sample_t.decode(d).tick for _, c, d in _events(tmp_path / "x.lcmlog")
+             if c == "FILTERED"]
+    assert ticks == list(range(50))
+    # the node's own object was stamped at tick 0 only; later ticks went out as copies
+    assert _Same.seen == [0] * 50
+
+
+def test_batched_tick_times_count_as_one_by_one():
+    """Lockstep counts tick times in batches (DurationStats.add_many): the same bins, count,
+    max and total as adding them one by one, also for durations beyond the fine bins."""
+    import random
+    from secact.timing import DurationStats
+    rng = random.Random(3)
+    values = [rng.expovariate(1 / 2e-5) for _ in range(3000)] + [0.0, 0.05, 3.0, 1e-9, 250.0]
+    one, batched = DurationStats(), DurationStats()
+    for v in values:
+        one.add(v)
+    batched.add_many(values[:100])
+    batched.add_many([])
+    batched.add_many(values[100:])
+    assert (one.fine, one.coarse, one.n, one.max, one.total) == \
+        (batched.fine, batched.coarse, batched.n, batched.max, batched.total)
+    assert one.summary_us() == batched.summary_us()
+
+
+def test_lockstep_node_timing_counts_every_tick():
+    registry = Host().registry
+    runner = Runner(load_graph(DEMO, registry, sets=["duration=0.3",
+                                                     "nodes.sink.params.path=/dev/null"]),
+                    registry, record="")
+    result = runner.run()
+    assert result.ticks == 300
+    assert [t.n for t in runner._timing.values()] == [300, 300, 300]
+    assert set(result.node_timing) == {"source", "filter", "sink"}
+    assert all(t["max"] > 0 and t["p50"] <= t["max"] for t in result.node_timing.values())
+
+
+class _EvenTicks(Node):
+    """Passes its input on even ticks only (test-only node)."""
+
+    def tick(self, k, inputs):
+        return {"motion": inputs["motion"]} if k % 2 == 0 else None
+
+
+def test_realtime_input_missing_for_its_tick_is_the_newest_and_counted_late():
+    registry = _registry_with("even", _EvenTicks, {"motion": PortSpec(motion_sample_t)})
+    graph = load_graph(DEMO, registry, sets=["nodes.filter.type=even", "nodes.filter.params={}",
+                                             "duration=0.1", "nodes.sink.params.path=/dev/null"])
+    result = Runner(graph, registry, record="", mode="realtime").run()
+    odd_ticks_run = result.ticks // 2  # about half the ticks that ran had no FILTERED message
+    assert result.late_inputs["filter"] == 0
+    assert 0.5 * odd_ticks_run <= result.late_inputs["sink"] <= result.ticks
