@@ -81,6 +81,11 @@ class LogRecorder:
         self._channels: dict[str, tuple] = {}
         self._events = 0
 
+    @property
+    def pid(self) -> int:
+        """The writer process's id (to keep it off a real-time loop's CPUs)."""
+        return self._proc.pid
+
     def write_event(self, utime: int, channel: str, data: bytes) -> None:
         """Record ``data`` published on ``channel`` at ``utime`` (graph time in lockstep)."""
         ch = self._channels.get(channel)

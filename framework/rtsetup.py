@@ -66,16 +66,23 @@ def _libc():
     return ctypes.CDLL(name, use_errno=True) if name else None
 
 
-def apply(request: RealtimeRequest) -> RealtimeReport:
-    """Ask the OS for what ``request`` names; report what it granted and refused (never raise)."""
+def apply(request: RealtimeRequest, companions: dict[str, int] | None = None) -> RealtimeReport:
+    """Ask the OS for what ``request`` names; report what it granted and refused (never raise).
+
+    ``companions`` (name -> pid) are this process's helper processes (the recorder's writer):
+    with ``request.cpus`` they are moved to the CPUs the loop does not use, because under a
+    kernel without full preemption a helper's system call (a write to disk) on the loop's CPU
+    delays the loop's wake-up until it returns."""
     report = RealtimeReport()
     libc = _libc()
     if libc is not None and libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0:
         report.granted.append("timer slack 1 ns")
     if request.cpus:
         try:
+            allowed = os.sched_getaffinity(0)
             os.sched_setaffinity(0, set(request.cpus))
             report.granted.append(f"CPUs {sorted(os.sched_getaffinity(0))}")
+            _keep_off(companions or {}, allowed - set(request.cpus), report)
         except (OSError, AttributeError) as exc:
             report.refused.append(f"CPU affinity {request.cpus} ({exc}); check the CPU numbers "
                                   f"against os.cpu_count() = {os.cpu_count()}")
@@ -97,6 +104,20 @@ def apply(request: RealtimeRequest) -> RealtimeReport:
             report.refused.append(f"mlockall ({os.strerror(err) if err else 'no libc'}); needs "
                                   f"CAP_IPC_LOCK or a larger memlock limit (ulimit -l)")
     return report
+
+
+def _keep_off(companions: dict[str, int], others: set, report: RealtimeReport) -> None:
+    """Move each companion process to ``others`` (the CPUs left to it); a note when there are
+    none (every CPU is the loop's) or the OS refuses."""
+    for name, pid in companions.items():
+        if not others:
+            report.notes.append(f"{name} shares the loop's CPUs (no other CPU is allowed)")
+            continue
+        try:
+            os.sched_setaffinity(pid, others)
+            report.granted.append(f"{name} on CPUs {sorted(others)}")
+        except OSError as exc:
+            report.refused.append(f"moving the {name} (pid {pid}) off the loop's CPUs ({exc})")
 
 
 def kernel_preemption() -> str:

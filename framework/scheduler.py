@@ -426,6 +426,7 @@ class Runner:
             writer.write_event(0, bus.wire_name(GRAPH_CHANNEL), self._graph_info().encode())
             bus.add_publish_tap(lambda ch, data: writer.write_event(self._now_us, ch, data))
         self._end_tick = writer.end_tick if writer is not None else None
+        self._companions = {"recorder writer": writer.pid} if writer is not None else {}
         nodes: dict[str, Node] = {}
         self._late_inputs: Counter[str] = Counter()
         #: node -> its publish function (``_node_publisher``), made on first use
@@ -685,7 +686,8 @@ class Runner:
             self._start_with_remotes(bus)
         self._publish_status(bus, nodes, -1, node_status_t.READY)
         if self.mode != "lockstep":
-            self._setup_lines = rtsetup.apply(rtsetup.RealtimeRequest.from_clock(clock)).lines()
+            self._setup_lines = rtsetup.apply(rtsetup.RealtimeRequest.from_clock(clock),
+                                              self._companions).lines()
             for line in self._setup_lines:
                 log.info("%s", line)
         with rtsetup.gc_paused():

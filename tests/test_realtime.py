@@ -15,6 +15,7 @@ from pathlib import Path
 
 import lcm
 import numpy as np
+import pytest
 
 from secact import hookimpl
 from secact.bus import Bus
@@ -310,3 +311,40 @@ def test_kernel_preemption_is_read_from_debugfs_then_cmdline_then_config(monkeyp
     assert "'voluntary'" in rtsetup.kernel_preemption()
     assert any("kernel preemption" in line for line in
                rtsetup.apply(rtsetup.RealtimeRequest(priority=None)).lines()) is False
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2 or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs two CPUs to keep a helper process off the loop's")
+def test_a_realtime_run_keeps_its_recorder_writer_off_the_loop_cpu(tmp_path):
+    """With clock.cpus, the recorder's writer process is moved to the other CPUs (a write to
+    disk on the loop's CPU would delay the loop's wake-up on a kernel without full preemption),
+    and the start-of-run report says so. Read from the writer itself while the run goes on."""
+    import textwrap
+    loop_cpu = max(os.sched_getaffinity(0))
+    script = textwrap.dedent(f"""
+        import os, threading, time
+        from secact import recorder, scheduler
+        seen = {{}}
+        made = recorder.LogRecorder.__init__
+        def init(self, path):
+            made(self, path)
+            def watch():
+                time.sleep(0.3)
+                seen["writer"] = sorted(os.sched_getaffinity(self.pid))
+                seen["loop"] = sorted(os.sched_getaffinity(threading.main_thread().native_id))
+            threading.Thread(target=watch, daemon=True).start()
+        recorder.LogRecorder.__init__ = init
+        from secact.cli import main
+        code = main(["run", {str(DEMO)!r}, "--mode", "realtime", "--no-progress",
+                     "--record", {str(tmp_path / "rt.lcmlog")!r}, "--duration", "0.6",
+                     "--set", "clock.cpus=[{loop_cpu}]"])
+        print("SEEN", seen["writer"], seen["loop"], code)
+    """)
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path)
+    line = next((ln for ln in res.stdout.splitlines() if ln.startswith("SEEN")), None)
+    assert line is not None, res.stdout[-2000:] + res.stderr[-2000:]
+    assert "recorder writer on CPUs" in res.stdout + res.stderr
+    writer, loop = line.split("] [")
+    assert str(loop_cpu) not in writer.replace("SEEN [", "").split(", ")
+    assert loop.startswith(str(loop_cpu))
