@@ -100,7 +100,10 @@ def run_split(backend: str, args, tmp: Path) -> list[dict]:
         _secact("run", str(GRAPH), "--only", *TECHNIQUE_SIDE, "--mode", "robot",
                 "--clock-channel", _robot_state_channel(), *bus,
                 *_common(backend, args.duration, args.time_scale, tmp, tech_tag),
-                *_rt(args.priority, 0), "--summary-json", str(tmp / f"{tech_tag}.json")),
+                *_rt(args.priority, 0),
+                # its recorder's writer on its own CPU: the robot side's CPU stays free of it
+                "--set", "clock.helper_cpus=[0]",
+                "--summary-json", str(tmp / f"{tech_tag}.json")),
         capture_output=True, text=True)
     out, err = robot.communicate(timeout=args.duration * 3 + 120)
     for tag, code, o, e in ((robot_tag, robot.returncode, out, err),

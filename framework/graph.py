@@ -99,6 +99,11 @@ GRAPH_SCHEMA = {
                 "cpus": {"type": "array", "items": {"type": "integer", "minimum": 0},
                          "minItems": 1, "uniqueItems": True,
                          "description": "realtime: CPUs the loop may run on"},
+                "helper_cpus": {"type": "array", "items": {"type": "integer", "minimum": 0},
+                                "minItems": 1, "uniqueItems": True,
+                                "description": "realtime: CPUs for this process's helper "
+                                               "processes (the recorder's writer); default: "
+                                               "those clock.cpus leaves"},
                 "lock_memory": {"type": "boolean",
                                 "description": "realtime: mlockall (if the OS grants)"},
                 "rate_hz": {"type": "number", "exclusiveMinimum": 0, "maximum": 100000},

@@ -37,11 +37,14 @@ class RealtimeRequest:
     priority: int | None = None
     cpus: list[int] | None = None
     lock_memory: bool = False
+    #: CPUs for the helper processes; None: the ones ``cpus`` leaves
+    helper_cpus: list[int] | None = None
 
     @classmethod
     def from_clock(cls, clock: dict) -> "RealtimeRequest":
         """The request of a graph's ``clock`` mapping."""
-        return cls(clock.get("priority"), clock.get("cpus"), bool(clock.get("lock_memory", False)))
+        return cls(clock.get("priority"), clock.get("cpus"), bool(clock.get("lock_memory", False)),
+                   clock.get("helper_cpus"))
 
 
 @dataclass
@@ -70,9 +73,11 @@ def apply(request: RealtimeRequest, companions: dict[str, int] | None = None) ->
     """Ask the OS for what ``request`` names; report what it granted and refused (never raise).
 
     ``companions`` (name -> pid) are this process's helper processes (the recorder's writer):
-    with ``request.cpus`` they are moved to the CPUs the loop does not use, because under a
-    kernel without full preemption a helper's system call (a write to disk) on the loop's CPU
-    delays the loop's wake-up until it returns."""
+    they are moved to ``request.helper_cpus``, or with ``request.cpus`` alone to the CPUs the
+    loop does not use, because under a kernel without full preemption a helper's system call
+    (a write to disk) on the loop's CPU delays the loop's wake-up until it returns. Two loops
+    that split the machine's CPUs name where their helpers go: e.g. the robot side's CPU kept
+    free of the technique side's writer with ``helper_cpus`` on the technique side."""
     report = RealtimeReport()
     libc = _libc()
     if libc is not None and libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0:
@@ -82,10 +87,13 @@ def apply(request: RealtimeRequest, companions: dict[str, int] | None = None) ->
             allowed = os.sched_getaffinity(0)
             os.sched_setaffinity(0, set(request.cpus))
             report.granted.append(f"CPUs {sorted(os.sched_getaffinity(0))}")
-            _keep_off(companions or {}, allowed - set(request.cpus), report)
+            if not request.helper_cpus:
+                _keep_off(companions or {}, allowed - set(request.cpus), report)
         except (OSError, AttributeError) as exc:
             report.refused.append(f"CPU affinity {request.cpus} ({exc}); check the CPU numbers "
                                   f"against os.cpu_count() = {os.cpu_count()}")
+    if request.helper_cpus:
+        _keep_off(companions or {}, set(request.helper_cpus), report)
     if request.priority:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(request.priority)))

@@ -348,3 +348,27 @@ def test_a_realtime_run_keeps_its_recorder_writer_off_the_loop_cpu(tmp_path):
     writer, loop = line.split("] [")
     assert str(loop_cpu) not in writer.replace("SEEN [", "").split(", ")
     assert loop.startswith(str(loop_cpu))
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs")
+def test_helper_cpus_place_the_recorder_writer_where_the_graph_says():
+    """clock.helper_cpus puts the helper processes on the CPUs named, also the loop's own (a
+    split graph keeps the other loop's CPU free); CPUs the machine lacks are refused with the
+    process named."""
+    import subprocess as sp
+    from secact import rtsetup
+    cpus = sorted(os.sched_getaffinity(0))
+    helper = sp.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        report = rtsetup.apply(rtsetup.RealtimeRequest(helper_cpus=[cpus[0]]),
+                               {"recorder writer": helper.pid})
+        assert os.sched_getaffinity(helper.pid) == {cpus[0]}
+        assert f"recorder writer on CPUs [{cpus[0]}]" in report.lines()[0]
+        report = rtsetup.apply(rtsetup.RealtimeRequest(helper_cpus=[4096]),
+                               {"recorder writer": helper.pid})
+        assert any("recorder writer" in line and str(helper.pid) in line
+                   for line in report.lines()[1:]), report.lines()
+        assert os.sched_getaffinity(helper.pid) == {cpus[0]}
+    finally:
+        helper.kill()
+        helper.wait()
