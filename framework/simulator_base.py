@@ -17,6 +17,7 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
+from secact import simulator_c
 from secact.model import RobotModel, combine_inertial
 from secact.simulator import Payload, SimOverrides, SimulationDiverged, Simulator
 
@@ -164,6 +165,33 @@ class SimulatorBase(Simulator):
         self._saturate = bool(ov.saturate)
         self._tm_a, self._tm_b = np.empty(n), np.empty(n)  # scratch of tau_motor
         self._cl_a, self._cl_b, self._cl_c = np.empty(n), np.empty(n), np.empty(n)  # of _coulomb
+        # "nothing saturates" as the kernel path records it: one array, never written
+        self._no_sat = np.zeros(n, dtype=bool)
+        self._no_sat.flags.writeable = False
+        self._init_kernel()
+
+    def _init_kernel(self) -> None:
+        """The compiled joint law (:mod:`secact.simulator_c`) where it can be had: ``_c_lib``
+        (``None``: numpy alone), the pointer slots of the arrays it reads (0-3: the commands
+        ``_qt``, ``_qdt``, ``_ff``, ``_gext``; 4, 5: the state ``q``, ``qd``; 6, 7: the
+        backend's), the scratch of :attr:`tau_applied` and the pointers to the effective
+        arrays (``_c_eff``, taken after each :meth:`_refresh_effective`)."""
+        k = simulator_c.kernel()
+        self._c_lib = None if k is None else k[1]
+        if k is None:
+            return
+        ffi = k[0]
+        n = self._n
+        self._c_null = ffi.NULL
+        self._c_ptr = simulator_c.Pointers(ffi, 8)
+        self._c_buf = ffi.from_buffer
+        self._c_dbl = ffi.typeof("double[]")
+        self._c_eff = None
+        # tau_applied: qd / v_s, its tanh and the result (copied out), each its own array
+        self._c_u, self._c_th, self._c_tau = np.empty(n), np.empty(n), np.empty(n)
+        self._c_th_p = ffi.from_buffer(self._c_dbl, self._c_th)
+        self._c_tau_p = ffi.from_buffer(self._c_dbl, self._c_tau)
+        self._c_cl_a_p = ffi.from_buffer(self._c_dbl, self._cl_a)  # the law's tanh
 
     def _initial_state(self, q0, qd0) -> tuple:
         """The constructor's ``q0``, ``qd0`` arguments as checked vectors (default zeros)."""
@@ -199,6 +227,11 @@ class SimulatorBase(Simulator):
         self._fcv_e = self._fc_e * (1.0 / self._vs)
         # effort limit per joint, +inf on passive joints (they never saturate): one comparison
         self._lim_e = np.where(act, self.model.effort_limit, np.inf)
+        if self._c_lib is not None:
+            fb, dbl = self._c_buf, self._c_dbl
+            self._c_eff = tuple(fb(dbl, a) for a in (self._kp_e, self._kd_e, self._lim_e,
+                                                     self._fcv_e, self._fc_e, self._fv_e,
+                                                     self._neg_fc_e))
         self._dirty = False
 
     def _rotor_active(self) -> np.ndarray:
@@ -371,6 +404,20 @@ class SimulatorBase(Simulator):
     @property
     def tau_applied(self) -> np.ndarray:
         """``tau_motor + tau_friction`` (copy)."""
+        if self._dirty:
+            self._refresh_effective()
+        lib = self._c_lib
+        if (lib is not None and self._any_friction
+                and not (self._sat_step_any and self._sat_step is not None)):
+            # the compiled sum (one call for some fifteen numpy ones), friction's tanh numpy's
+            ptr = self._c_ptr
+            pqt, pqdt, pff, _ = ptr.get4(self._qt, self._qdt, self._ff, self._gext)
+            qd = self._qd
+            np.tanh(np.divide(qd, self._vs_arr, out=self._c_u), out=self._c_th)
+            kp, kd, _, _, _, fv, nfc = self._c_eff
+            lib.secact_tau_applied(self._n, pqt, pqdt, ptr.get(4, self._q), ptr.get(5, qd),
+                                   kp, kd, pff, self._c_th_p, nfc, fv, self._c_tau_p)
+            return self._c_tau.copy()
         tm = self._tau_motor()
         if not self._any_friction:
             return tm  # friction off or all passive: tau_friction is zero

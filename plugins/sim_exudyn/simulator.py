@@ -317,6 +317,8 @@ class ExudynSimulator(SimulatorBase):
         """The shared effective gains/friction plus the joint law's base damping ``kd + fv``."""
         SimulatorBase._refresh_effective(self)
         self._D_base = self._kd_e + self._fv_e
+        if self._c_lib is not None:
+            self._c_D_base = self._c_buf(self._c_dbl, self._D_base)
 
     def _update_forces(self, q, qd):
         """Joint law arrays P, D, F (tree size) for the coming step, from commands and state.
@@ -326,6 +328,9 @@ class ExudynSimulator(SimulatorBase):
         :meth:`_push_forces` can tell by identity whether the system already holds them."""
         if self._dirty:
             self._refresh_effective()
+        if (self._c_lib is not None and self._identity and (self._saturate or self._any_fc)
+                and self._law_c(q, qd)):
+            return
         kp, kd = self._kp_e, self._kd_e
         ff = self._ff
         # ff + kp q* + kd qd*, evaluated in this order (results bit-identical to the plain
@@ -368,6 +373,34 @@ class ExudynSimulator(SimulatorBase):
             kpm, kdm = self._mimic_kp, self._mimic_kd[k]
             P[k], D[k] = kpm, kdm
             F[k] = kpm * (mult * q[i] + off) + kdm * mult * qd[i]
+
+    def _law_c(self, q, qd) -> bool:
+        """:meth:`_update_forces` (identity mapping) with saturation or Coulomb friction in one
+        compiled call (:mod:`secact.simulator_c`, bit-identical; Coulomb's tanh stays numpy's):
+        F into its buffer, D a new array when friction changes it (as the numpy path makes
+        one). Returns ``False``, having written nothing, when a joint saturates: the numpy
+        path then decides (and records) the saturation."""
+        ptr = self._c_ptr
+        pqt, pqdt, pff, pg = ptr.get4(self._qt, self._qdt, self._ff, self._gext)
+        kp, kd, lim, fcv, fc, _, _ = self._c_eff
+        null = self._c_null
+        fric = self._any_fc
+        if fric:
+            np.tanh(np.multiply(qd, self._inv_vs, out=self._cl_a), out=self._cl_a)
+            D = np.empty(self._n)
+            pD = self._c_buf(self._c_dbl, D)
+        else:
+            D, pD = self._D_base, null
+        if self._c_lib.secact_law_exudyn(
+                self._n, kp, kd, pqt, pqdt, pff, pg, ptr.get(4, q), ptr.get(5, qd),
+                lim if self._saturate else null, self._c_cl_a_p if fric else null, fcv, fc,
+                self._c_D_base, ptr.get(6, self._F), pD):
+            return False
+        if self._saturate:  # what _decide_saturation records when nothing saturates
+            self._sat = self._no_sat
+            self._sat_any = False
+        self._P, self._D = self._kp_e, D
+        return True
 
     def _push_forces(self, always: bool = False):
         """Hand the joint law to the system: F every step, P and D only when other arrays act

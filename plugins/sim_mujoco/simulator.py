@@ -140,6 +140,10 @@ def robot_to_mjcf(model: RobotModel, overrides: Optional[SimOverrides] = None, *
 
 _BAD = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 
+#: what ``_written`` records as the joint damping after the compiled law wrote it (no array
+#: is it, so the numpy path's next call writes its own)
+_KERNEL_DAMPING = object()
+
 
 def _mj_step1(m, d):
     """``mujoco.mj_step1`` (bound on first use: the module imports without MuJoCo)."""
@@ -243,6 +247,16 @@ class MujocoSimulator(SimulatorBase):
         self._dt_arr = np.full(n, self._dt)
         # commands (model order); _forces: body id -> (force, point in body frame, torque)
         self._init_commands()
+        # the compiled fast path (_law_c): MuJoCo's arrays it writes, as (bias column 0 with
+        # its row stride, qfrc_applied, joint damping); None: numpy alone
+        self._c_law = None
+        bias = m.actuator_biasprm
+        if (self._c_lib is not None and self._fast and bias.flags.c_contiguous
+                and d.qfrc_applied.flags.c_contiguous and m.dof_damping.flags.c_contiguous):
+            fb, dbl = self._c_buf, self._c_dbl
+            self._c_out = (fb(dbl, bias), bias.strides[0] // bias.itemsize,
+                           fb(dbl, d.qfrc_applied), fb(dbl, m.dof_damping))
+            self._c_law = self._c_lib.secact_law_mujoco
         self._sat_tau = np.zeros(n)
         self._apply_armature()
         # mimic coupling: stiff PD to the master, critically damped for the mimic's own inertia
@@ -456,6 +470,8 @@ class MujocoSimulator(SimulatorBase):
         straight into MuJoCo's arrays; the same operations in the same order."""
         if self._dirty:
             self._refresh_effective()
+        if self._c_law is not None and (self._saturate or self._any_fc) and self._law_c(q, qd, h):
+            return
         P, KV, damp = self._kp_e, self._kd_e, self._fv_e
         a, b = self._buf_a, self._buf_b
         np.multiply(P, self._qt, out=a)
@@ -493,6 +509,42 @@ class MujocoSimulator(SimulatorBase):
         elif w[2] is not damp:
             self._damping[:] = damp
             self._written = (P, KV, damp, h)
+
+    def _law_c(self, q, qd, h) -> bool:
+        """:meth:`_apply_fast` with saturation or Coulomb friction in one compiled call
+        (:mod:`secact.simulator_c`, bit-identical; Coulomb's tanh stays numpy's). Returns
+        ``False``, having written nothing, when a joint saturates: the numpy path then decides
+        (and records) the saturation."""
+        ptr = self._c_ptr
+        pqt, pqdt, pff, pg = ptr.get4(self._qt, self._qdt, self._ff, self._gext)
+        kp, kd, lim, fcv, fc, fv, _ = self._c_eff
+        null = self._c_null
+        fric = self._any_fc
+        if fric:
+            np.tanh(np.multiply(qd, self._inv_vs, out=self._cl_a), out=self._cl_a)
+        if self._c_law(self._n, kp, kd, pqt, pqdt, pff, pg, ptr.get(4, q), ptr.get(5, qd),
+                       lim if self._saturate else null, self._c_cl_a_p if fric else null,
+                       fcv, fc, fv, *self._c_out):
+            return False
+        if self._saturate:  # what _decide_saturation records when nothing saturates
+            self._sat = self._no_sat
+            self._sat_any = False
+        # the stiffness and damping columns as the numpy path writes them; with friction the
+        # kernel wrote the joint damping itself (the numpy path's next call rewrites it)
+        P, KV = self._kp_e, self._kd_e
+        damp = _KERNEL_DAMPING if fric else self._fv_e
+        w = self._written
+        if w is None or w[0] is not P or w[1] is not KV or w[3] != h:
+            np.negative(P, out=self._bias_p)
+            self._bias_d[:] = -(KV + h * P) if self._implicit_k else -KV
+            if not fric and (w is None or w[2] is not damp):
+                self._damping[:] = damp
+            self._written = (P, KV, damp, h)
+        elif w[2] is not damp:
+            if not fric:
+                self._damping[:] = damp
+            self._written = (P, KV, damp, h)
+        return True
 
     def _step_general(self, dt) -> None:
         """:meth:`step` with substeps or mimic joints (and the refusal after a divergence)."""
