@@ -173,7 +173,7 @@ class SimulatorBase(Simulator):
     def _init_kernel(self) -> None:
         """The compiled joint law (:mod:`secact.simulator_c`) where it can be had: ``_c_lib``
         (``None``: numpy alone), the pointer slots of the arrays it reads (0-3: the commands
-        ``_qt``, ``_qdt``, ``_ff``, ``_gext``; 4, 5: the state ``q``, ``qd``; 6, 7: the
+        ``_qt``, ``_qdt``, ``_ff``, ``_gext``; 4, 5: the state ``q``, ``qd``; 6-9: the
         backend's), the scratch of :attr:`tau_applied` and the pointers to the effective
         arrays (``_c_eff``, taken after each :meth:`_refresh_effective`)."""
         k = simulator_c.kernel()
@@ -183,7 +183,7 @@ class SimulatorBase(Simulator):
         ffi = k[0]
         n = self._n
         self._c_null = ffi.NULL
-        self._c_ptr = simulator_c.Pointers(ffi, 8)
+        self._c_ptr = simulator_c.Pointers(ffi, 10)
         self._c_buf = ffi.from_buffer
         self._c_dbl = ffi.typeof("double[]")
         self._c_eff = None

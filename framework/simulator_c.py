@@ -43,6 +43,8 @@ int secact_law_exudyn(int n, const double *kp, const double *kd, const double *q
 void secact_tau_applied(int n, const double *qt, const double *qdt, const double *q,
                         const double *qd, const double *kp, const double *kd, const double *ff,
                         const double *th, const double *nfc, const double *fv, double *out);
+void secact_newton_jacobian(int n, double *J, double cM, double bh2, double gh,
+                            const double *P, const double *D);
 """
 
 # lim == NULL: no saturation test; th == NULL: no Coulomb friction (fcv, fc, damp_in/d_in,
@@ -125,6 +127,17 @@ void secact_tau_applied(int n, const double *qt, const double *qdt, const double
             tm = tm + (nfc[i] * th[i] - fv[i] * qd[i]);
         out[i] = tm;
     }
+}
+
+/* exudyn's Newton Jacobian (ExudynSimulator._jacobian_uf): the n x n mass matrix J (in place)
+   times cM, plus (bh2 P) + (gh D) on its diagonal. */
+void secact_newton_jacobian(int n, double *J, double cM, double bh2, double gh,
+                            const double *P, const double *D)
+{
+    for (int k = 0; k < n * n; k++)
+        J[k] = J[k] * cM;
+    for (int i = 0; i < n; i++)
+        J[i * (n + 1)] = J[i * (n + 1)] + (bh2 * P[i] + gh * D[i]);
 }
 """
 

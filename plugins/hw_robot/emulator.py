@@ -42,6 +42,7 @@ from secact.msgs import external_force_t, joint_command_t, joint_state_t
 from secact.msgtools import external_force, wrench
 from secact.node import Node
 from secact.simulator import SimOverrides
+from secact.simulator_base import SimulatorBase
 
 from secact.msgauth import load_key, verify
 
@@ -262,6 +263,10 @@ class RobotEmulator(Node):
         # as rows matching the sample's (counts, qd, tau).
         self._noise = np.zeros((self.NOISE_BLOCK, 3, n))
         self._noise_row = self.NOISE_BLOCK
+        # A backend built on secact.simulator_base is read through its own arrays (never
+        # written in place, so a reference is as good as the copy the interface returns) and
+        # its saturation flag; any other backend through the interface.
+        self._sim_base = isinstance(self.sim, SimulatorBase)
 
     #: Ticks of sensor noise drawn at once (a refill costs ~0.1 ms: well inside one tick).
     NOISE_BLOCK = 256
@@ -468,7 +473,8 @@ class RobotEmulator(Node):
         step."""
         t = k * self.ctx.dt
         sim, n = self.sim, self.n
-        q, qd = sim.q, sim.qd
+        base = self._sim_base
+        q, qd = (sim._q, sim._qd) if base else (sim.q, sim.qd)
         if self._noise_row == self.NOISE_BLOCK:
             self._refill_noise()
         noise = self._noise[self._noise_row]
@@ -511,9 +517,12 @@ class RobotEmulator(Node):
         sim.step(self.ctx.dt)
         np.subtract(sim.tau_applied, np.multiply(self.rotor, sim.qdd, out=self._tmp),
                     out=self.tau_sensor)
-        # ``saturated`` is an exudyn-backend extra (a method or a property), not interface.
-        sat = getattr(sim, "saturated", None)
-        sat = sat() if callable(sat) else sat
+        # ``saturated`` is a backend extra (a method or a property), not interface.
+        if base:
+            sat = sim._sat if sim._sat_any else None   # (_sat_any: whether _sat has a True)
+        else:
+            sat = getattr(sim, "saturated", None)
+            sat = sat() if callable(sat) else sat
         if sat is not None and (_any(sat) if type(sat) is np.ndarray and sat.dtype is _BOOL
                                 else np.any(sat)):
             self.saturated_ticks += 1

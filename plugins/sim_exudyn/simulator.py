@@ -30,6 +30,7 @@ from secact.simulator_base import (TINY_INERTIA, TINY_MASS, SimulatorBase, as_ve
                                    divergence_message, diverged_index, linearised_coulomb, within_limits)
 
 _exu = None
+_F64 = np.dtype(float)
 
 
 def _exudyn():
@@ -224,6 +225,9 @@ class ExudynSimulator(SimulatorBase):
         self._jac_key = None  # (h, P, D) the Newton Jacobian's diagonal term was computed for
         self._jac_diag = None
         self._jac_factors = None  # (h, beta h^2, gamma h as arrays) of the diagonal term
+        self._jac_scalars = None  # (h, beta h^2, gamma h) for the compiled Jacobian
+        # the mass matrix the compiled Jacobian takes: n x n float64, C order
+        self._jac_layout = ((nt, nt), (8 * nt, 8))
         self._jac_buf = np.empty(nt)
         self._diag = np.arange(nt) * (nt + 1)  # flat indices of J's diagonal
         self._buf_a, self._buf_b = np.empty(self.model.dof), np.empty(self.model.dof)  # _update_forces scratch
@@ -259,6 +263,25 @@ class ExudynSimulator(SimulatorBase):
     def _jacobian_uf(self, solver, mbs, ss):
         # called once per Newton iteration: the diagonal term is computed once per step
         h = self._it.currentStepSize
+        if self._c_lib is not None:
+            J = solver.GetSystemMassMatrix()   # a new array every call
+            if (type(J) is np.ndarray and J.dtype is _F64
+                    and (J.shape, J.strides) == self._jac_layout):
+                # the same products and sums in one compiled call (simulator_c)
+                cs = self._jac_scalars
+                if cs is None or cs[0] != h:
+                    cs = self._jac_scalars = (h, self._beta * h * h, self._gamma * h)
+                ptr = self._c_ptr
+                self._c_lib.secact_newton_jacobian(self._nt, self._c_buf(self._c_dbl, J),
+                                                   self._cM, cs[1], cs[2], ptr.get(7, self._P),
+                                                   ptr.get(8, self._D))
+                solver.SetSystemJacobian(J)
+                return True
+            return self._jacobian_np(solver, h, J)
+        return self._jacobian_np(solver, h, solver.GetSystemMassMatrix())
+
+    def _jacobian_np(self, solver, h, J):
+        """:meth:`_jacobian_uf` in numpy, from the mass matrix ``J`` (written in place)."""
         P, D = self._P, self._D
         key = self._jac_key
         if key is None or key[0] != h or key[1] is not P or key[2] is not D:
@@ -273,7 +296,6 @@ class ExudynSimulator(SimulatorBase):
             jd += np.multiply(cf[2], D, out=self._jac_buf)
             self._jac_diag = jd
             self._jac_key = (h, P, D)
-        J = solver.GetSystemMassMatrix()
         J *= self._cM
         if J.flags.c_contiguous:  # the diagonal as a strided view: no index array
             J.reshape(-1)[::self._nt + 1] += self._jac_diag

@@ -20,6 +20,7 @@ from secact.msgtools import joint_command, joint_state
 from secact.node import Node
 from secact.records import PortSpec
 from secact.simulator import Payload, SimOverrides
+from secact.simulator_base import SimulatorBase
 from secact.stability import GainParams
 from secact.plugins.sources.motion import MOTION_PARAMS, load_for_node
 
@@ -355,6 +356,7 @@ class SimulatedRobotStage(Node):
                                          for obj in self.params.get("virtual_objects") or ()))
         self._gext_set = False
         self._gext_held = None
+        self._sim_base = isinstance(self.sim, SimulatorBase)
         self._ext_scale = self.params.get("external_scale", 1.0)
         self._command_gains = bool(self.params.get("command_gains"))
         self._names_list = list(self.names)
@@ -458,7 +460,8 @@ class SimulatedRobotStage(Node):
             # otherwise take them from zero commands and whip light joints on the first step.
             sim.set_state(q0, qd0)
         sim.step(self.ctx.dt)
-        sq, sqd = sim.q, sim.qd
+        # (a secact.simulator_base backend's own arrays are never written in place: no copies)
+        sq, sqd = (sim._q, sim._qd) if self._sim_base else (sim.q, sim.qd)
         n = self.n
         # the messages built directly (what msgtools.joint_command / joint_state build)
         cmd = joint_command_t()
