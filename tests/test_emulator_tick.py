@@ -152,3 +152,61 @@ def test_sensor_noise_is_seeded_and_as_configured():
     assert 0.008 < np.std(qd - qd.mean(axis=0)) < 0.012
     dtau = np.diff(tau, axis=0)   # the true torque barely changes from tick to tick
     assert 0.4 < np.std(dtau) / math.sqrt(2) < 0.6
+
+
+def test_the_compiled_no_clamp_test_gives_the_numpy_targets_bit_for_bit():
+    """Commands inside, at and beyond every bound (the step window's included, signed zeros,
+    non-finite values, ints), a tick gap: the emulator with the compiled test and one without
+    it set the same targets, bit for bit, and count the same."""
+    fast, model = _emulator()
+    if fast._c_inside is None:
+        pytest.skip("no C compiler or cffi here")
+    plain, _ = _emulator()
+    plain._c_inside = None
+    hits = []
+    inside = fast._c_inside
+
+    def counted(*args):
+        hits.append(inside(*args))
+        return hits[-1]
+    fast._c_inside = counted
+    names, n = list(model.joint_names), model.dof
+    q0 = fast.target_q.copy()
+    lo, hi = model.lower, model.upper
+    vmax, effort = model.velocity_limit, model.effort_limit
+    rng = np.random.default_rng(5)
+    step = fast._step1
+    tick = 0
+    for k in range(400):
+        q = q0 + rng.normal(0.0, 0.3, n) * step
+        qd = rng.normal(0.0, 0.3, n) * vmax
+        tau = rng.normal(0.0, 0.3, n) * effort
+        j = k % n
+        kind = k % 11
+        if kind == 1:
+            q[j] = fast.target_q[j] + step[j]        # on the step window's edge
+        elif kind == 2:
+            qd[j] = vmax[j]                           # on a limit
+        elif kind == 3:
+            tau[j] = -effort[j] * 1.5                 # beyond one
+        elif kind == 4:
+            qd[j] = -0.0                              # a signed zero
+        elif kind == 5:
+            tau[j] = math.nan
+        elif kind == 6:
+            q[j] = float(np.clip(q0[j], lo[j], hi[j]))  # (a plain float is no different)
+        elif kind == 7:
+            tick += 3                                 # a gap of ticks widens the window
+        c = joint_command(names, q, qd, tau)
+        if kind == 8:
+            c.tau_ff = [int(round(x)) for x in c.tau_ff]   # ints are numbers too
+        tick += 1
+        c.tick, c.session, c.seq = tick, 3, k + 1
+        for emu in (fast, plain):
+            emu.tick(k, {"command": c})
+        for a, b in ((fast.sim._qt, plain.sim._qt), (fast.sim._qdt, plain.sim._qdt),
+                     (fast.sim._ff, plain.sim._ff)):
+            assert a.tobytes() == b.tobytes(), (k, kind)
+    assert dict(fast.ctx.counters) == dict(plain.ctx.counters)
+    assert fast.ctx.counters["commands"] > 300 and fast.ctx.counters["clamped_torque"] > 10
+    assert 150 < sum(hits) < len(hits)   # both paths were taken

@@ -43,9 +43,11 @@ from secact.msgtools import external_force, wrench
 from secact.node import Node
 from secact.simulator import SimOverrides
 from secact.simulator_base import SimulatorBase
+from secact.simulator_c import Pointers
 
 from secact.msgauth import load_key, verify
 
+from . import limiter_c
 from .protocol import SessionGate, check_names, finite
 from .pushes import PUSH_SCHEMA, Push, build_pushes, load_push_file, push_errors
 
@@ -267,6 +269,16 @@ class RobotEmulator(Node):
         # written in place, so a reference is as good as the copy the interface returns) and
         # its saturation flag; any other backend through the interface.
         self._sim_base = isinstance(self.sim, SimulatorBase)
+        # the compiled no-clamp test of _clamp (limiter_c), where there is one
+        self._c_inside = None
+        kernel = limiter_c.kernel()
+        if kernel is not None:
+            ffi, lib = kernel
+            fb = ffi.from_buffer
+            self._c_inside = lib.secact_emu_inside
+            self._c_lo3, self._c_hi3 = fb("double[]", self._range_lo3), fb("double[]", self._range_hi3)
+            self._c_clamped = [fb("double[]", c[0]) for c in self._clamped]
+            self._c_ptr = Pointers(ffi, 2)   # 0: the previous target, 1: the step bound
 
     #: Ticks of sensor noise drawn at once (a refill costs ~0.1 ms: well inside one tick).
     NOISE_BLOCK = 256
@@ -344,6 +356,21 @@ class RobotEmulator(Node):
         buffer. Returns ``(clamped mask or None, tick)``, or ``None`` if a value is not
         finite (or not a number). Nothing is kept: :meth:`_enforce_limits` does that."""
         n = self.n
+        inside = self._c_inside
+        if inside is not None and self._target_in_range:
+            # The common case in one compiled call: every value strictly inside its bounds
+            # (then each clip below gives the value itself) is copied into the result buffer.
+            try:
+                tick = int(msg.tick)
+                gap = 1 if self.target_tick is None else max(1, tick - self.target_tick)
+                step = self._step1 if gap == 1 else self.vmax * self.ctx.dt * gap * 1.001 + 1e-9
+                ptr = self._c_ptr
+                if inside(n, msg.q, msg.qd, msg.tau_ff, self._c_lo3, self._c_hi3,
+                          ptr.get(0, self.target_q), ptr.get(1, step),
+                          self._c_clamped[not self._flip]):
+                    return None, tick
+            except (TypeError, ValueError, OverflowError):
+                pass   # not lists of numbers: the numpy path below says what they are
         try:
             x = np.fromiter(chain(msg.q, msg.qd, msg.tau_ff), float, 3 * n)
         except (TypeError, ValueError, OverflowError):

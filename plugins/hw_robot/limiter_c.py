@@ -1,5 +1,5 @@
-"""The rate limiter's inner loop (and the driver's clamp-band test) in C, compiled on first
-use through cffi (optional).
+"""The rate limiter's inner loop (and the driver's clamp-band test, the emulator's
+no-clamp test) in C, compiled on first use through cffi (optional).
 
 :meth:`JointLimiter.step_lists <secact.plugins.hw_robot.limiter.JointLimiter.step_lists>` runs
 this when it is available and its own Python loop otherwise; both do the same IEEE double
@@ -33,6 +33,9 @@ int secact_limiter_step(int n, const double *qt, const double *qdt, const double
                         double dt, double dt2, double *q_out, double *v_out);
 int secact_inside_band(int n, const double *q, const double *qd, const double *tau,
                        const double *band);
+int secact_emu_inside(int n, const double *q, const double *qd, const double *tau,
+                      const double *lo3, const double *hi3, const double *prev,
+                      const double *step, double *out);
 """
 
 # One joint per iteration, as JointLimiter.step_lists's Python loop (see there for the why);
@@ -82,6 +85,33 @@ int secact_inside_band(int n, const double *q, const double *qd, const double *t
         if (!(band[0] <= q[i] && q[i] <= band[1] && band[2] <= qd[i] && qd[i] <= band[3]
               && band[4] <= tau[i] && tau[i] <= band[5]))
             return 0;
+    }
+    return 1;
+}
+
+/* The emulator's common case (RobotEmulator._clamp): 1, with q, qd and tau copied into out
+   (3 n values), if every value lies strictly inside its bounds (lo3, hi3: 3 n each) and each q
+   strictly inside (prev - step, prev + step); else 0, having written nothing. Strictly
+   inside, a clip returns the value itself, whichever operand a max or min picks on a tie. */
+int secact_emu_inside(int n, const double *q, const double *qd, const double *tau,
+                      const double *lo3, const double *hi3, const double *prev,
+                      const double *step, double *out)
+{
+    for (int i = 0; i < n; i++) {
+        double x = q[i];
+        if (!(lo3[i] < x && x < hi3[i] && prev[i] - step[i] < x && x < prev[i] + step[i]))
+            return 0;
+    }
+    for (int i = 0; i < n; i++) {
+        if (!(lo3[n + i] < qd[i] && qd[i] < hi3[n + i]))
+            return 0;
+        if (!(lo3[2 * n + i] < tau[i] && tau[i] < hi3[2 * n + i]))
+            return 0;
+    }
+    for (int i = 0; i < n; i++) {
+        out[i] = q[i];
+        out[n + i] = qd[i];
+        out[2 * n + i] = tau[i];
     }
     return 1;
 }
