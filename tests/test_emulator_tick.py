@@ -154,15 +154,16 @@ def test_sensor_noise_is_seeded_and_as_configured():
     assert 0.4 < np.std(dtau) / math.sqrt(2) < 0.6
 
 
-def test_the_compiled_no_clamp_test_gives_the_numpy_targets_bit_for_bit():
+def test_the_compiled_checks_and_sensor_give_the_numpy_results_bit_for_bit():
     """Commands inside, at and beyond every bound (the step window's included, signed zeros,
-    non-finite values, ints), a tick gap: the emulator with the compiled test and one without
-    it set the same targets, bit for bit, and count the same."""
+    non-finite values, ints), a tick gap, a joint beyond its stop: the emulator with the
+    compiled command test and sensor sample and one without them set the same targets, publish
+    the same readings, bit for bit, and count the same."""
     fast, model = _emulator()
     if fast._c_inside is None:
         pytest.skip("no C compiler or cffi here")
     plain, _ = _emulator()
-    plain._c_inside = None
+    plain._c_inside = plain._c_sense = None
     hits = []
     inside = fast._c_inside
 
@@ -202,11 +203,19 @@ def test_the_compiled_no_clamp_test_gives_the_numpy_targets_bit_for_bit():
             c.tau_ff = [int(round(x)) for x in c.tau_ff]   # ints are numbers too
         tick += 1
         c.tick, c.session, c.seq = tick, 3, k + 1
-        for emu in (fast, plain):
-            emu.tick(k, {"command": c})
+        if k == 200:   # a joint beyond its stop for a few ticks (the stops must act alike)
+            for emu in (fast, plain):
+                qs = emu.sim.q
+                qs[2] = emu.stop_hi[2] + 0.01
+                emu.sim.set_state(qs, emu.sim.qd)
+        outs = [emu.tick(k, {"command": c}) for emu in (fast, plain)]
+        for f in ("q", "qd", "tau"):
+            assert np.array(getattr(outs[0]["state"], f)).tobytes() == \
+                np.array(getattr(outs[1]["state"], f)).tobytes(), (k, f)
         for a, b in ((fast.sim._qt, plain.sim._qt), (fast.sim._qdt, plain.sim._qdt),
                      (fast.sim._ff, plain.sim._ff)):
             assert a.tobytes() == b.tobytes(), (k, kind)
     assert dict(fast.ctx.counters) == dict(plain.ctx.counters)
     assert fast.ctx.counters["commands"] > 300 and fast.ctx.counters["clamped_torque"] > 10
     assert 150 < sum(hits) < len(hits)   # both paths were taken
+    assert fast.ctx.counters["stop_contact_ticks"] > 0

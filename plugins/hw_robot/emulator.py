@@ -278,7 +278,15 @@ class RobotEmulator(Node):
             self._c_inside = lib.secact_emu_inside
             self._c_lo3, self._c_hi3 = fb("double[]", self._range_lo3), fb("double[]", self._range_hi3)
             self._c_clamped = [fb("double[]", c[0]) for c in self._clamped]
-            self._c_ptr = Pointers(ffi, 2)   # 0: the previous target, 1: the step bound
+            # 0: the previous target, 1: the step bound, 2, 3: the simulator's q, qd
+            self._c_ptr = Pointers(ffi, 4)
+            self._c_sense = lib.secact_emu_sense
+            self._c_sense_args = (fb("double[]", self._resolution_n),
+                                  fb("double[]", self._noise), fb("double[]", self.stop_lo),
+                                  fb("double[]", self.stop_hi), fb("double[]", self._raw),
+                                  fb("double[]", self._meas))
+        else:
+            self._c_sense = None
 
     #: Ticks of sensor noise drawn at once (a refill costs ~0.1 ms: well inside one tick).
     NOISE_BLOCK = 256
@@ -424,14 +432,17 @@ class RobotEmulator(Node):
         self.target_q, self.target_qd, self.target_tick = qc, qdc, tick
         return qc, qdc, ffc
 
-    def _joint_stops(self, q, qd) -> None:
+    def _joint_stops(self, q, qd, at_stop=None) -> None:
         """Stiff one-sided spring-damper at the joint limits (the mechanical stops), from the
-        state ``q, qd`` at the start of the step; the damper only resists motion into the stop."""
+        state ``q, qd`` at the start of the step; the damper only resists motion into the stop.
+        ``at_stop``: whether some joint is beyond a stop, if known (``None``: found here)."""
         if not self._has_stops:
             return
         lo, hi = self.stop_lo, self.stop_hi
-        below, above = q < lo, q > hi
-        if _any(below) or _any(above):
+        if at_stop is None or at_stop:
+            below, above = q < lo, q > hi
+            at_stop = _any(below) or _any(above)
+        if at_stop:
             tau = np.where(below, self.k_stop * (lo - q) - self.d_stop * np.minimum(qd, 0.0), 0.0)
             tau = np.where(above, self.k_stop * (hi - q) - self.d_stop * np.maximum(qd, 0.0),
                            tau)
@@ -504,17 +515,28 @@ class RobotEmulator(Node):
         q, qd = (sim._q, sim._qd) if base else (sim.q, sim.qd)
         if self._noise_row == self.NOISE_BLOCK:
             self._refill_noise()
-        noise = self._noise[self._noise_row]
-        self._noise_row += 1
+        row = self._noise_row
+        self._noise_row = row + 1
         # Sensors: absolute encoders (quantised, zero = model zero, jitter in counts), velocity
         # with white noise, torque sensors at the joint output (motor + friction minus the
         # rotor's own inertia torque, i.e. what the link side feels) with white noise.
-        res = self._resolution_n
-        counts = np.divide(q, res, out=self._raw_counts)
-        np.rint(counts, out=counts)
-        np.copyto(self._raw_qd, qd)
-        meas = np.add(self._raw, noise, out=self._meas)
-        np.multiply(self._meas_q, res, out=self._meas_q)
+        sense = self._c_sense
+        if sense is not None:
+            # the same operations in one compiled call, which also tells the joint stops
+            # whether a joint is beyond one
+            ptr = self._c_ptr
+            res_p, noise_p, lo_p, hi_p, raw_p, meas_p = self._c_sense_args
+            at_stop = sense(n, ptr.get(2, q), ptr.get(3, qd), res_p, noise_p, row, lo_p, hi_p,
+                            raw_p, meas_p)
+            meas = self._meas
+        else:
+            at_stop = None
+            res = self._resolution_n
+            counts = np.divide(q, res, out=self._raw_counts)
+            np.rint(counts, out=counts)
+            np.copyto(self._raw_qd, qd)
+            meas = np.add(self._raw, self._noise[row], out=self._meas)
+            np.multiply(self._meas_q, res, out=self._meas_q)
         state = joint_state_t()
         state.n, state.names = n, list(self.names)
         state.q, state.qd, state.tau = meas.tolist()
@@ -540,7 +562,7 @@ class RobotEmulator(Node):
             out["truth"] = truth
         if self.holding and self.brake_v.any():
             self._brake()
-        self._joint_stops(q, qd)
+        self._joint_stops(q, qd, at_stop)
         sim.step(self.ctx.dt)
         np.subtract(sim.tau_applied, np.multiply(self.rotor, sim.qdd, out=self._tmp),
                     out=self.tau_sensor)

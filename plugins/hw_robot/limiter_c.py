@@ -1,5 +1,5 @@
 """The rate limiter's inner loop (and the driver's clamp-band test, the emulator's
-no-clamp test) in C, compiled on first use through cffi (optional).
+no-clamp test and sensor sample) in C, compiled on first use through cffi (optional).
 
 :meth:`JointLimiter.step_lists <secact.plugins.hw_robot.limiter.JointLimiter.step_lists>` runs
 this when it is available and its own Python loop otherwise; both do the same IEEE double
@@ -36,6 +36,9 @@ int secact_inside_band(int n, const double *q, const double *qd, const double *t
 int secact_emu_inside(int n, const double *q, const double *qd, const double *tau,
                       const double *lo3, const double *hi3, const double *prev,
                       const double *step, double *out);
+int secact_emu_sense(int n, const double *q, const double *qd, const double *res,
+                     const double *noise, int row, const double *lo, const double *hi,
+                     double *raw, double *out);
 """
 
 # One joint per iteration, as JointLimiter.step_lists's Python loop (see there for the why);
@@ -115,6 +118,29 @@ int secact_emu_inside(int n, const double *q, const double *qd, const double *ta
     }
     return 1;
 }
+
+/* The emulator's sensor sample (RobotEmulator.tick): raw rows (3 x n, the third the torque
+   sensor's reading, kept) counts = rint(q / res) and qd; out = raw + noise row `row` (blocks of
+   3 x n), its first row times res. Returns 1 if some q lies below lo or above hi (a joint
+   stop, RobotEmulator._joint_stops), else 0 (NaN is neither). */
+int secact_emu_sense(int n, const double *q, const double *qd, const double *res,
+                     const double *noise, int row, const double *lo, const double *hi,
+                     double *raw, double *out)
+{
+    const double *z = noise + (long)row * 3 * n;
+    int outside = 0;
+    for (int i = 0; i < n; i++) {
+        double c = rint(q[i] / res[i]);
+        raw[i] = c;
+        raw[n + i] = qd[i];
+        out[i] = (c + z[i]) * res[i];
+        out[n + i] = qd[i] + z[n + i];
+        out[2 * n + i] = raw[2 * n + i] + z[2 * n + i];
+        if (q[i] < lo[i] || q[i] > hi[i])
+            outside = 1;
+    }
+    return outside;
+}
 """
 
 FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
@@ -159,7 +185,7 @@ def _build() -> tuple | None:
         try:
             ffi = cffi.FFI()
             ffi.cdef(CDEF)
-            ffi.set_source(name, SOURCE, extra_compile_args=FLAGS)
+            ffi.set_source(name, SOURCE, extra_compile_args=FLAGS, libraries=["m"])
             built = ffi.compile(tmpdir=tmp, verbose=False)
             os.replace(built, target)   # atomic: a process starting meanwhile sees all or none
         finally:
