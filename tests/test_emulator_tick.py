@@ -219,3 +219,38 @@ def test_the_compiled_checks_and_sensor_give_the_numpy_results_bit_for_bit():
     assert fast.ctx.counters["commands"] > 300 and fast.ctx.counters["clamped_torque"] > 10
     assert 150 < sum(hits) < len(hits)   # both paths were taken
     assert fast.ctx.counters["stop_contact_ticks"] > 0
+
+
+def test_the_truth_is_built_only_when_something_takes_it():
+    """With a push acting, the truth carries the push's joint torques when the output is
+    wanted (or when nothing says), and is not built at all when nothing reads or records it;
+    the push acts on the robot alike."""
+    from secact.graph import fill_defaults
+    from secact.plugins.hw_robot.emulator import RobotEmulator
+    push = {"name": "p", "link": "torso", "point": [0.1, 0.0, 0.3], "direction": [1.0, 0.0, 0.0],
+            "force": 200.0, "start": 0.005, "duration": 0.02, "profile": "half_sine"}
+    states = {}
+    for wanted in (None, {"state", "truth"}, {"state"}):
+        emu, model = _emulator()
+        ctx = emu.ctx
+        ctx.counters.clear()
+        ctx.wanted_outputs = wanted
+        emu = RobotEmulator(ctx, fill_defaults(RobotEmulator.SCHEMA, {"pushes": [push]}))
+        emu.start()
+        q0 = emu.target_q.copy()
+        outs = []
+        for k in range(30):
+            c = joint_command(list(model.joint_names), q0, np.zeros(model.dof), np.zeros(model.dof))
+            c.tick, c.session, c.seq = k, 3, k + 1
+            outs.append(emu.tick(k, {"command": c}))
+        key = "all" if wanted is None else ",".join(sorted(wanted))
+        states[key] = np.array([o["state"].q for o in outs])
+        if wanted is not None and "truth" not in wanted:
+            assert all("truth" not in o for o in outs)
+        else:
+            assert all("truth" in o for o in outs)
+            assert outs[2]["truth"].confidence == 0.0
+            assert outs[10]["truth"].confidence == 1.0 and np.any(outs[10]["truth"].tau_ext)
+    assert np.array_equal(states["all"], states["state"])       # the push acted alike
+    assert np.array_equal(states["all"], states["state,truth"])
+    assert not np.array_equal(states["all"][0], states["all"][-1])

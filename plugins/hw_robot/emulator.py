@@ -269,6 +269,9 @@ class RobotEmulator(Node):
         # written in place, so a reference is as good as the copy the interface returns) and
         # its saturation flag; any other backend through the interface.
         self._sim_base = isinstance(self.sim, SimulatorBase)
+        # the truth output costs a Jacobian per push and a message every tick: skipped when the
+        # runner says that nothing reads or records it
+        self._send_truth = self.ctx.output_wanted("truth")
         # the compiled no-clamp test of _clamp (limiter_c), where there is one
         self._c_inside = None
         kernel = limiter_c.kernel()
@@ -547,7 +550,9 @@ class RobotEmulator(Node):
         span = self._push_span
         applied = (self._apply_pushes(t) if self.active_links
                    or (span is not None and span[0] <= t < span[1]) else ())
-        if applied:
+        if not self._send_truth:
+            pass   # nothing reads or records the truth: no Jacobians, no message
+        elif applied:
             tau_ext = np.zeros(n)
             wrenches = []
             for link, f, point in applied:
