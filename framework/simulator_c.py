@@ -45,6 +45,7 @@ void secact_tau_applied(int n, const double *qt, const double *qdt, const double
                         const double *th, const double *nfc, const double *fv, double *out);
 void secact_newton_jacobian(int n, double *J, double cM, double bh2, double gh,
                             const double *P, const double *D);
+int secact_within(int n, const double *q, const double *qd, double lq, double lqd);
 """
 
 # lim == NULL: no saturation test; th == NULL: no Coulomb friction (fcv, fc, damp_in/d_in,
@@ -138,6 +139,21 @@ void secact_newton_jacobian(int n, double *J, double cM, double bh2, double gh,
         J[k] = J[k] * cM;
     for (int i = 0; i < n; i++)
         J[i * (n + 1)] = J[i * (n + 1)] + (bh2 * P[i] + gh * D[i]);
+}
+
+/* A sufficient test of the backends' divergence test (q . q <= L_q and qd . qd <= L_qd, the
+   dot products numpy's): 1 if the plain sums of squares are at most lq and lqd, which the
+   callers pass as half their limits. The two sums differ by rounding only (a relative 2 n eps
+   at most), so 1 means the exact test passes; 0 (also for NaN and overflow) decides nothing:
+   the caller then takes the exact test. */
+int secact_within(int n, const double *q, const double *qd, double lq, double lqd)
+{
+    double a = 0.0, b = 0.0;
+    for (int i = 0; i < n; i++) {
+        a += q[i] * q[i];
+        b += qd[i] * qd[i];
+    }
+    return a <= lq && b <= lqd;
 }
 """
 

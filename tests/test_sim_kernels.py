@@ -194,3 +194,29 @@ def test_pointers_follow_the_array():
     assert pb is not pa and pb[0] == 10.0
     a[0] = 5.0
     assert p.get(0, a)[0] == 5.0
+
+
+def test_within_is_a_sufficient_test_of_the_divergence_limits():
+    """secact_within at half the limits: whenever it passes, numpy's dot-product test passes;
+    NaN, inf and overflow never pass; far inside, it passes."""
+    ffi, lib = KERNEL
+    fb = ffi.from_buffer
+    rng = np.random.default_rng(11)
+    L = 1e8
+    passed = 0
+    for trial in range(3000):
+        n = int(rng.integers(1, 40))
+        scale = 10.0 ** rng.uniform(-3, 5)
+        q, qd = rng.normal(0.0, scale, n), rng.normal(0.0, 1.0, n)
+        ok = lib.secact_within(n, fb("double[]", q), fb("double[]", qd), 0.5 * L, 0.5 * L)
+        if ok:
+            passed += 1
+            assert q.dot(q) <= L and qd.dot(qd) <= L
+        if q.dot(q) <= 0.25 * L and qd.dot(qd) <= 0.25 * L:
+            assert ok
+    assert 500 < passed < 3000
+    for bad in (np.nan, np.inf, -np.inf, 1e200):
+        q = np.zeros(16)
+        q[3] = bad
+        assert not lib.secact_within(16, fb("double[]", q), fb("double[]", np.zeros(16)), 1e300, 1e300)
+        assert not lib.secact_within(16, fb("double[]", np.zeros(16)), fb("double[]", q), 1e300, 1e300)

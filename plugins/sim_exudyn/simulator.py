@@ -90,6 +90,7 @@ class ExudynSimulator(SimulatorBase):
         self._supplied = bool(supplied_jacobian)
         self._div_q, self._div_qd = float(divergence_q), float(divergence_qd)
         self._div_q2, self._div_qd2 = self._div_q ** 2, self._div_qd ** 2
+        self._half_q2, self._half_qd2 = 0.5 * self._div_q2, 0.5 * self._div_qd2  # secact_within
         self._kin = Kinematics(model)
         n = model.dof
         self._tree = model.tree_joints
@@ -441,8 +442,14 @@ class ExudynSimulator(SimulatorBase):
         sd = self._sd
         qt = sd.GetODE2Coordinates()  # new arrays every call
         qdt = sd.GetODE2Coordinates_t()
-        # NaN fails every comparison, so the cheap test also catches non-finite values.
-        if not (qt.dot(qt) <= self._div_q2 and qdt.dot(qdt) <= self._div_qd2):
+        # NaN fails every comparison, so the cheap test also catches non-finite values. The
+        # compiled sufficient test first (its pointers are the state's, which the joint law
+        # and tau_applied take again).
+        lib = self._c_lib
+        if not ((lib is not None and self._identity
+                 and lib.secact_within(self._nt, self._c_ptr.get(4, qt), self._c_ptr.get(5, qdt),
+                                       self._half_q2, self._half_qd2))
+                or (qt.dot(qt) <= self._div_q2 and qdt.dot(qdt) <= self._div_qd2)):
             self._check(qt, qdt)
         if self._identity:
             self._q, self._qd = qt, qdt

@@ -249,7 +249,14 @@ class MujocoSimulator(SimulatorBase):
         self._init_commands()
         # the compiled fast path (_law_c): MuJoCo's arrays it writes, as (bias column 0 with
         # its row stride, qfrc_applied, joint damping); None: numpy alone
-        self._c_law = None
+        self._c_law = self._c_within = None
+        if (self._c_lib is not None and d.qpos.flags.c_contiguous
+                and d.qvel.flags.c_contiguous and m.nq == nv):
+            fb, dbl = self._c_buf, self._c_dbl
+            # step's divergence test: qpos, qvel and half the squared limits (secact_within)
+            self._c_within = self._c_lib.secact_within
+            self._c_within_args = (fb(dbl, d.qpos), fb(dbl, d.qvel), 0.5 * self._div_q2,
+                                   0.5 * self._div_qd2)
         bias = m.actuator_biasprm
         if (self._c_lib is not None and self._fast and bias.flags.c_contiguous
                 and d.qfrc_applied.flags.c_contiguous and m.dof_damping.flags.c_contiguous):
@@ -452,8 +459,11 @@ class MujocoSimulator(SimulatorBase):
         # NaN fails every comparison, so the cheap test also catches non-finite values
         q1, qd1 = self._qpos.copy(), self._qvel.copy()
         t1 = self._t + dt
-        if self._wnum.tobytes() != self._wbytes or not (q1.dot(q1) <= self._div_q2
-                                                        and qd1.dot(qd1) <= self._div_qd2):
+        # (the compiled sufficient test first: qpos, qvel hold q1, qd1)
+        within = self._c_within
+        if self._wnum.tobytes() != self._wbytes or not (
+                (within is not None and within(self._nv, *self._c_within_args))
+                or (q1.dot(q1) <= self._div_q2 and qd1.dot(qd1) <= self._div_qd2)):
             self._check(t1)  # raises, unless only a harmless warning's count moved
         self._q, self._qd = q1, qd1
         # d.time advanced by MuJoCo itself: t + h, the very sum below
