@@ -281,8 +281,8 @@ class RobotEmulator(Node):
             self._c_inside = lib.secact_emu_inside
             self._c_lo3, self._c_hi3 = fb("double[]", self._range_lo3), fb("double[]", self._range_hi3)
             self._c_clamped = [fb("double[]", c[0]) for c in self._clamped]
-            # 0: the previous target, 1: the step bound, 2, 3: the simulator's q, qd
-            self._c_ptr = Pointers(ffi, 4)
+            # 1: the step bound, 2, 3: the simulator's q, qd, 4, 5: the previous target
+            self._c_ptr = Pointers(ffi, 6)
             self._c_sense = lib.secact_emu_sense
             self._c_sense_args = (fb("double[]", self._resolution_n),
                                   fb("double[]", self._noise), fb("double[]", self.stop_lo),
@@ -376,9 +376,11 @@ class RobotEmulator(Node):
                 gap = 1 if self.target_tick is None else max(1, tick - self.target_tick)
                 step = self._step1 if gap == 1 else self.vmax * self.ctx.dt * gap * 1.001 + 1e-9
                 ptr = self._c_ptr
+                flip = self._flip   # (the target is the q part of result buffer `flip`,
+                # mostly: one pointer slot per buffer)
                 if inside(n, msg.q, msg.qd, msg.tau_ff, self._c_lo3, self._c_hi3,
-                          ptr.get(0, self.target_q), ptr.get(1, step),
-                          self._c_clamped[not self._flip]):
+                          ptr.get(4 + flip, self.target_q), ptr.get(1, step),
+                          self._c_clamped[not flip]):
                     return None, tick
             except (TypeError, ValueError, OverflowError):
                 pass   # not lists of numbers: the numpy path below says what they are
