@@ -245,6 +245,11 @@ class Pointers:
             self.arrays[slot] = arr
         return self.ptrs[slot]
 
+    def put(self, slot: int, arr, ptr) -> None:
+        """Remember ``ptr`` (taken by the caller) as the pointer to ``arr`` in ``slot``."""
+        self.arrays[slot] = arr
+        self.ptrs[slot] = ptr
+
     def get4(self, a, b, c, d):
         """:meth:`get` of slots 0-3 in one call (the four command arrays)."""
         arrays, ptrs = self.arrays, self.ptrs

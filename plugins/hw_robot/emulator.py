@@ -284,6 +284,12 @@ class RobotEmulator(Node):
             # 1: the step bound, 2, 3: the simulator's q, qd, 4, 5: the previous target
             self._c_ptr = Pointers(ffi, 6)
             self._c_sense = lib.secact_emu_sense
+            # the state's pointers: the simulator's own slots where it has them (the arrays
+            # its joint law and tau_applied took), else this node's
+            if self._sim_base and getattr(self.sim, "_c_lib", None) is not None:
+                self._c_state = (self.sim._c_ptr, 4, 5)
+            else:
+                self._c_state = (self._c_ptr, 2, 3)
             self._c_sense_args = (fb("double[]", self._resolution_n),
                                   fb("double[]", self._noise), fb("double[]", self.stop_lo),
                                   fb("double[]", self.stop_hi), fb("double[]", self._raw),
@@ -529,9 +535,9 @@ class RobotEmulator(Node):
         if sense is not None:
             # the same operations in one compiled call, which also tells the joint stops
             # whether a joint is beyond one
-            ptr = self._c_ptr
+            ptr, sq, sqd = self._c_state
             res_p, noise_p, lo_p, hi_p, raw_p, meas_p = self._c_sense_args
-            at_stop = sense(n, ptr.get(2, q), ptr.get(3, qd), res_p, noise_p, row, lo_p, hi_p,
+            at_stop = sense(n, ptr.get(sq, q), ptr.get(sqd, qd), res_p, noise_p, row, lo_p, hi_p,
                             raw_p, meas_p)
             meas = self._meas
         else:

@@ -412,6 +412,7 @@ class ExudynSimulator(SimulatorBase):
             np.tanh(np.multiply(qd, self._inv_vs, out=self._cl_a), out=self._cl_a)
             D = np.empty(self._n)
             pD = self._c_buf(self._c_dbl, D)
+            ptr.put(8, D, pD)   # the Newton Jacobian's slot of D: it reads this very array
         else:
             D, pD = self._D_base, null
         if self._c_lib.secact_law_exudyn(
