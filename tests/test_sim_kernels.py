@@ -218,5 +218,6 @@ def test_within_is_a_sufficient_test_of_the_divergence_limits():
     for bad in (np.nan, np.inf, -np.inf, 1e200):
         q = np.zeros(16)
         q[3] = bad
-        assert not lib.secact_within(16, fb("double[]", q), fb("double[]", np.zeros(16)), 1e300, 1e300)
-        assert not lib.secact_within(16, fb("double[]", np.zeros(16)), fb("double[]", q), 1e300, 1e300)
+        z = fb("double[]", np.zeros(16))
+        assert not lib.secact_within(16, fb("double[]", q), z, 1e300, 1e300)
+        assert not lib.secact_within(16, z, fb("double[]", q), 1e300, 1e300)

@@ -279,7 +279,8 @@ class RobotEmulator(Node):
             ffi, lib = kernel
             fb = ffi.from_buffer
             self._c_inside = lib.secact_emu_inside
-            self._c_lo3, self._c_hi3 = fb("double[]", self._range_lo3), fb("double[]", self._range_hi3)
+            self._c_lo3 = fb("double[]", self._range_lo3)
+            self._c_hi3 = fb("double[]", self._range_hi3)
             self._c_clamped = [fb("double[]", c[0]) for c in self._clamped]
             # 1: the step bound, 2, 3: the simulator's q, qd, 4, 5: the previous target
             self._c_ptr = Pointers(ffi, 6)
