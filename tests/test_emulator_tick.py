@@ -152,3 +152,105 @@ def test_sensor_noise_is_seeded_and_as_configured():
     assert 0.008 < np.std(qd - qd.mean(axis=0)) < 0.012
     dtau = np.diff(tau, axis=0)   # the true torque barely changes from tick to tick
     assert 0.4 < np.std(dtau) / math.sqrt(2) < 0.6
+
+
+def test_the_compiled_checks_and_sensor_give_the_numpy_results_bit_for_bit():
+    """Commands inside, at and beyond every bound (the step window's included, signed zeros,
+    non-finite values, ints), a tick gap, a joint beyond its stop: the emulator with the
+    compiled command test and sensor sample and one without them set the same targets, publish
+    the same readings, bit for bit, and count the same."""
+    fast, model = _emulator()
+    if fast._c_inside is None:
+        pytest.skip("no C compiler or cffi here")
+    plain, _ = _emulator()
+    plain._c_inside = plain._c_sense = None
+    hits = []
+    inside = fast._c_inside
+
+    def counted(*args):
+        hits.append(inside(*args))
+        return hits[-1]
+    fast._c_inside = counted
+    names, n = list(model.joint_names), model.dof
+    q0 = fast.target_q.copy()
+    lo, hi = model.lower, model.upper
+    vmax, effort = model.velocity_limit, model.effort_limit
+    rng = np.random.default_rng(5)
+    step = fast._step1
+    tick = 0
+    for k in range(400):
+        q = q0 + rng.normal(0.0, 0.3, n) * step
+        qd = rng.normal(0.0, 0.3, n) * vmax
+        tau = rng.normal(0.0, 0.3, n) * effort
+        j = k % n
+        kind = k % 11
+        if kind == 1:
+            q[j] = fast.target_q[j] + step[j]        # on the step window's edge
+        elif kind == 2:
+            qd[j] = vmax[j]                           # on a limit
+        elif kind == 3:
+            tau[j] = -effort[j] * 1.5                 # beyond one
+        elif kind == 4:
+            qd[j] = -0.0                              # a signed zero
+        elif kind == 5:
+            tau[j] = math.nan
+        elif kind == 6:
+            q[j] = float(np.clip(q0[j], lo[j], hi[j]))  # (a plain float is no different)
+        elif kind == 7:
+            tick += 3                                 # a gap of ticks widens the window
+        c = joint_command(names, q, qd, tau)
+        if kind == 8:
+            c.tau_ff = [int(round(x)) for x in c.tau_ff]   # ints are numbers too
+        tick += 1
+        c.tick, c.session, c.seq = tick, 3, k + 1
+        if k == 200:   # a joint beyond its stop for a few ticks (the stops must act alike)
+            for emu in (fast, plain):
+                qs = emu.sim.q
+                qs[2] = emu.stop_hi[2] + 0.01
+                emu.sim.set_state(qs, emu.sim.qd)
+        outs = [emu.tick(k, {"command": c}) for emu in (fast, plain)]
+        for f in ("q", "qd", "tau"):
+            assert np.array(getattr(outs[0]["state"], f)).tobytes() == \
+                np.array(getattr(outs[1]["state"], f)).tobytes(), (k, f)
+        for a, b in ((fast.sim._qt, plain.sim._qt), (fast.sim._qdt, plain.sim._qdt),
+                     (fast.sim._ff, plain.sim._ff)):
+            assert a.tobytes() == b.tobytes(), (k, kind)
+    assert dict(fast.ctx.counters) == dict(plain.ctx.counters)
+    assert fast.ctx.counters["commands"] > 300 and fast.ctx.counters["clamped_torque"] > 10
+    assert 150 < sum(hits) < len(hits)   # both paths were taken
+    assert fast.ctx.counters["stop_contact_ticks"] > 0
+
+
+def test_the_truth_is_built_only_when_something_takes_it():
+    """With a push acting, the truth carries the push's joint torques when the output is
+    wanted (or when nothing says), and is not built at all when nothing reads or records it;
+    the push acts on the robot alike."""
+    from secact.graph import fill_defaults
+    from secact.plugins.hw_robot.emulator import RobotEmulator
+    push = {"name": "p", "link": "torso", "point": [0.1, 0.0, 0.3], "direction": [1.0, 0.0, 0.0],
+            "force": 200.0, "start": 0.005, "duration": 0.02, "profile": "half_sine"}
+    states = {}
+    for wanted in (None, {"state", "truth"}, {"state"}):
+        emu, model = _emulator()
+        ctx = emu.ctx
+        ctx.counters.clear()
+        ctx.wanted_outputs = wanted
+        emu = RobotEmulator(ctx, fill_defaults(RobotEmulator.SCHEMA, {"pushes": [push]}))
+        emu.start()
+        q0 = emu.target_q.copy()
+        outs = []
+        for k in range(30):
+            c = joint_command(list(model.joint_names), q0, np.zeros(model.dof), np.zeros(model.dof))
+            c.tick, c.session, c.seq = k, 3, k + 1
+            outs.append(emu.tick(k, {"command": c}))
+        key = "all" if wanted is None else ",".join(sorted(wanted))
+        states[key] = np.array([o["state"].q for o in outs])
+        if wanted is not None and "truth" not in wanted:
+            assert all("truth" not in o for o in outs)
+        else:
+            assert all("truth" in o for o in outs)
+            assert outs[2]["truth"].confidence == 0.0
+            assert outs[10]["truth"].confidence == 1.0 and np.any(outs[10]["truth"].tau_ext)
+    assert np.array_equal(states["all"], states["state"])       # the push acted alike
+    assert np.array_equal(states["all"], states["state,truth"])
+    assert not np.array_equal(states["all"][0], states["all"][-1])

@@ -42,9 +42,12 @@ from secact.msgs import external_force_t, joint_command_t, joint_state_t
 from secact.msgtools import external_force, wrench
 from secact.node import Node
 from secact.simulator import SimOverrides
+from secact.simulator_base import SimulatorBase
+from secact.simulator_c import Pointers
 
 from secact.msgauth import load_key, verify
 
+from . import limiter_c
 from .protocol import SessionGate, check_names, finite
 from .pushes import PUSH_SCHEMA, Push, build_pushes, load_push_file, push_errors
 
@@ -262,6 +265,38 @@ class RobotEmulator(Node):
         # as rows matching the sample's (counts, qd, tau).
         self._noise = np.zeros((self.NOISE_BLOCK, 3, n))
         self._noise_row = self.NOISE_BLOCK
+        # A backend built on secact.simulator_base is read through its own arrays (never
+        # written in place, so a reference is as good as the copy the interface returns) and
+        # its saturation flag; any other backend through the interface.
+        self._sim_base = isinstance(self.sim, SimulatorBase)
+        # the truth output costs a Jacobian per push and a message every tick: skipped when the
+        # runner says that nothing reads or records it
+        self._send_truth = self.ctx.output_wanted("truth")
+        # the compiled no-clamp test of _clamp (limiter_c), where there is one
+        self._c_inside = None
+        kernel = limiter_c.kernel()
+        if kernel is not None:
+            ffi, lib = kernel
+            fb = ffi.from_buffer
+            self._c_inside = lib.secact_emu_inside
+            self._c_lo3 = fb("double[]", self._range_lo3)
+            self._c_hi3 = fb("double[]", self._range_hi3)
+            self._c_clamped = [fb("double[]", c[0]) for c in self._clamped]
+            # 1: the step bound, 2, 3: the simulator's q, qd, 4, 5: the previous target
+            self._c_ptr = Pointers(ffi, 6)
+            self._c_sense = lib.secact_emu_sense
+            # the state's pointers: the simulator's own slots where it has them (the arrays
+            # its joint law and tau_applied took), else this node's
+            if self._sim_base and getattr(self.sim, "_c_lib", None) is not None:
+                self._c_state = (self.sim._c_ptr, 4, 5)
+            else:
+                self._c_state = (self._c_ptr, 2, 3)
+            self._c_sense_args = (fb("double[]", self._resolution_n),
+                                  fb("double[]", self._noise), fb("double[]", self.stop_lo),
+                                  fb("double[]", self.stop_hi), fb("double[]", self._raw),
+                                  fb("double[]", self._meas))
+        else:
+            self._c_sense = None
 
     #: Ticks of sensor noise drawn at once (a refill costs ~0.1 ms: well inside one tick).
     NOISE_BLOCK = 256
@@ -339,6 +374,23 @@ class RobotEmulator(Node):
         buffer. Returns ``(clamped mask or None, tick)``, or ``None`` if a value is not
         finite (or not a number). Nothing is kept: :meth:`_enforce_limits` does that."""
         n = self.n
+        inside = self._c_inside
+        if inside is not None and self._target_in_range:
+            # The common case in one compiled call: every value strictly inside its bounds
+            # (then each clip below gives the value itself) is copied into the result buffer.
+            try:
+                tick = int(msg.tick)
+                gap = 1 if self.target_tick is None else max(1, tick - self.target_tick)
+                step = self._step1 if gap == 1 else self.vmax * self.ctx.dt * gap * 1.001 + 1e-9
+                ptr = self._c_ptr
+                flip = self._flip   # (the target is the q part of result buffer `flip`,
+                # mostly: one pointer slot per buffer)
+                if inside(n, msg.q, msg.qd, msg.tau_ff, self._c_lo3, self._c_hi3,
+                          ptr.get(4 + flip, self.target_q), ptr.get(1, step),
+                          self._c_clamped[not flip]):
+                    return None, tick
+            except (TypeError, ValueError, OverflowError):
+                pass   # not lists of numbers: the numpy path below says what they are
         try:
             x = np.fromiter(chain(msg.q, msg.qd, msg.tau_ff), float, 3 * n)
         except (TypeError, ValueError, OverflowError):
@@ -392,14 +444,17 @@ class RobotEmulator(Node):
         self.target_q, self.target_qd, self.target_tick = qc, qdc, tick
         return qc, qdc, ffc
 
-    def _joint_stops(self, q, qd) -> None:
+    def _joint_stops(self, q, qd, at_stop=None) -> None:
         """Stiff one-sided spring-damper at the joint limits (the mechanical stops), from the
-        state ``q, qd`` at the start of the step; the damper only resists motion into the stop."""
+        state ``q, qd`` at the start of the step; the damper only resists motion into the stop.
+        ``at_stop``: whether some joint is beyond a stop, if known (``None``: found here)."""
         if not self._has_stops:
             return
         lo, hi = self.stop_lo, self.stop_hi
-        below, above = q < lo, q > hi
-        if _any(below) or _any(above):
+        if at_stop is None or at_stop:
+            below, above = q < lo, q > hi
+            at_stop = _any(below) or _any(above)
+        if at_stop:
             tau = np.where(below, self.k_stop * (lo - q) - self.d_stop * np.minimum(qd, 0.0), 0.0)
             tau = np.where(above, self.k_stop * (hi - q) - self.d_stop * np.maximum(qd, 0.0),
                            tau)
@@ -468,20 +523,32 @@ class RobotEmulator(Node):
         step."""
         t = k * self.ctx.dt
         sim, n = self.sim, self.n
-        q, qd = sim.q, sim.qd
+        base = self._sim_base
+        q, qd = (sim._q, sim._qd) if base else (sim.q, sim.qd)
         if self._noise_row == self.NOISE_BLOCK:
             self._refill_noise()
-        noise = self._noise[self._noise_row]
-        self._noise_row += 1
+        row = self._noise_row
+        self._noise_row = row + 1
         # Sensors: absolute encoders (quantised, zero = model zero, jitter in counts), velocity
         # with white noise, torque sensors at the joint output (motor + friction minus the
         # rotor's own inertia torque, i.e. what the link side feels) with white noise.
-        res = self._resolution_n
-        counts = np.divide(q, res, out=self._raw_counts)
-        np.rint(counts, out=counts)
-        np.copyto(self._raw_qd, qd)
-        meas = np.add(self._raw, noise, out=self._meas)
-        np.multiply(self._meas_q, res, out=self._meas_q)
+        sense = self._c_sense
+        if sense is not None:
+            # the same operations in one compiled call, which also tells the joint stops
+            # whether a joint is beyond one
+            ptr, sq, sqd = self._c_state
+            res_p, noise_p, lo_p, hi_p, raw_p, meas_p = self._c_sense_args
+            at_stop = sense(n, ptr.get(sq, q), ptr.get(sqd, qd), res_p, noise_p, row, lo_p, hi_p,
+                            raw_p, meas_p)
+            meas = self._meas
+        else:
+            at_stop = None
+            res = self._resolution_n
+            counts = np.divide(q, res, out=self._raw_counts)
+            np.rint(counts, out=counts)
+            np.copyto(self._raw_qd, qd)
+            meas = np.add(self._raw, self._noise[row], out=self._meas)
+            np.multiply(self._meas_q, res, out=self._meas_q)
         state = joint_state_t()
         state.n, state.names = n, list(self.names)
         state.q, state.qd, state.tau = meas.tolist()
@@ -492,7 +559,9 @@ class RobotEmulator(Node):
         span = self._push_span
         applied = (self._apply_pushes(t) if self.active_links
                    or (span is not None and span[0] <= t < span[1]) else ())
-        if applied:
+        if not self._send_truth:
+            pass   # nothing reads or records the truth: no Jacobians, no message
+        elif applied:
             tau_ext = np.zeros(n)
             wrenches = []
             for link, f, point in applied:
@@ -507,13 +576,16 @@ class RobotEmulator(Node):
             out["truth"] = truth
         if self.holding and self.brake_v.any():
             self._brake()
-        self._joint_stops(q, qd)
+        self._joint_stops(q, qd, at_stop)
         sim.step(self.ctx.dt)
         np.subtract(sim.tau_applied, np.multiply(self.rotor, sim.qdd, out=self._tmp),
                     out=self.tau_sensor)
-        # ``saturated`` is an exudyn-backend extra (a method or a property), not interface.
-        sat = getattr(sim, "saturated", None)
-        sat = sat() if callable(sat) else sat
+        # ``saturated`` is a backend extra (a method or a property), not interface.
+        if base:
+            sat = sim._sat if sim._sat_any else None   # (_sat_any: whether _sat has a True)
+        else:
+            sat = getattr(sim, "saturated", None)
+            sat = sat() if callable(sat) else sat
         if sat is not None and (_any(sat) if type(sat) is np.ndarray and sat.dtype is _BOOL
                                 else np.any(sat)):
             self.saturated_ticks += 1

@@ -30,6 +30,7 @@ from secact.simulator_base import (TINY_INERTIA, TINY_MASS, SimulatorBase, as_ve
                                    divergence_message, diverged_index, linearised_coulomb, within_limits)
 
 _exu = None
+_F64 = np.dtype(float)
 
 
 def _exudyn():
@@ -89,6 +90,7 @@ class ExudynSimulator(SimulatorBase):
         self._supplied = bool(supplied_jacobian)
         self._div_q, self._div_qd = float(divergence_q), float(divergence_qd)
         self._div_q2, self._div_qd2 = self._div_q ** 2, self._div_qd ** 2
+        self._half_q2, self._half_qd2 = 0.5 * self._div_q2, 0.5 * self._div_qd2  # secact_within
         self._kin = Kinematics(model)
         n = model.dof
         self._tree = model.tree_joints
@@ -224,6 +226,9 @@ class ExudynSimulator(SimulatorBase):
         self._jac_key = None  # (h, P, D) the Newton Jacobian's diagonal term was computed for
         self._jac_diag = None
         self._jac_factors = None  # (h, beta h^2, gamma h as arrays) of the diagonal term
+        self._jac_scalars = None  # (h, beta h^2, gamma h) for the compiled Jacobian
+        # the mass matrix the compiled Jacobian takes: n x n float64, C order
+        self._jac_layout = ((nt, nt), (8 * nt, 8))
         self._jac_buf = np.empty(nt)
         self._diag = np.arange(nt) * (nt + 1)  # flat indices of J's diagonal
         self._buf_a, self._buf_b = np.empty(self.model.dof), np.empty(self.model.dof)  # _update_forces scratch
@@ -259,6 +264,25 @@ class ExudynSimulator(SimulatorBase):
     def _jacobian_uf(self, solver, mbs, ss):
         # called once per Newton iteration: the diagonal term is computed once per step
         h = self._it.currentStepSize
+        if self._c_lib is not None:
+            J = solver.GetSystemMassMatrix()   # a new array every call
+            if (type(J) is np.ndarray and J.dtype is _F64
+                    and (J.shape, J.strides) == self._jac_layout):
+                # the same products and sums in one compiled call (simulator_c)
+                cs = self._jac_scalars
+                if cs is None or cs[0] != h:
+                    cs = self._jac_scalars = (h, self._beta * h * h, self._gamma * h)
+                ptr = self._c_ptr
+                self._c_lib.secact_newton_jacobian(self._nt, self._c_buf(self._c_dbl, J),
+                                                   self._cM, cs[1], cs[2], ptr.get(7, self._P),
+                                                   ptr.get(8, self._D))
+                solver.SetSystemJacobian(J)
+                return True
+            return self._jacobian_np(solver, h, J)
+        return self._jacobian_np(solver, h, solver.GetSystemMassMatrix())
+
+    def _jacobian_np(self, solver, h, J):
+        """:meth:`_jacobian_uf` in numpy, from the mass matrix ``J`` (written in place)."""
         P, D = self._P, self._D
         key = self._jac_key
         if key is None or key[0] != h or key[1] is not P or key[2] is not D:
@@ -273,7 +297,6 @@ class ExudynSimulator(SimulatorBase):
             jd += np.multiply(cf[2], D, out=self._jac_buf)
             self._jac_diag = jd
             self._jac_key = (h, P, D)
-        J = solver.GetSystemMassMatrix()
         J *= self._cM
         if J.flags.c_contiguous:  # the diagonal as a strided view: no index array
             J.reshape(-1)[::self._nt + 1] += self._jac_diag
@@ -317,6 +340,8 @@ class ExudynSimulator(SimulatorBase):
         """The shared effective gains/friction plus the joint law's base damping ``kd + fv``."""
         SimulatorBase._refresh_effective(self)
         self._D_base = self._kd_e + self._fv_e
+        if self._c_lib is not None:
+            self._c_D_base = self._c_buf(self._c_dbl, self._D_base)
 
     def _update_forces(self, q, qd):
         """Joint law arrays P, D, F (tree size) for the coming step, from commands and state.
@@ -326,6 +351,9 @@ class ExudynSimulator(SimulatorBase):
         :meth:`_push_forces` can tell by identity whether the system already holds them."""
         if self._dirty:
             self._refresh_effective()
+        if (self._c_lib is not None and self._identity and (self._saturate or self._any_fc)
+                and self._law_c(q, qd)):
+            return
         kp, kd = self._kp_e, self._kd_e
         ff = self._ff
         # ff + kp q* + kd qd*, evaluated in this order (results bit-identical to the plain
@@ -369,6 +397,35 @@ class ExudynSimulator(SimulatorBase):
             P[k], D[k] = kpm, kdm
             F[k] = kpm * (mult * q[i] + off) + kdm * mult * qd[i]
 
+    def _law_c(self, q, qd) -> bool:
+        """:meth:`_update_forces` (identity mapping) with saturation or Coulomb friction in one
+        compiled call (:mod:`secact.simulator_c`, bit-identical; Coulomb's tanh stays numpy's):
+        F into its buffer, D a new array when friction changes it (as the numpy path makes
+        one). Returns ``False``, having written nothing, when a joint saturates: the numpy
+        path then decides (and records) the saturation."""
+        ptr = self._c_ptr
+        pqt, pqdt, pff, pg = ptr.get4(self._qt, self._qdt, self._ff, self._gext)
+        kp, kd, lim, fcv, fc, _, _ = self._c_eff
+        null = self._c_null
+        fric = self._any_fc
+        if fric:
+            np.tanh(np.multiply(qd, self._inv_vs, out=self._cl_a), out=self._cl_a)
+            D = np.empty(self._n)
+            pD = self._c_buf(self._c_dbl, D)
+            ptr.put(8, D, pD)   # the Newton Jacobian's slot of D: it reads this very array
+        else:
+            D, pD = self._D_base, null
+        if self._c_lib.secact_law_exudyn(
+                self._n, kp, kd, pqt, pqdt, pff, pg, ptr.get(4, q), ptr.get(5, qd),
+                lim if self._saturate else null, self._c_cl_a_p if fric else null, fcv, fc,
+                self._c_D_base, ptr.get(6, self._F), pD):
+            return False
+        if self._saturate:  # what _decide_saturation records when nothing saturates
+            self._sat = self._no_sat
+            self._sat_any = False
+        self._P, self._D = self._kp_e, D
+        return True
+
     def _push_forces(self, always: bool = False):
         """Hand the joint law to the system: F every step, P and D only when other arrays act
         than the system holds (``always``: after a re-initialisation)."""
@@ -386,8 +443,14 @@ class ExudynSimulator(SimulatorBase):
         sd = self._sd
         qt = sd.GetODE2Coordinates()  # new arrays every call
         qdt = sd.GetODE2Coordinates_t()
-        # NaN fails every comparison, so the cheap test also catches non-finite values.
-        if not (qt.dot(qt) <= self._div_q2 and qdt.dot(qdt) <= self._div_qd2):
+        # NaN fails every comparison, so the cheap test also catches non-finite values. The
+        # compiled sufficient test first (its pointers are the state's, which the joint law
+        # and tau_applied take again).
+        lib = self._c_lib
+        if not ((lib is not None and self._identity
+                 and lib.secact_within(self._nt, self._c_ptr.get(4, qt), self._c_ptr.get(5, qdt),
+                                       self._half_q2, self._half_qd2))
+                or (qt.dot(qt) <= self._div_q2 and qdt.dot(qdt) <= self._div_qd2)):
             self._check(qt, qdt)
         if self._identity:
             self._q, self._qd = qt, qdt
