@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import yaml
 
-from secact.errors import did_you_mean
+from secact.errors import ConfigError, did_you_mean
+from secact.yamlsrc import read_text, safe_load
 
 from .recorded import MotionFileError, read_recorded
 
@@ -55,7 +55,10 @@ class Trajectory:
 
 def _read_keyframes(path: Path):
     """(names, times, values T x n, bc) from a keyframes YAML file."""
-    data = yaml.safe_load(path.read_text())
+    try:  # the project's loader: size limits, YAML 1.2 floats, the line of a syntax error
+        data = safe_load(read_text(path, "motion file"), str(path))
+    except ConfigError as exc:
+        raise MotionFileError(str(exc)) from None
     if not isinstance(data, dict) or "joints" not in data or "times" not in data:
         raise MotionFileError(f"{path}: a keyframes file needs 'joints', 'times' and 'frames'")
     names = [str(n) for n in data["joints"]]
