@@ -96,3 +96,21 @@ def test_only_names_unknown_node():
     graph = Path(__file__).parent.parent / "configs" / "demo_pipeline.yaml"
     res = run_cli("run", str(graph), "--only", "filtr", "--no-record")
     assert res.code == 2 and "did you mean 'filter'" in res.err
+
+
+def test_a_very_deeply_nested_file_is_refused_not_a_crash(tmp_path):
+    """Nesting far beyond the limit (300 000 flow levels, inside the size limit) is a
+    ConfigError naming the file, in a process that survives: the loader composes with PyYAML's
+    composer (libyaml's recurses on the C stack and segfaults at ~100 000 levels)."""
+    import subprocess
+    import sys
+    f = tmp_path / "deep.yaml"
+    f.write_text("x: " + "[" * 300_000 + "]" * 300_000 + "\n")
+    code = ("from secact.yamlsrc import load_yaml\n"
+            "from secact.errors import ConfigError\n"
+            f"try:\n    load_yaml({str(f)!r})\n"
+            "except ConfigError as exc:\n    print('REFUSED', exc)\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, (res.returncode, res.stderr[-2000:])
+    assert "REFUSED" in res.stdout and "deep.yaml" in res.stdout
+    assert "nesting deeper than" in res.stdout
