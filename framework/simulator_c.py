@@ -18,15 +18,9 @@ and the backends use numpy alone: pure-Python installs work unchanged.
 """
 from __future__ import annotations
 
-import hashlib
-import importlib.util
 import logging
-import os
-import shutil
-import sys
-import sysconfig
-import tempfile
-from pathlib import Path
+
+from secact.cbuild import CompiledKernel
 
 log = logging.getLogger("secact.simulator")
 
@@ -157,70 +151,14 @@ int secact_within(int n, const double *q, const double *qd, double lq, double lq
 }
 """
 
-FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
-
-_kernel: tuple | None = None
-_tried = False
-
-
-def _cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "secact" / "simulator"
-
-
-def _module_name() -> str:
-    import cffi
-    tag = "\0".join([CDEF, SOURCE, " ".join(FLAGS), sys.version, cffi.__version__,
-                     sysconfig.get_platform()])
-    return "_secact_simlaw_" + hashlib.sha256(tag.encode()).hexdigest()[:16]
-
-
-def _load(path: Path, name: str):
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def _build() -> tuple | None:
-    if os.environ.get("SECACT_NO_COMPILE"):
-        return None
-    try:
-        import cffi
-    except ImportError:
-        return None
-    name = _module_name()
-    cache = _cache_dir()
-    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-    target = cache / (name + suffix)
-    if not target.exists():
-        cache.mkdir(parents=True, exist_ok=True)
-        tmp = tempfile.mkdtemp(dir=cache, prefix="build-")
-        try:
-            ffi = cffi.FFI()
-            ffi.cdef(CDEF)
-            ffi.set_source(name, SOURCE, extra_compile_args=FLAGS)
-            built = ffi.compile(tmpdir=tmp, verbose=False)
-            os.replace(built, target)   # atomic: a process starting meanwhile sees all or none
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-    mod = _load(target, name)
-    return mod.ffi, mod.lib
+_KERNEL = CompiledKernel(CDEF, SOURCE, folder="simulator", prefix="_secact_simlaw_", log=log,
+                         fallback="numpy", libraries=())
 
 
 def kernel() -> tuple | None:
     """``(ffi, lib)`` of the compiled joint-law functions, or ``None`` when they cannot be had
     here (the reason is logged once at debug level); built on the first call, then cached."""
-    global _kernel, _tried
-    if not _tried:
-        _tried = True
-        try:
-            _kernel = _build()
-        except Exception as exc:   # no compiler, no headers, read-only cache: numpy it is
-            log.debug("compiled joint law unavailable (%s: %s); using numpy",
-                      type(exc).__name__, exc)
-            _kernel = None
-    return _kernel
+    return _KERNEL.get()
 
 
 class Pointers:
