@@ -14,10 +14,12 @@ _FIELDS = {"motion": ("q", "qd", "qdd"), "state": ("q", "qd", "tau"),
 #: (port, its fields) in the order tick() looks at them; None for a port with one field
 _PLAN = tuple((port, *fields, *(None,) * (3 - len(fields))) for port, fields in _FIELDS.items())
 
-#: Rows per buffer chunk (~0.4 MB for a 16-joint state): a full chunk is followed by a new one,
-#: nothing is copied mid-run, and allocating (and, with locked memory, faulting in) one chunk
-#: takes ~0.1 ms, where one buffer for a whole 60 s run took ~25 ms on its first tick.
-_CHUNK_ROWS = 1024
+#: Rows per buffer chunk (~50 kB for a 16-joint state): a full chunk is followed by a new one,
+#: nothing is copied mid-run. Small enough to come from the heap: with locked memory a chunk
+#: of 1024 rows (0.4 MB, its own mapping, faulted in at once) took ~170 us to allocate, four
+#: ports' at once ~0.7 ms in one tick, one of 128 rows ~2.5 us (one buffer for a whole 60 s run
+#: took ~25 ms on its first tick).
+_CHUNK_ROWS = 128
 
 
 class _PortRows:
