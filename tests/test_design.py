@@ -176,16 +176,29 @@ def test_shipped_gains_are_the_design_rule(designer, tech):
 
 
 def test_sil_passive_damping_is_the_damping_rule(designer):
+    """SIL's passive damping: each joint's own-mode damping for the rule's ratio, times the one
+    factor that gives every mode of the coupled passive chain that ratio, times the recorded
+    raise. The shipped chain's slowest mode meets the ratio and the factor is more than 1 (the
+    joints' own ratios alone leave it near 0.08 on SIMON's arm): per-joint damping alone, a
+    constant, or a skipped factor fails here."""
+    from secact.plugins.design.search import chain_damping_factor, passive_modes
     from secact.stability import mode_damping
     d, info = designer
     g = yaml.safe_load((CONFIGS / "tennis_sil.yaml").read_text())["nodes"]["technique"]["params"]
     assert set(g["passive"]) == LEFT
     spec, lin_of, _ = d.loops_of("sil", {k: v for k, v in g.items() if k not in ("motion", "missing")})
-    c0 = mode_damping(lin_of(spec), np.zeros(len(d.names)), d.zeta_passive)
+    lin = lin_of(spec)
+    mask = np.isin(d.names, g["passive"])
+    own = mode_damping(lin, np.zeros(len(d.names)), d.zeta_passive)
+    factor = chain_damping_factor(lin, mask, own, d.zeta_passive)
+    assert factor > 1.5
+    assert min(z for _, z in passive_modes(lin, mask, own)) < 0.5 * d.zeta_passive
     mult = info["techniques"]["sil"]["raised"]
     for n, c in g["passive_damping"].items():
         i = d.names.index(n)
-        assert c == pytest.approx(c0[i] * mult.get(n, 1.0), rel=5e-3)
+        assert c == pytest.approx(own[i] * factor * mult.get(n, 1.0), rel=5e-3)
+    shipped = np.array([g["passive_damping"].get(n, 0.0) for n in d.names])
+    assert min(z for _, z in passive_modes(lin, mask, shipped)) >= d.zeta_passive - 0.005
 
 
 def test_a_candidate_the_check_refuses_is_not_run(designer):
@@ -254,7 +267,7 @@ def tennis_runs(tmp_path_factory):
 
 def test_designed_tennis_graphs_magnitude_floors(tennis_runs):
     """Floors of the designed graphs' secondary motion (most-moving left-arm DOF, peak to peak):
-    the issue's 10 deg (eigen) and 8 deg (F&F); SIL's is 1 deg (measured 1.7: its torso at the
+    the issue's 10 deg (eigen) and 8 deg (F&F); SIL's is 1 deg (measured 1.3: its torso at the
     hardware gains passes little on, below the issue's 4 deg). Primary within 0.05 rad."""
     r = tennis_runs
     floors = {"eigen": 10.0, "ff": 8.0, "sil": 1.0}

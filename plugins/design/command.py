@@ -133,7 +133,9 @@ def run(args, registry) -> int:
         f"times, until every requirement is met;",
         f"damping: the smallest ratio of 0.2/0.3/0.4/0.5/0.7/1 the check admits on each joint's "
         f"mode (gravity stiffness included): low-gain joints {d.zeta:g} ({d.zeta_rule}), passive "
-        f"joints {d.zeta_passive:g} (no loop to reject it); SIL passive = the free secondary "
+        f"joints {d.zeta_passive:g} (no loop to reject it) on every mode of the coupled passive "
+        f"chain (each joint's own-mode damping scaled by the smallest factor that gives it); "
+        f"SIL passive = the free secondary "
         f"joints (reached through the body, neither carrying nor riding on a primary joint), else "
         f"the reached ones it carries;",
         f"amplification = the mass/inertia factor of {'/'.join(f'{a:g}' for a in d.amp_ladder)} "

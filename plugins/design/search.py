@@ -17,15 +17,17 @@ Rules (each printed with the figures that verified it):
   low-gain joint that is the smallest with which the low-gain loop (F&F's, x1) has secondary
   gains meeting the check's margins (its phase margin needs about 0.5 here); a passive joint
   has no loop the check could reject (SIL's passive joints), so it gets the ladder's first,
-  0.2 (its own mode's amplitude falls to 28 % in one period), as its ``passive_damping``; SIL's
-  search doubles it on a joint that comes near its stop. The passive chain's coupled modes
-  (:func:`passive_modes`) are printed beside it: each joint's own ratio is not theirs. Measured
-  on SIMON's tennis swing (SIL x8, by scaling the designed damping; most-moving left-arm DOF
-  p-p, and the largest p-p of a left-arm DOF in the run's last 0.5 s): the chain's modes get
-  0.08-0.39 (the slowest, 0.65 Hz, least), 1.69 deg with the wrist still swinging 0.74 deg at
-  the end; less damping moves more and rings more (own ratio 0.1: 2.23 / 1.14 deg; 0.05:
-  2.89 / 1.12; undamped: 5.13 / 1.94), more moves less (0.3: 1.50 / 0.46; 0.5: 1.31 / 0.21).
-  No ratio gives more motion without more ringing, so the ladder's first stays.
+  0.2 (the amplitude falls to 28 % in one period), on the passive chain's own modes: the
+  joints move together, and each joint's own ratio is not theirs (SIMON's left arm with 0.2
+  per joint: coupled modes 0.08-0.39, the slowest, 0.65 Hz, least, the wrist still swinging
+  0.74 deg in the run's last 0.5 s). So each passive joint's own-mode damping (for 0.2) is
+  scaled by one factor, the smallest that gives every oscillating mode of the coupled chain
+  (:func:`passive_modes`, actuated joints held) at least 0.2, as its ``passive_damping``;
+  SIL's search doubles it on a joint that comes near its stop. Measured before this rule on
+  the same graph (by scaling the damping: most-moving left-arm DOF p-p / largest left-arm p-p
+  in the last 0.5 s): less damping moves more and rings more (own ratio 0.1: 2.23 / 1.14 deg;
+  0.05: 2.89 / 1.12; undamped: 5.13 / 1.94), more moves less (0.3: 1.50 / 0.46; 0.5: 1.31 /
+  0.21): no damping gives more motion without more ringing.
 - **F&F feedforward**: each source in :data:`FF_SOURCES` is designed at x1; the one whose
   secondary motion is largest (with every requirement met) is kept.
 - **eigen split**: the paper's, the mostly-actuated eigenvectors up to the largest gap of the
@@ -75,6 +77,25 @@ AMPLIFICATION = tuple(float(m * 2 ** k) for k in range(7) for m in (1, 1.5)
 BISECT_RATIO = 1.25
 #: F&F feedforward sources evaluated (``channel`` needs torques measured on the robot).
 FF_SOURCES = ("nominal_id", "reduced")
+
+
+def chain_damping_factor(lin, passive, damping, zeta: float, most: float = 64.0) -> float:
+    """The smallest factor ``s >= 1`` (to 1 %) with which ``s * damping`` gives every
+    oscillating mode of the passive chain (:func:`passive_modes`) a damping ratio of at least
+    ``zeta``; ``most`` if even that does not (a mode that viscous joint damping hardly
+    reaches)."""
+    def least(s):
+        modes = passive_modes(lin, passive, s * np.asarray(damping, float))
+        return min((z for _, z in modes), default=math.inf)
+    if least(1.0) >= zeta:
+        return 1.0
+    if least(most) < zeta:
+        return most
+    lo, hi = 1.0, most
+    while hi / lo > 1.01:   # the least ratio grows with the damping: bisect geometrically
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if least(mid) < zeta else (lo, mid)
+    return float(f"{hi:.3g}")
 
 
 def passive_modes(lin, passive, damping) -> list:
@@ -333,6 +354,8 @@ class Designer:
             spec, lin_of, _ = self.loops_of("sil", base)
             lin = lin_of(spec)
             c0 = mode_damping(lin, np.zeros(len(self.names)), self.zeta_passive)
+            # the damping rule on the chain's own modes, not each joint's alone
+            c0 = c0 * chain_damping_factor(lin, self.sil_passive, c0, self.zeta_passive)
 
             def make(mult, c0=c0, base=base):
                 damp = {n: float(f"{c0[i] * mult[i]:.3g}") for i, n in enumerate(self.names)
@@ -361,7 +384,7 @@ class Designer:
         modes = passive_modes(lin_of(spec), mask, damp)
         return ("SIL passive chain's coupled modes (actuated joints held) [Hz, damping ratio]: "
                 + (", ".join(f"{f:.2f} Hz {z:.2f}" for f, z in modes) or "none oscillating")
-                + f" (each joint's own mode: {self.zeta_passive:g})")
+                + f" (the rule: every mode at least {self.zeta_passive:g})")
 
     # -------------------------------------------------------------- techniques
     def _why(self, runs) -> str:
