@@ -80,6 +80,8 @@ class LogRecorder:
         #: channel -> (pack of the header and the channel name, the name, its length)
         self._channels: dict[str, tuple] = {}
         self._events = 0
+        #: the time :meth:`tap` stamps events with (the runner sets it every tick)
+        self.utime = 0
 
     @property
     def pid(self) -> int:
@@ -97,6 +99,19 @@ class LogRecorder:
         pack, name, size = ch
         pending = self._pending
         pending += pack(_SYNC, self._events, utime, size, len(data), name)
+        pending += data
+        self._events += 1
+
+    def tap(self, channel: str, data: bytes) -> None:
+        """Record ``data`` published on ``channel`` at :attr:`utime` (a bus's publish tap: the
+        loop sets ``utime`` once per tick instead of a wrapper passing it per message)."""
+        ch = self._channels.get(channel)
+        if ch is None:
+            self.write_event(self.utime, channel, data)
+            return
+        pack, name, size = ch
+        pending = self._pending
+        pending += pack(_SYNC, self._events, self.utime, size, len(data), name)
         pending += data
         self._events += 1
 

@@ -243,18 +243,24 @@ def _finite_check(cls):
     only when the sum is not finite (finite terms can overflow)."""
     check = _FINITE_CHECKS.get(cls)
     if check is None:
-        terms = []
+        arrays, scalars = [], []
         for f, t, d in zip(getattr(cls, "__slots__", ()), getattr(cls, "__typenames__", ()),
                            getattr(cls, "__dimensions__", ())):
             if t in ("double", "float"):
-                terms.append(f"sum(m.{f})" if d else f"m.{f}")
-        if not terms:
+                (arrays if d else scalars).append(f)
+        if not arrays and not scalars:
             check = _FINITE_CHECKS[cls] = (lambda m: True)
             return check
-        fields = [t[len("sum(m."):-1] if t.startswith("sum") else t[2:] for t in terms]
+        fields = arrays + scalars
+        # The arrays' sums chained through sum's start, which begins as a float (the scalars'
+        # sum, or 0.0): sum then stays on its float path, and one call per array is all
+        # (an int start and ``sum(a) + sum(b)`` cost ~40 % more on 16-joint messages).
+        expr = " + ".join(f"m.{f}" for f in scalars) if scalars else "0.0"
+        for f in reversed(arrays):
+            expr = f"sum(m.{f}, {expr})"
         env = {"isfinite": math.isfinite, "fields": fields}
         code = ("def check(m):\n"
-                f"    s = {' + '.join(terms)}\n"
+                f"    s = {expr}\n"
                 "    if s - s == 0:\n"
                 "        return True\n"
                 "    for f in fields:\n"
@@ -341,6 +347,8 @@ class Runner:
         self.label = "+".join(self.local) if self.remote else "main"
         self._robot = None
         self._now_us = 0
+        #: the run's recorder: its ``utime`` is set with ``_now_us`` (its tap reads it there)
+        self._recorder: LogRecorder | None = None
 
     # ------------------------------------------------------------------ set-up
     def _load_robot(self):
@@ -424,7 +432,11 @@ class Runner:
             Path(self.record).parent.mkdir(parents=True, exist_ok=True)
             writer = LogRecorder(self.record)
             writer.write_event(0, bus.wire_name(GRAPH_CHANNEL), self._graph_info().encode())
-            bus.add_publish_tap(lambda ch, data: writer.write_event(self._now_us, ch, data))
+            # the tap is the recorder's own method: it stamps events with its ``utime``, which
+            # is set wherever ``_now_us`` is (no wrapping call per published message)
+            writer.utime = self._now_us
+            bus.add_publish_tap(writer.tap)
+        self._recorder = writer
         self._end_tick = writer.end_tick if writer is not None else None
         self._companions = {"recorder writer": writer.pid} if writer is not None else {}
         nodes: dict[str, Node] = {}
@@ -469,6 +481,8 @@ class Runner:
                     if final:  # e.g. a driver's last hold command to the robot
                         self._now_us = (int(round((self._last_tick + 1) * self.period_us))
                                         if self.mode == "lockstep" else int(time.time() * 1e6))
+                        if writer is not None:
+                            writer.utime = self._now_us
                         self._publish_outputs(bus, nodes[name], name,
                                               g.nodes[name].outputs, final, self._last_tick + 1)
                 except Exception:  # keep stopping the others: they may hold hardware
@@ -797,7 +811,13 @@ class Runner:
         # Every tick: a mailbox drops the one message that fell out of its window, so freeing
         # old messages costs a few us per tick instead of a ~0.4 ms burst every 64 ticks.
         for box in self._boxes:
-            if box.prune(k):
+            # the common case of _Mailbox.prune inline (the window one tick further: drop
+            # one message), the call being the larger part of its cost
+            low = box.low
+            if k - box.keep == low + 1:
+                box.low = low + 1
+                box.by_tick.pop(low, None)
+            elif box.prune(k):
                 extra |= EXTRA_PRUNE
         self._last_tick = k
         self._ticks_run += 1
@@ -827,8 +847,11 @@ class Runner:
 
     def _loop_lockstep(self, bus: Bus, nodes: dict[str, Node]) -> None:
         remote = bool(self.remote)
+        rec = self._recorder
         for k in range(self.ticks):
-            self._now_us = int(round(k * self.period_us))
+            self._now_us = now = int(round(k * self.period_us))
+            if rec is not None:
+                rec.utime = now
             if remote:
                 lo = k - SYNC_WINDOW
                 self._wait(bus, lambda: min(self.remote_done[n] for n in self.remote) >= lo,
@@ -843,7 +866,8 @@ class Runner:
                 self._run_tick(bus, nodes, k, True)
             if remote:
                 self._publish_sync(bus, k)
-            if gc.get_count()[0] > GC_BACKLOG_LOCKSTEP:
+            # (looked at every 64th tick: a graph allocates far less than the backlog that often)
+            if not k & 63 and gc.get_count()[0] > GC_BACKLOG_LOCKSTEP:
                 gc.collect(0)
                 self._gc_runs += 1
         if remote:
@@ -864,7 +888,9 @@ class Runner:
         trace = self._trace
         while k < self.ticks:
             began = perf()
-            self._now_us = int(time.time() * 1e6)
+            self._now_us = now_us = int(time.time() * 1e6)
+            if self._recorder is not None:
+                self._recorder.utime = now_us
             bus.handle(0.0)
             self._run_tick(bus, nodes, k, False)
             deadline = epoch + (k + 1) * dt
@@ -946,7 +972,9 @@ class Runner:
                 if k > last_k + 1:
                     late.skipped += k - last_k - 1
             last_k, last_t = k, arrived
-            self._now_us = int(time.time() * 1e6)
+            self._now_us = now_us = int(time.time() * 1e6)
+            if self._recorder is not None:
+                self._recorder.utime = now_us
             began = perf()
             self._run_tick(bus, nodes, k, False)
             # Late: the robot's next sample is already here (or due) before this tick is done.
