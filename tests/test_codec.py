@@ -113,3 +113,25 @@ def test_encoder_shortcuts_follow_changed_names_and_odd_lengths():
     for mac, mac_len in ((b"xyz", 2), ([1, 2, 3], 3), (b"", 0)):
         c.mac, c.mac_len = mac, mac_len
         assert c.encode() == joint_command_t._lcmgen_encode(c)
+
+
+def test_external_force_with_and_without_wrenches_encodes_as_lcm_gen():
+    """external_force_t goes through one pack while it has no wrenches and through the
+    general encoder when it has some: alternating between the two (the same message object,
+    as an emulator's push starts and ends) gives lcm-gen's bytes each time."""
+    from secact.msgs import wrench_t
+    m = external_force_t()
+    m.n, m.names, m.tau_ext, m.confidence = 3, ["a", "bb", "c"], [1.0, -2.5, 3e9], 1.0
+    w = wrench_t()
+    w.link, w.point, w.force, w.torque = "hand", [0.0, 0.1, 0.2], [1.0, 2.0, 3.0], [0.0, 0.0, 1.0]
+    for n in (0, 1, 0, 2, 0):
+        m.wrenches, m.n_wrenches = [w] * n, n
+        data = m.encode()
+        assert data == external_force_t._lcmgen_encode(m)
+        back = external_force_t.decode(data)
+        assert back.n_wrenches == n and [x.link for x in back.wrenches] == ["hand"] * n
+    m.wrenches, m.n_wrenches = [], 1  # fewer wrenches than counted: fails as lcm-gen does
+    with pytest.raises(IndexError):
+        external_force_t._lcmgen_encode(m)
+    with pytest.raises(IndexError):
+        m.encode()

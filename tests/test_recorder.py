@@ -38,6 +38,27 @@ def test_log_is_byte_identical_to_lcm_eventlog_and_reads_back(tmp_path):
     assert back == events
 
 
+def test_tap_stamps_events_with_the_utime_set_on_the_recorder(tmp_path):
+    """The bus tap (``tap``) writes what ``write_event`` writes, at the recorder's ``utime``
+    as it is when the message is published (also for a channel's first event)."""
+    rng = random.Random(4)
+    events = [(rng.randrange(0, 2**62), rng.choice(["A", "ROBOT_STATE", "ü/ß"]),
+               bytes(rng.randrange(256) for _ in range(rng.randrange(0, 300))))
+              for _ in range(200)]
+    ref = LogRecorder(tmp_path / "ref.lcmlog")
+    rec = LogRecorder(tmp_path / "tap.lcmlog")
+    for t, ch, data in events:
+        ref.write_event(t, ch, data)
+        rec.utime = t
+        rec.tap(ch, data)
+    ref.close()
+    rec.close()
+    assert (tmp_path / "tap.lcmlog").read_bytes() == (tmp_path / "ref.lcmlog").read_bytes()
+    back = [(e.timestamp, e.channel, e.data) for e in
+            lcm.EventLog(str(tmp_path / "tap.lcmlog"), "r")]
+    assert back == events
+
+
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
 def test_a_failed_write_is_a_fault_naming_the_file():
     reg = Host().registry

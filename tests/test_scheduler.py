@@ -432,3 +432,36 @@ def test_realtime_input_missing_for_its_tick_is_the_newest_and_counted_late():
     odd_ticks_run = result.ticks // 2  # about half the ticks that ran had no FILTERED message
     assert result.late_inputs["filter"] == 0
     assert 0.5 * odd_ticks_run <= result.late_inputs["sink"] <= result.ticks
+
+
+def test_finite_check_finds_nan_and_infinity_in_every_float_field():
+    """The generated check (one chained sum) says finite for a finite message, also one whose
+    sum overflows, and not finite for NaN or +-inf in any float array element or scalar."""
+    import math
+    from secact.msgs import external_force_t, joint_state_t
+    from secact.scheduler import _finite_check
+    m = joint_state_t()
+    m.n, m.names = 3, ["a", "b", "c"]
+    m.q, m.qd, m.tau = [0.1, 0.2, 0.3], [1.0, 2.0, 3.0], [-1.0, 0.0, 1.0]
+    check = _finite_check(joint_state_t)
+    assert check(m)
+    m.q = [1e308, 1e308, 0.0]  # the sum overflows to inf: element by element it is finite
+    assert check(m)
+    for field in ("q", "qd", "tau"):
+        for i in range(3):
+            for bad in (math.nan, math.inf, -math.inf):
+                values = [0.5, 0.5, 0.5]
+                values[i] = bad
+                saved = getattr(m, field)
+                setattr(m, field, values)
+                assert not check(m), (field, i, bad)
+                setattr(m, field, saved)
+    f = external_force_t()
+    f.n, f.names, f.tau_ext, f.confidence = 2, ["a", "b"], [1.0, 2.0], 1.0
+    fcheck = _finite_check(external_force_t)
+    assert fcheck(f)
+    for bad in (math.nan, math.inf):
+        f.confidence = bad  # a scalar float field
+        assert not fcheck(f)
+    f.confidence, f.tau_ext = 1.0, [math.inf, -math.inf]  # inf - inf: nan, found too
+    assert not fcheck(f)

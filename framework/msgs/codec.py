@@ -191,8 +191,10 @@ def _build_encoder(cls, env: dict) -> list[str]:
             enc.append(f"        parts.append(cache_{i}.encode_first(_x, {count}))")
         else:
             env[f"sub_{i}"] = _resolve(cls, typ)
-            enc.append(f"    for _x in m.{field}[:{count}]:")
-            enc.append(f"        parts += sub_{i}._secact_encode_one(_x)")
+            # indexed as lcm-gen does: fewer elements than counted raise IndexError
+            enc.append(f"    _w = m.{field}")
+            enc.append(f"    for _j in range({count}):")
+            enc.append(f"        parts += sub_{i}._secact_encode_one(_w[_j])")
     flush()
     enc.append("    return parts")
     return enc
@@ -200,14 +202,15 @@ def _build_encoder(cls, env: dict) -> list[str]:
 
 def _build_flat_encoder(cls, env: dict) -> list[str] | None:
     """Source of ``encode(m) -> bytes`` as one ``struct`` pack of the whole message, fingerprint
-    included, for a type without nested types (``None`` for one with them).
+    included, for a type without nested types but arrays of them (``None`` for one with a
+    nested scalar); a message whose nested arrays are not empty goes to ``encode_parts``.
 
     Every part of the message is a field of one format: scalars and numeric arrays as
     themselves, a string as its length, its bytes and a pad byte, a string array and a byte
     array as a run of bytes. The format depends on the array counts and on the lengths of
     those byte runs; it is compiled once per distinct tuple of them."""
     slots, types, dims = cls.__slots__, cls.__typenames__, cls.__dimensions__
-    if any(t not in _PRIMITIVE and t != "string" for t in types):
+    if any(t not in _PRIMITIVE and t != "string" and d is None for t, d in zip(types, dims)):
         return None
     body: list[str] = []
     fmt: list[tuple[str, int | None]] = [("8s", None)]  # (format, key index it is prefixed by)
@@ -259,6 +262,11 @@ def _build_flat_encoder(cls, env: dict) -> list[str] | None:
             key.append(f"_c{j}")
             fmt.append(("s", j))
             args.append(f"_y{i}")
+        elif typ not in _PRIMITIVE:
+            # an array of a nested type (external_force_t's wrenches): empty in the common
+            # case, and then nothing of the message's bytes; otherwise the general encoder
+            body.insert(0, f"    if {count} != 0: return encode_parts(m)")
+            env["flat_needs_parts"] = True
         else:
             j = key_of(count)
             fmt.append((_PRIMITIVE[typ], j))
@@ -346,9 +354,13 @@ def _build(cls) -> tuple[Any, Any]:
     enc = _build_encoder(cls, env)
     # encode(m): the same body with the fingerprint first and the parts joined (one frame
     # per message instead of three)
-    top = _build_flat_encoder(cls, env) or (
-        ["def encode(m):", "    parts = [fp[0] if fp else fingerprint()]"] + enc[2:-1] +
-        ['    return b"".join(parts)'])
+    general = (["def encode_parts(m):", "    parts = [fp[0] if fp else fingerprint()]"] +
+               enc[2:-1] + ['    return b"".join(parts)'])
+    flat = _build_flat_encoder(cls, env)
+    if flat is None:
+        top = ["def encode(m):"] + general[1:]
+    else:  # with the general one where the flat one falls back on it (a nested array)
+        top = flat + ([""] + general if env.get("flat_needs_parts") else [])
     exec(compile("\n".join(enc) + "\n\n" + "\n".join(top) + "\n\n" + "\n".join(dec) + "\n",
                  f"<codec {cls.__name__}>", "exec"), env)
     return env["encode_one"], env["decode_one"], env
