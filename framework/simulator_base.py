@@ -315,24 +315,29 @@ class SimulatorBase(Simulator):
         self._kd = as_vector(kd, self._n, "kd")
         self._dirty = True
 
-    # The per-tick setters take a float vector of the right length with one call (the copy:
-    # the simulator must not alias caller buffers); anything else goes through as_vector.
+    # The per-tick setters take a float vector of the right length with one call, copied into
+    # the simulator's own array (the simulator must not alias caller buffers): the targets and
+    # the feedforward stay the same arrays from step to step, so the compiled kernels' pointers
+    # to them (simulator_c.Pointers) are taken once, not per step. Nothing keeps one of these
+    # arrays as a record of an earlier step (MuJoCo's substep ramp copies its feedforward);
+    # anything else goes through as_vector (a new array). The generalized force stays a new
+    # array per call: the technique stage tells by identity whether another one was set.
     def set_targets(self, q, qd=None) -> None:
         """Position and velocity targets (qd defaults to zeros)."""
         shape = self._shape
         if type(q) is np.ndarray and q.shape == shape and q.dtype == _F64:
-            self._qt = q.copy()
+            np.copyto(self._qt, q)
         else:
             self._qt = as_vector(q, self._n, "q target")
         if type(qd) is np.ndarray and qd.shape == shape and qd.dtype == _F64:
-            self._qdt = qd.copy()
+            np.copyto(self._qdt, qd)
         else:
             self._qdt = np.zeros(self._n) if qd is None else as_vector(qd, self._n, "qd target")
 
     def set_feedforward(self, tau) -> None:
         """Feedforward actuator torque per joint."""
         if type(tau) is np.ndarray and tau.shape == self._shape and tau.dtype == _F64:
-            self._ff = tau.copy()
+            np.copyto(self._ff, tau)
         else:
             self._ff = as_vector(tau, self._n, "feedforward")
 
@@ -407,16 +412,20 @@ class SimulatorBase(Simulator):
         if self._dirty:
             self._refresh_effective()
         lib = self._c_lib
-        if (lib is not None and self._any_friction
-                and not (self._sat_step_any and self._sat_step is not None)):
-            # the compiled sum (one call for some fifteen numpy ones), friction's tanh numpy's
+        if lib is not None and not (self._sat_step_any and self._sat_step is not None):
+            # the compiled sum (one call for some fifteen numpy ones, six without friction),
+            # friction's tanh numpy's
             ptr = self._c_ptr
             pqt, pqdt, pff, _ = ptr.get4(self._qt, self._qdt, self._ff, self._gext)
             qd = self._qd
-            np.tanh(np.divide(qd, self._vs_arr, out=self._c_u), out=self._c_th)
             kp, kd, _, _, _, fv, nfc = self._c_eff
+            if self._any_friction:
+                np.tanh(np.divide(qd, self._vs_arr, out=self._c_u), out=self._c_th)
+                th = self._c_th_p
+            else:
+                th = self._c_null   # tau_motor alone, as _tau_motor evaluates it
             lib.secact_tau_applied(self._n, pqt, pqdt, ptr.get(4, self._q), ptr.get(5, qd),
-                                   kp, kd, pff, self._c_th_p, nfc, fv, self._c_tau_p)
+                                   kp, kd, pff, th, nfc, fv, self._c_tau_p)
             return self._c_tau.copy()
         tm = self._tau_motor()
         if not self._any_friction:
@@ -438,6 +447,14 @@ class SimulatorBase(Simulator):
     def _set_state(self, q, qd) -> None:
         """Backend part of :meth:`set_state` (checked vectors in)."""
         raise NotImplementedError
+
+    def _preset_state(self, q, qd) -> None:
+        """:meth:`set_state` for a caller that calls :meth:`set_state` again with the same
+        ``q``, ``qd`` once its commands are in, before the next step (the technique stage's
+        first tick). Until then only :attr:`q`, :attr:`qd` and the kinematics must be the new
+        state's: a backend whose ``set_state`` is costly (exudyn's solver initialisation) may
+        set just those. Default: the full :meth:`set_state`."""
+        self.set_state(q, qd)
 
     # ---------------------------------------------------------------- interface: kinematics
     def link_pose(self, link: str) -> tuple:

@@ -300,7 +300,9 @@ class MujocoSimulator(SimulatorBase):
         a, b = self._buf_a, self._buf_b
         np.multiply(kp, self._qt, out=a)
         np.multiply(kd, self._qdt, out=b)
-        return kp, kd, np.add(a, b), self._ff, self._gext
+        # the feedforward copied: the law is kept as the previous one (the substep ramp), and
+        # set_feedforward writes into the simulator's own array
+        return kp, kd, np.add(a, b), self._ff.copy(), self._gext
 
     def _apply(self, law, q, qd, h):
         """Write actuator bias, damping and applied forces for the coming (sub)step of length
