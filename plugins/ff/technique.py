@@ -61,6 +61,8 @@ class FfTechnique(SimulatedRobotStage):
         },
     }
     LOOP_GRAVITY = "feedforward"
+    # control() and feedforward() only read q, qd, qdd (the channel's overlay writes a copy)
+    _motion_views = True
 
     @classmethod
     def validate_params(cls, params, base_dir, defaults):

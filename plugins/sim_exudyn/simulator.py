@@ -571,6 +571,13 @@ class ExudynSimulator(SimulatorBase):
     def _set_state(self, q, qd) -> None:
         self._reinit(q, qd, None, None, self._t)
 
+    def _preset_state(self, q, qd) -> None:
+        """The state alone (q, qd: what the kinematics, limit and loop torques read; the
+        dynamics run on their own system): the solver's initialisation (~1 ms, with the
+        initial accelerations) waits for the caller's full ``set_state`` that follows."""
+        self._q = _vec(q, self.dof, "q")
+        self._qd = _vec(qd, self.dof, "qd")
+
     def save_state(self) -> SimState:
         """Full state (time, q, qd, accelerations, integrator history, commands)."""
         sd = self._mbs.systemData

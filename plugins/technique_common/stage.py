@@ -24,6 +24,13 @@ from secact.simulator_base import SimulatorBase
 from secact.stability import GainParams
 from secact.plugins.sources.motion import MOTION_PARAMS, load_for_node
 
+# The fields of the two messages a technique builds every tick (object.__new__: no __init__
+# that would set each field twice); start() checks that the types still have exactly these.
+_STATE_SLOTS = ("utime", "tick", "n", "names", "q", "qd", "tau")
+_COMMAND_SLOTS = ("utime", "tick", "n", "names", "q", "qd", "tau_ff", "n_gains", "kp", "kd",
+                  "session", "seq", "mac_len", "mac")
+_new = object.__new__
+
 _SCALE = {"oneOf": [{"type": "number", "exclusiveMinimum": 0},
                     {"type": "object", "additionalProperties": {"type": "number",
                                                                 "exclusiveMinimum": 0}}],
@@ -203,6 +210,11 @@ class SimulatedRobotStage(Node):
     #: write their gains under these names): absolute ``kp`` / ``kd`` maps win over the
     #: ``gain_fraction`` / ``gain_overrides`` fractions (:func:`gains_from_params`).
     GAIN_PARAMS = GainParams(kp="kp", kd="kd")
+    #: Whether :meth:`tick` may hand :meth:`control` read-only views of the prepared motion
+    #: table (:meth:`motion_rows`) instead of new arrays: only for a technique whose
+    #: ``control`` never writes into ``q``, ``qd``, ``qdd`` (a write then raises, it cannot
+    #: change the table).
+    _motion_views = False
 
     # ------------------------------------------------------------------ set-up
     def __init__(self, ctx, params):
@@ -363,6 +375,10 @@ class SimulatedRobotStage(Node):
         # the sim_state output costs a torque evaluation and a message every tick: skipped when
         # the runner says that nothing reads or records it
         self._send_sim_state = self.ctx.output_wanted("sim_state")
+        for cls_, slots in ((joint_command_t, _COMMAND_SLOTS), (joint_state_t, _STATE_SLOTS)):
+            if tuple(getattr(cls_, "__slots__", ())) != slots:
+                raise RuntimeError(f"{cls_.__name__} has the fields {list(cls_.__slots__)}; "
+                                   f"the technique stage builds {list(slots)}")
 
     def motion_rows(self, samples) -> tuple:
         """The per-tick table :meth:`motion_arrays` recognises, from ``(Q, QD, QDD)`` (model
@@ -410,7 +426,9 @@ class SimulatedRobotStage(Node):
             kq, kqd, kqdd = keys[i]
             if tuple(msg.q) == kq and tuple(msg.qd) == kqd and tuple(msg.qdd) == kqdd:
                 self.motion_row = i
-                vals = blocks[i].copy()  # the caller may write into what it gets
+                # the caller may write into what it gets (a technique that never does takes
+                # read-only views of the table: _motion_views)
+                vals = blocks[i] if self._motion_views else blocks[i].copy()
                 return vals[0], vals[1], vals[2]
         vals = np.array((msg.q, msg.qd, msg.qdd), dtype=float)
         if ident:
@@ -433,7 +451,11 @@ class SimulatedRobotStage(Node):
         first = not self.started
         if first:
             q0, qd0 = self.initial_state(q, qd)
-            sim.set_state(q0, qd0)
+            # (set again below once the commands are in: a backend may defer its costly part)
+            if self._sim_base:
+                sim._preset_state(q0, qd0)
+            else:
+                sim.set_state(q0, qd0)
             self.started = True
         ext = inputs.get("external")
         if ext is not None:
@@ -463,8 +485,10 @@ class SimulatedRobotStage(Node):
         # (a secact.simulator_base backend's own arrays are never written in place: no copies)
         sq, sqd = (sim._q, sim._qd) if self._sim_base else (sim.q, sim.qd)
         n = self.n
-        # the messages built directly (what msgtools.joint_command / joint_state build)
-        cmd = joint_command_t()
+        # the messages built directly, every field set once (what msgtools.joint_command /
+        # joint_state build; start() checked that the types have exactly these fields)
+        cmd = _new(joint_command_t)
+        cmd.utime = cmd.tick = 0
         cmd.n = n
         cmd.names = self._names_list[:]
         cmd.q = sq.tolist()
@@ -473,9 +497,14 @@ class SimulatedRobotStage(Node):
         if self._command_gains:
             cmd.n_gains = n
             cmd.kp, cmd.kd = self.model.hw_kp.tolist(), self.model.hw_kd.tolist()
+        else:
+            cmd.n_gains, cmd.kp, cmd.kd = 0, [], []
+        cmd.session = cmd.seq = cmd.mac_len = 0
+        cmd.mac = b""
         if not self._send_sim_state:
             return {"command": cmd}
-        st = joint_state_t()
+        st = _new(joint_state_t)
+        st.utime = st.tick = 0
         st.n = n
         st.names = self._names_list[:]
         st.q = cmd.q[:]
