@@ -78,3 +78,32 @@ def test_mimic_slave_coordinate_follows_master():
     k = [j.name for j in model.tree_joints].index("finger_right_joint")
     qt = sim._mbs.systemData.GetODE2Coordinates()
     assert qt[k] == pytest.approx(sim.q[i], abs=1e-4)
+
+
+def test_preset_state_then_set_state_is_the_double_set_state():
+    """The technique stage's first tick: ``_preset_state`` (q, qd only, no solver
+    initialisation) before the commands, ``set_state`` after them, steps exactly as two full
+    ``set_state`` calls; in between q, qd and the kinematics are the new state's."""
+    model = load_robot(SIMON)
+    n = model.dof
+    rng = np.random.default_rng(5)
+    q0 = np.clip(rng.normal(0.0, 0.2, n), model.lower, model.upper)
+    qd0 = rng.normal(0.0, 0.1, n)
+    ov = SimOverrides(mass_scale=2.0, friction=False)
+    old, new = create_simulator(model, ov), create_simulator(model, ov)
+    old.set_state(q0, qd0)
+    new._preset_state(q0, qd0)
+    assert np.array_equal(new.q, q0) and np.array_equal(new.qd, qd0)
+    link = model.joints[-1].child
+    assert all(np.array_equal(x, y) for x, y in zip(new.link_pose(link), old.link_pose(link)))
+    qt = q0 + 0.05
+    for sim in (old, new):
+        sim.set_gains(0.01 * model.hw_kp, 0.1 * model.hw_kd)
+        sim.set_targets(qt, np.zeros(n))
+        sim.set_feedforward(sim.gravity_torques(q0))
+        sim.set_state(q0, qd0)
+    for _ in range(20):
+        for sim in (old, new):
+            sim.step()
+        assert old.q.tobytes() == new.q.tobytes() and old.qd.tobytes() == new.qd.tobytes()
+    assert not np.array_equal(old.q, q0)

@@ -66,7 +66,8 @@ def _bits(a):
 
 
 @pytest.mark.parametrize("backend", ["mujoco", "exudyn"])
-@pytest.mark.parametrize("saturate,friction", [(True, True), (True, False), (False, True)])
+@pytest.mark.parametrize("saturate,friction", [(True, True), (True, False), (False, True),
+                                               (False, False)])
 def test_kernel_run_is_bit_identical(backend, saturate, friction):
     model, fast, plain = _pair(backend, SimOverrides(saturate=saturate, friction=friction))
     n = model.dof
@@ -102,9 +103,34 @@ def test_kernel_run_is_bit_identical(backend, saturate, friction):
     # the run went through both paths when saturation is on
     assert (saturated_steps >= 20) == saturate
     calls = fast._c_lib.calls
-    assert calls[f"secact_law_{backend}"] >= 300   # every step (and at set_state)
-    assert calls.get("secact_tau_applied", 0) == (300 if friction else 0) - saturated_steps \
-        or not friction
+    if saturate or friction:
+        assert calls[f"secact_law_{backend}"] >= 300   # every step (and at set_state)
+    # tau_applied compiled after every step without saturation, with friction or without
+    assert calls.get("secact_tau_applied", 0) == 300 - saturated_steps
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "exudyn"])
+def test_setters_copy_into_the_simulators_own_arrays(backend):
+    """set_targets / set_feedforward copy a float vector into the simulator's own arrays (the
+    same objects every call, so the kernels' pointers stay valid); the caller's array is not
+    aliased; the generalized force is a new array per call (the stage tells by identity)."""
+    model, fast, _ = _pair(backend, SimOverrides(friction=True))
+    n = model.dof
+    qt0, qdt0, ff0, g0 = fast._qt, fast._qdt, fast._ff, fast._gext
+    a, b, c = np.full(n, 0.1), np.full(n, 0.2), np.full(n, 0.3)
+    fast.set_targets(a, b)
+    fast.set_feedforward(c)
+    fast.set_generalized_force(c)
+    assert fast._qt is qt0 and fast._qdt is qdt0 and fast._ff is ff0
+    assert fast._gext is not g0
+    a[:], b[:], c[:] = 9.0, 9.0, 9.0     # the caller's arrays again: the simulator's unchanged
+    assert np.all(fast._qt == 0.1) and np.all(fast._qdt == 0.2) and np.all(fast._ff == 0.3)
+    assert np.all(fast._gext == 0.3)
+    fast.step()
+    p = fast._c_ptr
+    assert p.arrays[0] is qt0 and p.arrays[1] is qdt0 and p.arrays[2] is ff0
+    fast.set_targets([0.5] * n)           # not an array: a new one, through as_vector
+    assert fast._qt is not qt0 and np.all(fast._qt == 0.5) and np.all(fast._qdt == 0.0)
 
 
 def _random_inputs(rng, n):
