@@ -383,3 +383,26 @@ def test_flat_metrics_for_objectives(logs, registry):
     assert flat["joint.left_elbow_x.lag_s"] == pytest.approx(0.040, abs=2e-3)
     assert flat["chain.left_hand.cascade"] == 1.0
     assert all(isinstance(v, float) and math.isfinite(v) for v in flat.values())
+
+
+def test_a_log_too_large_for_the_free_memory_is_not_read_after_the_run(tmp_path, monkeypatch,
+                                                                       registry):
+    """The end-of-run line reads the whole log into memory: where that would need more than a
+    quarter of the free memory (a long session on the robot PC) it says so and names the
+    command that measures it, instead of risking an out-of-memory kill; with the memory there,
+    it measures."""
+    import types
+    import secact.plugins.metrics as metrics
+    log = tmp_path / "ff.lcmlog"
+    r = run_cli("run", str(CONFIGS / "tennis_ff.yaml"), "--duration", "0.3", "--record", str(log),
+                "--no-progress", "--set", f"nodes.log.params.path={tmp_path / 'ff.npz'}")
+    assert r.code == 0, r.err
+    result = types.SimpleNamespace(record=str(log))
+    size = log.stat().st_size
+    monkeypatch.setattr(metrics, "_memory_available", lambda: 4 * metrics.MEMORY_PER_LOG_BYTE * size * 0.9)
+    line, = metrics.secact_run_finished(result, registry)
+    assert "not measured after the run" in line and f"secact metrics {log}" in line
+    monkeypatch.setattr(metrics, "_memory_available", lambda: 4 * metrics.MEMORY_PER_LOG_BYTE * size * 1.1)
+    line, = metrics.secact_run_finished(result, registry)
+    assert line == compute_log(log, registry).summary_line()
+    assert metrics._memory_available() is None or metrics._memory_available() > 0

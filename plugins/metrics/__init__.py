@@ -91,12 +91,42 @@ def run_line(log: str, registry=None) -> str:
     return compute_log(log, registry).summary_line()
 
 
+#: Peak memory of reading a log into arrays and measuring it, per byte of log (measured: a
+#: 30 s tennis log of 152 MB peaks at 161 MB read, 239 MB measured), with a margin.
+MEMORY_PER_LOG_BYTE = 2.0
+
+
+def _memory_needed(log: str) -> float:
+    """Bytes the end-of-run measurement of ``log`` may need at its peak."""
+    import os
+    return MEMORY_PER_LOG_BYTE * os.path.getsize(log)
+
+
+def _memory_available() -> float | None:
+    """``MemAvailable`` of /proc/meminfo in bytes (None where there is none)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
 @hookimpl
 def secact_run_finished(result, registry):
-    """One line of motion-quality metrics after a recorded run."""
+    """One line of motion-quality metrics after a recorded run; none for a log too large to read
+    into memory here (a long session on the robot PC must not end in an out-of-memory kill):
+    the line says so and names the command that measures it."""
     import os
     if not result.record or not os.path.isfile(result.record):
         return ["motion quality: not measured (the run was not recorded)"]
+    need, free = _memory_needed(result.record), _memory_available()
+    if free is not None and need > free / 4:
+        return [f"motion quality: not measured after the run (reading the {os.path.getsize(result.record) / 1e6:.0f} "
+                f"MB log needs about {need / 1e6:.0f} MB, {free / 1e6:.0f} MB are free); "
+                f"`secact metrics {result.record}` measures it"]
     try:
         return [run_line(result.record, registry)]
     except ConfigError as exc:  # a graph without a measured state: say so, the run still passed

@@ -160,37 +160,89 @@ class RunLog:
 
 
 # ---------------------------------------------------------------------- decoding
-def _collect(cls_name: str, rows: list) -> tuple[list[str], dict[str, np.ndarray]]:
-    # The joints of the last message that has any (the robot protocol's empty hold command,
-    # n = 0, may be the first or the last one on a robot command channel).
-    named = [m for m in rows if getattr(m, "names", None)]
-    names = list(named[-1].names) if named else []
-    n = len(names)
+#: Per message type, the per-joint fields a :class:`Series` holds.
+_JOINT_FIELDS = {"joint_state_t": ("q", "qd", "tau"), "motion_sample_t": ("q", "qd", "qdd"),
+                 "joint_command_t": ("q", "qd", "tau_ff"), "external_force_t": ("tau_ext",)}
+#: Messages of a channel decoded before they are packed into arrays: a log is read in bounded
+#: memory per message (an hour at 1 kHz is some 25 million messages).
+_CHUNK = 4096
 
-    def stack(attr):
-        # Messages with another joint count than the last one (should not happen) are padded
-        # with NaN rather than dropped, so rows stay aligned with ticks.
-        out = np.full((len(rows), n), np.nan)
-        for i, m in enumerate(rows):
-            v = getattr(m, attr)
-            if len(v) == n:
-                out[i] = v
-        return out
 
-    if cls_name == "joint_state_t":
-        return names, {k: stack(k) for k in ("q", "qd", "tau")}
-    if cls_name == "motion_sample_t":
-        return names, {k: stack(k) for k in ("q", "qd", "qdd")}
-    if cls_name == "joint_command_t":
-        return names, {k: stack(k) for k in ("q", "qd", "tau_ff")}
-    if cls_name == "external_force_t":
-        force = np.zeros((len(rows), 3))
-        for i, m in enumerate(rows):
-            for w in m.wrenches:
-                force[i] += w.force
-        conf = np.array([[m.confidence] for m in rows])
-        return names, {"tau_ext": stack("tau_ext"), "force": force, "confidence": conf}
-    return names, {}
+class _Channel:
+    """One channel's messages while a log is read: packed into arrays every :data:`_CHUNK`
+    messages, grouped by each field's length, so that the final joint count (the last message
+    with names; the robot protocol's empty hold command, n = 0, may be the first or the last
+    one on a robot command channel) decides at the end which rows are kept and which are NaN,
+    without holding the messages."""
+
+    def __init__(self, cls_name: str):
+        self.cls_name = cls_name
+        self.fields = _JOINT_FIELDS.get(cls_name, ())
+        self.pending: list = []
+        self.count = 0
+        self.names: list[str] = []
+        self.ticks: list[np.ndarray] = []
+        self.utimes: list[np.ndarray] = []
+        #: per field: per chunk, {length: (row indices within the chunk, rows x length)}
+        self.groups: dict[str, list[dict[int, tuple]]] = {f: [] for f in self.fields}
+        self.force: list[np.ndarray] = []
+        self.confidence: list[np.ndarray] = []
+
+    def add(self, m) -> None:
+        """Take one decoded message."""
+        names = getattr(m, "names", None)
+        if names:
+            self.names = list(names)
+        self.pending.append(m)
+        if len(self.pending) >= _CHUNK:
+            self._pack()
+
+    def _pack(self) -> None:
+        rows, self.pending = self.pending, []
+        if not rows:
+            return
+        self.count += len(rows)
+        self.ticks.append(np.array([m.tick for m in rows], dtype=np.int64))
+        self.utimes.append(np.array([m.utime for m in rows], dtype=np.int64))
+        for f in self.fields:
+            by_len: dict[int, tuple[list, list]] = {}
+            for i, m in enumerate(rows):
+                v = getattr(m, f)
+                idx, vals = by_len.setdefault(len(v), ([], []))
+                idx.append(i)
+                vals.append(v)
+            self.groups[f].append({n: (np.array(idx), np.array(vals, dtype=float).reshape(len(idx), n))
+                                   for n, (idx, vals) in by_len.items()})
+        if self.cls_name == "external_force_t":
+            force = np.zeros((len(rows), 3))
+            for i, m in enumerate(rows):
+                for w in m.wrenches:
+                    force[i] += w.force
+            self.force.append(force)
+            self.confidence.append(np.array([[m.confidence] for m in rows], dtype=float))
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, list[str], dict[str, np.ndarray]]:
+        """``(tick, utime, names, fields)``; a message whose field has another length than the
+        final joint count (should not happen) is a row of NaN there, so rows stay aligned with
+        ticks."""
+        self._pack()
+        n = len(self.names)
+        cat = (lambda parts, dtype: np.concatenate(parts) if parts else np.zeros(0, dtype))
+        fields = {}
+        for f in self.fields:
+            out = np.full((self.count, n), np.nan)
+            start = 0
+            for chunk, ticks in zip(self.groups[f], self.ticks):
+                if n in chunk:
+                    idx, vals = chunk[n]
+                    out[start + idx] = vals
+                start += len(ticks)
+            fields[f] = out
+        if self.cls_name == "external_force_t":
+            fields["force"] = np.concatenate(self.force) if self.force else np.zeros((0, 3))
+            fields["confidence"] = (np.concatenate(self.confidence) if self.confidence
+                                    else np.zeros((0, 1)))
+        return cat(self.ticks, np.int64), cat(self.utimes, np.int64), self.names, fields
 
 
 def _graph_structure(data: dict, registry) -> tuple[dict, dict, dict, dict]:
@@ -269,7 +321,8 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
     if not os.path.isfile(path):
         raise ConfigError("log file not found", path)
     fps = _fingerprints()
-    rows: dict[str, list] = defaultdict(list)
+    channels: dict[str, _Channel] = {}
+    statuses: dict[str, list] = defaultdict(list)
     types: dict[str, str] = {}
     undecoded: dict[str, int] = defaultdict(int)
     graph_info = None
@@ -288,18 +341,25 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
             except Exception:
                 undecoded[ev.channel] += 1
                 continue
-            if cls.__name__ == "graph_info_t":
+            name = cls.__name__
+            if name == "graph_info_t":
                 graph_info = graph_info or m
                 continue
-            rows[ev.channel].append(m)
-            types[ev.channel] = cls.__name__
+            types[ev.channel] = name
+            if name == "node_status_t":  # one per status period: kept as messages
+                statuses[ev.channel].append(m)
+                continue
+            ch = channels.get(ev.channel)
+            if ch is None:
+                ch = channels[ev.channel] = _Channel(name)
+            ch.add(m)
     except Exception as exc:
-        if not rows:
+        if not types:
             raise ConfigError(f"cannot read LCM log: {exc}", path) from None
         # A log cut short (a run killed mid-write) keeps what was read.
     finally:
         log.close()
-    if not rows:
+    if not types:
         raise ConfigError("the log holds no secact messages", path)
 
     data, source, robot, base = None, "inferred", None, None
@@ -323,13 +383,13 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
 
     series: dict[str, Series] = {}
     status: dict[str, NodeStatus] = {}
-    for wire, ms in rows.items():
+    for wire in types:
         ch = wire[len(prefix):] if prefix and wire.startswith(prefix) else wire
         t = types[wire]
         if t == "node_status_t":
             if ch != STATUS_CHANNEL:
                 continue  # node_status_t as data (an e-stop switch) is not a heartbeat
-            for m in ms:
+            for m in statuses[wire]:
                 st = status.get(m.node)
                 if st is None:
                     st = status[m.node] = NodeStatus(m.node, m.process)
@@ -337,10 +397,9 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
                 st.counters.append(dict(zip(m.counter_names, (int(v) for v in m.counter_values))))
                 st.state, st.message = int(m.state), m.message
             continue
-        names, fields = _collect(t, ms)
+        tick, utime, names, fields = channels[wire].arrays()
         w = writers.get(ch)
-        series[ch] = Series(ch, t, np.array([m.tick for m in ms], dtype=np.int64),
-                            np.array([m.utime for m in ms], dtype=np.int64), names, fields,
+        series[ch] = Series(ch, t, tick, utime, names, fields,
                             writer=w, writer_kind=kinds.get(w) if w else None)
     _assign_roles(series, kinds)
     if rate <= 0:
