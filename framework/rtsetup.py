@@ -209,11 +209,12 @@ def restore_normal_scheduling() -> None:
 
 
 @contextlib.contextmanager
-def gc_paused():
-    """No automatic garbage collection inside: what is alive now is frozen out of the collector,
-    and one collection runs after (counted in ``gc.get_stats``)."""
+def gc_paused(generation: int | None = None):
+    """No automatic garbage collection inside: what is alive now is frozen out of the collector
+    after one collection (of generations up to ``generation``; None: all), and the collector is
+    back after."""
     was_enabled = gc.isenabled()
-    gc.collect()
+    gc.collect() if generation is None else gc.collect(generation)
     gc.freeze()
     gc.disable()
     try:

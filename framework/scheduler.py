@@ -21,7 +21,6 @@ measured, and a node that faults ends the run with the summary and the node's pl
 """
 from __future__ import annotations
 
-import contextlib
 import copy
 import gc
 import logging
@@ -232,25 +231,6 @@ class _Mailbox:
         for t in range(low, limit):
             pop(t, None)
         return False
-
-
-@contextlib.contextmanager
-def _gc_paused_lockstep():
-    """As ``rtsetup.gc_paused``, with a young-generation collection before the freeze instead
-    of a full one: a full pass over everything the set-up imported (MuJoCo, numpy, scipy) took
-    ~50 ms, a sizeable share of a few-second lockstep run, while the set-up's own garbage is
-    young. What older garbage there is stays frozen until the run ends (then the collector
-    has it again); in the loop the backlog check (GC_BACKLOG_LOCKSTEP) keeps memory bounded."""
-    was_enabled = gc.isenabled()
-    gc.collect(1)
-    gc.freeze()
-    gc.disable()
-    try:
-        yield
-    finally:
-        gc.unfreeze()
-        if was_enabled:
-            gc.enable()
 
 
 _FINITE_CHECKS: dict[type, Any] = {}
@@ -724,7 +704,12 @@ class Runner:
                                               self._companions).lines()
             for line in self._setup_lines:
                 log.info("%s", line)
-        with (_gc_paused_lockstep() if self.mode == "lockstep" else rtsetup.gc_paused()):
+        # lockstep: a young-generation collection before the freeze, not a full one (a full
+        # pass over everything the set-up imported, MuJoCo, numpy, scipy, took ~50 ms, a
+        # sizeable share of a few-second run, while the set-up's own garbage is young; the
+        # loop's backlog check keeps memory bounded). Realtime collects in full: before its
+        # epoch, where the time is not the loop's.
+        with rtsetup.gc_paused(1 if self.mode == "lockstep" else None):
             if self.mode == "lockstep":
                 self._loop_lockstep(bus, nodes)
             elif self.mode == "robot":
