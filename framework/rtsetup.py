@@ -125,7 +125,9 @@ def _keep_off(companions: dict[str, int], others: set, report: RealtimeReport) -
             os.sched_setaffinity(pid, others)
             report.granted.append(f"{name} on CPUs {sorted(others)}")
         except OSError as exc:
-            report.refused.append(f"moving the {name} (pid {pid}) off the loop's CPUs ({exc})")
+            report.refused.append(f"moving the {name} (pid {pid}) to CPUs {sorted(others)} "
+                                  f"({exc}); check the CPU numbers against os.cpu_count() = "
+                                  f"{os.cpu_count()}")
 
 
 def kernel_preemption() -> str:
