@@ -34,9 +34,13 @@ _F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)
 
 #: The writer process: copy standard input to the file; exit 1 with the OS error on failure.
 _WRITER = """
-import os, sys, time
+import os, select, sys
 try:
     fd = os.open(sys.argv[1], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    # waits for the pipe to fill, cut short when the loop closes its end (POLLHUP is reported
+    # whatever the mask; with no events asked for, data alone does not end the wait)
+    hangup = select.poll()
+    hangup.register(0, 0)
     while True:
         chunk = os.read(0, 1 << 20)
         if not chunk:
@@ -45,7 +49,7 @@ try:
         while view:
             view = view[os.write(fd, view):]
         if len(chunk) < 1 << 18:
-            time.sleep(0.02)  # let the pipe fill: fewer, larger writes
+            hangup.poll(20)  # let the pipe fill: fewer, larger writes
     os.close(fd)
 except OSError as exc:
     sys.stderr.write(f"{exc}\\n")

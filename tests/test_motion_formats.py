@@ -179,3 +179,20 @@ def test_ros2_bag_to_graph_to_mcap(tmp_path):
     assert len(meas) >= 2000 and meas[-1]["joints"]["shoulder"]["position"] == pytest.approx(
         0.0, abs=0.05)
     assert status and "counters" in status[-1] and status[-1]["node"] == "driver"
+
+
+def test_keyframes_parsed_once_per_file_version(tmp_path):
+    """A keyframes file is parsed once per process (a run reads it three times), but an edited
+    file is read again, and a caller changing its arrays changes no later load."""
+    import os
+    path = tmp_path / "kf.yaml"
+    path.write_text("joints: [a, b]\ntimes: [0, 1]\nframes: [[0, 0], [0.5, -0.5]]\n")
+    first = load_motion(path, 100.0)
+    first.q[:] = 9.0  # the caller's own array
+    again = load_motion(path, 100.0)
+    assert again.q[-1].tolist() == [0.5, -0.5]
+    st = path.stat()
+    path.write_text("joints: [a, b]\ntimes: [0, 1]\nframes: [[0, 0], [0.25, -0.5]]\n")
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    edited = load_motion(path, 100.0)
+    assert edited.q[-1].tolist() == [0.25, -0.5]

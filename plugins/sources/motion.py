@@ -53,8 +53,30 @@ class Trajectory:
         return h.hexdigest()
 
 
+#: Keyframe files already parsed in this process: (path, inode, size, mtime) -> what
+#: :func:`_read_keyframes` returned. ``secact run`` reads a graph's motion three times (the
+#: validation, the source, a technique needing the whole motion); parsing is most of a load.
+_KEYFRAMES: dict = {}
+_KEYFRAMES_MAX = 16
+
+
 def _read_keyframes(path: Path):
-    """(names, times, values T x n, bc) from a keyframes YAML file."""
+    """(names, times, values T x n, bc) from a keyframes YAML file (parsed once per file
+    version and process; the arrays returned are the caller's own copies)."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+    hit = _KEYFRAMES.get(key)
+    if hit is None:
+        hit = _parse_keyframes(path)
+        if len(_KEYFRAMES) >= _KEYFRAMES_MAX:
+            _KEYFRAMES.pop(next(iter(_KEYFRAMES)))
+        _KEYFRAMES[key] = hit
+    names, times, vals, bc = hit
+    return list(names), times.copy(), vals.copy(), bc
+
+
+def _parse_keyframes(path: Path):
+    """:func:`_read_keyframes` without the cache."""
     try:  # the project's loader: size limits, YAML 1.2 floats, the line of a syntax error
         data = safe_load(read_text(path, "motion file"), str(path))
     except ConfigError as exc:
