@@ -31,6 +31,8 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import stallwitness  # noqa: E402
 GRAPH = ROOT / "configs" / "tennis_ff.yaml"
 UDPM = "udpm://239.255.76.67:7667?ttl=0"
 TARGET_LATE_PCT = 0.1
@@ -84,7 +86,8 @@ def run_one(backend: str, args, tmp: Path) -> list[dict]:
     if proc.returncode != 0:
         print(proc.stdout[-2000:], proc.stderr[-2000:], sep="\n")
         raise SystemExit(f"{tag}: secact run exited {proc.returncode}")
-    return [dict(_load(tmp / f"{tag}.json"), _role="one process")]
+    return [dict(_load(tmp / f"{tag}.json"), _role="one process",
+                 _trace=tmp / f"{tag}_trace.npz")]
 
 
 def run_split(backend: str, args, tmp: Path) -> list[dict]:
@@ -111,8 +114,10 @@ def run_split(backend: str, args, tmp: Path) -> list[dict]:
         if code != 0:
             print(o[-2000:], e[-2000:], sep="\n")
             raise SystemExit(f"{tag}: secact run exited {code}")
-    return [dict(_load(tmp / f"{robot_tag}.json"), _role="split: robot side"),
-            dict(_load(tmp / f"{tech_tag}.json"), _role="split: technique side")]
+    return [dict(_load(tmp / f"{robot_tag}.json"), _role="split: robot side",
+                 _trace=tmp / f"{robot_tag}_trace.npz"),
+            dict(_load(tmp / f"{tech_tag}.json"), _role="split: technique side",
+                 _trace=tmp / f"{tech_tag}_trace.npz")]
 
 
 def _watchdog(summary: dict) -> int:
@@ -127,6 +132,10 @@ def main() -> int:
     ap.add_argument("--backends", nargs="+", default=["exudyn", "mujoco"])
     ap.add_argument("--layouts", nargs="+", default=["one", "split"], choices=["one", "split"])
     ap.add_argument("--priority", type=int, default=80, help="SCHED_FIFO priority (0: none)")
+    ap.add_argument("--no-witness", dest="witness", action="store_false",
+                    help="run without the stall witness (bench/stallwitness.py: a SCHED_FIFO "
+                         "thread per CPU, above the loop's priority, telling the machine's own "
+                         "stalls from the loop's)")
     ap.add_argument("--keep", metavar="DIR", help="keep the logs, summaries and tick traces here")
     ap.add_argument("--shield", action="store_true",
                     help="give CPU 1 to the realtime process alone for the run (root, cpuset; "
@@ -168,6 +177,17 @@ def _steal_line(before: dict, after: dict) -> str:
     return "CPU time during the runs: " + ", ".join(parts)
 
 
+def _stall_line(summary: dict, wit) -> tuple[str, dict]:
+    """The run's late ticks lined up with the stall witness: (printed line, figures)."""
+    from secact.ticktrace import load
+    ex = stallwitness.explain_with(load(summary["_trace"]), wit.records)
+    if not ex:
+        return "stall witness: no tick trace to line up", ex
+    return (f"late while the witness was held off too (the machine's stall): {ex['stalled']} "
+            f"of {ex['late']}, worst {ex['worst_stalled_ms']:.3f} ms; worst of the others "
+            f"{ex['worst_other_ms']:.3f} ms", ex)
+
+
 def _bench(args) -> int:
     load0 = os.getloadavg()
     cpu0 = _cpu_times()
@@ -177,8 +197,13 @@ def _bench(args) -> int:
         tmp.mkdir(parents=True, exist_ok=True)
         for backend in args.backends:
             for layout in args.layouts:
-                runs = run_one(backend, args, tmp) if layout == "one" else \
-                    run_split(backend, args, tmp)
+                with contextlib.ExitStack() as watch:
+                    wit = (watch.enter_context(stallwitness.Witnesses(
+                        range(os.cpu_count() or 1), tmp, f"{layout}_{backend}",
+                        priority=min(args.priority + 10, 99))) if args.witness and args.priority
+                        else None)
+                    runs = run_one(backend, args, tmp) if layout == "one" else \
+                        run_split(backend, args, tmp)
                 for s in runs:
                     rows.append((backend, layout, s))
                     late = s["lateness"]
@@ -192,6 +217,11 @@ def _bench(args) -> int:
                              if s.get("clock_jitter_us") else ""), flush=True)
                     for line in s["realtime_setup"] + s.get("trace_lines", [])[1:]:
                         print(f"{'':31s}{line}")
+                    if wit is not None:
+                        s["_stall"] = _stall_line(s, wit)
+                        print(f"{'':31s}{s['_stall'][0]}")
+                if wit is not None:
+                    print(f"{'':31s}{wit.summary()}")
     load1 = os.getloadavg()
     print(_steal_line(cpu0, _cpu_times()))
     print(f"machine: {os.cpu_count()} CPUs, load average before {load0[0]:.2f}, after "
@@ -205,7 +235,11 @@ def _bench(args) -> int:
         if pct >= TARGET_LATE_PCT:
             missed.append(f"{name}: {pct:.3f} % late")
         if s["lateness"]["worst_ms"] >= TARGET_WORST_MS:
-            missed.append(f"{name}: worst {s['lateness']['worst_ms']:.3f} ms")
+            ex = s.get("_stall", ("", {}))[1]
+            why = (f" (the witness was held off then too; worst of the other late ticks "
+                   f"{ex['worst_other_ms']:.3f} ms)"
+                   if ex and ex["worst_stalled_ms"] >= s["lateness"]["worst_ms"] - 1e-3 else "")
+            missed.append(f"{name}: worst {s['lateness']['worst_ms']:.3f} ms{why}")
         if layout == "split" and _watchdog(s):
             missed.append(f"{name}: {_watchdog(s)} watchdog holds")
     print("MISSED: " + "; ".join(missed) if missed else "all targets met")

@@ -244,6 +244,7 @@ class Bus:
             return data
 
         pub.__doc__ = f"Publish a message on channel {channel!r} (Bus.publisher)."
+        plan()  # now, not at the first message (made again if a subscription changes)
         self._publishers[channel] = pub
         return pub
 

@@ -92,14 +92,22 @@ class LogRecorder:
         """The writer process's id (to keep it off a real-time loop's CPUs)."""
         return self._proc.pid
 
-    def write_event(self, utime: int, channel: str, data: bytes) -> None:
-        """Record ``data`` published on ``channel`` at ``utime`` (graph time in lockstep)."""
+    def prepare(self, channel: str) -> tuple:
+        """Make the event header of ``channel`` (done at its first event otherwise); returns
+        (its pack function, the name's bytes, their length)."""
         ch = self._channels.get(channel)
         if ch is None:
             name = channel.encode("utf-8")
             # header and channel name in one pack: one Struct per channel
             fmt = _HEADER.format + f"{len(name)}s"
             ch = self._channels[channel] = (struct.Struct(fmt).pack, name, len(name))
+        return ch
+
+    def write_event(self, utime: int, channel: str, data: bytes) -> None:
+        """Record ``data`` published on ``channel`` at ``utime`` (graph time in lockstep)."""
+        ch = self._channels.get(channel)
+        if ch is None:
+            ch = self.prepare(channel)
         pack, name, size = ch
         pending = self._pending
         pending += pack(_SYNC, self._events, utime, size, len(data), name)

@@ -901,7 +901,7 @@ class Runner:
             deadline = epoch + (k + 1) * dt
             now = perf()
             if trace is not None:
-                trace.mark(k, began - (deadline - dt), now - began, now - deadline)
+                trace.mark(k, began - (deadline - dt), now - began, now - deadline, now)
             if now > deadline:
                 late.overran(now - deadline)
                 current = min(int((now - epoch) / dt), self.ticks)
@@ -985,7 +985,7 @@ class Runner:
             # Late: the robot's next sample is already here (or due) before this tick is done.
             done = perf()
             if self._trace is not None:
-                self._trace.mark(k, began - arrived, done - began, done - arrived - dt)
+                self._trace.mark(k, began - arrived, done - began, done - arrived - dt, done)
             if done - arrived > dt:
                 late.overran(done - arrived - dt)
             else:
@@ -1102,6 +1102,18 @@ class Runner:
         last = None          # the object the node returned last (not the copy published)
         checked = None       # the type of the last message, and its finite check
         finite = None
+        ctype = self.graph.channel_types.get(channel)
+        if isinstance(ctype, type):
+            # first-use work done now, not in tick 0 (whose deadline it would cost in
+            # realtime): the finite check generated, the codec and the recorder's event
+            # header for the channel made
+            checked, finite = ctype, _finite_check(ctype)
+            try:
+                ctype().encode()
+            except Exception:  # a type whose blank instance does not encode: at first use
+                pass
+            if self._recorder is not None:
+                self._recorder.prepare(bus.wire_name(channel))
 
         def emit(msg, k: int) -> None:
             nonlocal last, checked, finite

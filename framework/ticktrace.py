@@ -43,21 +43,28 @@ class TickTrace:
         self.extra = np.zeros(n, np.uint8)
         #: 1 for the ticks that ran (skipped ticks stay 0)
         self.ran = np.zeros(n, np.uint8)
+        #: when the tick ended, CLOCK_MONOTONIC seconds (``time.perf_counter`` on Linux); NaN
+        #: in lockstep. Lines a late tick up with what else on the machine happened then.
+        self.ended_at = np.full(n, np.nan, np.float64)
 
-    def mark(self, k: int, start_s: float, total_s: float, end_s: float | None) -> None:
+    def mark(self, k: int, start_s: float, total_s: float, end_s: float | None,
+             ended_at: float | None = None) -> None:
         """Tick ``k``'s start relative to its slot, its whole time and its end relative to its
-        deadline (``None``: no deadline, lockstep), in seconds."""
+        deadline (``None``: no deadline, lockstep), in seconds; ``ended_at`` the clock's
+        reading at its end."""
         if 0 <= k < len(self.total):
             self.start[k] = start_s * 1e6
             self.total[k] = total_s * 1e6
             if end_s is not None:
                 self.end[k] = end_s * 1e6
+            if ended_at is not None:
+                self.ended_at[k] = ended_at
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The trace as :func:`load` returns it (what :func:`explain` reads)."""
         return {"nodes": np.array(self.nodes), "period_us": np.float64(self.period_us),
                 "start": self.start, "node": self.node, "total": self.total, "end": self.end,
-                "extra": self.extra, "ran": self.ran}
+                "extra": self.extra, "ran": self.ran, "ended_at": self.ended_at}
 
     def save(self, path: str | Path) -> Path:
         """Write the trace as an ``.npz`` file; returns its path."""

@@ -372,3 +372,42 @@ def test_helper_cpus_place_the_recorder_writer_where_the_graph_says():
     finally:
         helper.kill()
         helper.wait()
+
+
+def test_first_use_work_is_done_before_tick_0(tmp_path, monkeypatch):
+    """Tick 0 runs against its deadline like any other: before it, every output channel's
+    finite check exists, its bus plan is made and its recorder header is packed (generating the
+    checks alone took ~1 ms of tick 0)."""
+    from secact import scheduler
+    from secact.recorder import LogRecorder
+    registry = Host().registry
+    graph = load_graph(DEMO, registry, sets=["duration=0.01",
+                                             f"nodes.sink.params.path={tmp_path}/s.npz"])
+    monkeypatch.setattr(scheduler, "_FINITE_CHECKS", {})
+    made: list = []
+    real_check = scheduler._finite_check
+    monkeypatch.setattr(scheduler, "_finite_check",
+                        lambda cls: made.append(cls) or real_check(cls))
+    prepared_late: list = []
+    real_prepare = LogRecorder.prepare
+
+    def prepare(self, channel):
+        if channel not in self._channels and ticking:
+            prepared_late.append(channel)
+        return real_prepare(self, channel)
+    monkeypatch.setattr(LogRecorder, "prepare", prepare)
+    ticking = []
+    real_tick = Runner._run_tick
+
+    def run_tick(self, bus, nodes, k, lockstep):
+        if k == 0:
+            ticking.append(len(made))
+        return real_tick(self, bus, nodes, k, lockstep)
+    monkeypatch.setattr(Runner, "_run_tick", run_tick)
+    result = Runner(graph, registry, record=str(tmp_path / "r.lcmlog")).run()
+    assert result.ok and ticking
+    published = {graph.channel_types[ch] for spec in graph.nodes.values()
+                 for ch in spec.outputs.values() if ch is not None}
+    assert published and published <= set(made[:ticking[0]])   # all made before tick 0
+    assert len(made) == ticking[0]   # and none generated while the ticks run
+    assert prepared_late == []
