@@ -147,7 +147,9 @@ def explain_with(trace: dict, records: dict) -> dict:
     for k in late.tolist():
         lateness = float(end[k]) * 1e-6
         t1 = float(at[k])
-        t0 = t1 - lateness - float(trace["total"][k]) * 1e-6 - max(float(trace["start"][k]), 0.0) * 1e-6
+        # from the tick's slot start (realtime) or the clock message's arrival (robot-clocked)
+        # to its end
+        t0 = t1 - 1e-6 * (float(trace["total"][k]) + max(float(trace["start"][k]), 0.0))
         overlap = np.clip(np.minimum(h_end, t1) - np.maximum(h_start, t0), 0.0, None)
         (stalled if overlap.size and overlap.max() >= SHARE * lateness else other).append(
             lateness)
