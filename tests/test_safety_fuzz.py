@@ -64,6 +64,12 @@ def test_killed_source_holds_with_a_controlled_stop_and_a_restart_is_followed(tm
     sessions = listener.sessions()
     assert len(sessions) == 2
     (_, _, t_kill), (_, t_restart, _) = sessions
+    # The restart's first command as its own log has it: on a busy machine the listener (a
+    # Python thread in this process) can miss the first packets, which would date the restart
+    # late and count the robot's following of it as "not held".
+    own = [m.utime for m in decode_log(tmp_path / "second.lcmlog", prefix, "TECH_COMMAND")
+           if m.n]
+    t_restart = min([t_restart, *own[:1]])
     cmds = [m for m in decode_log(tmp_path / "robot.lcmlog", prefix, "ROBOT_COMMAND") if m.n]
     assert sum(limit_violations(cmds, MODEL, DT).values()) == 0
     t = np.array([m.utime for m in cmds])
