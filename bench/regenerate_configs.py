@@ -1,6 +1,6 @@
 """Regenerate the shipped graphs under configs/ from `secact design` (no hand edits):
 
-    python bench/regenerate_configs.py          # tennis swing on SIMON: configs/tennis_*.yaml
+    python bench/regenerate_configs.py          # configs/tennis_*.yaml and configs/box_push_*.yaml
 
 Each design is deterministic (lockstep runs, seeded sensor noise), so running this again on an
 unchanged robot file, motion and design code rewrites the same files; tests/test_design.py says
@@ -13,17 +13,22 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIGS = REPO / "configs"
-#: (robot, motion, graph name prefix) of every designed graph set.
-DESIGNS = [("robots/simon.yaml", "motions/tennis_swing.yaml", "tennis")]
+#: (robot, motion, graph name prefix, scenario or None) of every designed graph set.
+DESIGNS = [("robots/simon.yaml", "motions/tennis_swing.yaml", "tennis", None),
+           ("robots/simon.yaml", "motions/box_carry.yaml", "box_push", "scenarios/box_push.yaml")]
 
 
 def main(argv=None) -> int:
     """Run `secact design` for every entry of DESIGNS into configs/."""
     from secact.cli import main as secact
     code = 0
-    for robot, motion, prefix in DESIGNS:
+    only = set(argv if argv is not None else sys.argv[1:])   # prefixes (default: all)
+    for robot, motion, prefix, scenario in DESIGNS:
+        if only and prefix not in only:
+            continue
         code |= secact(["design", str(CONFIGS / robot), str(CONFIGS / motion), "--name", prefix,
-                        "-o", str(CONFIGS)])
+                        "-o", str(CONFIGS)]
+                       + (["--scenario", str(CONFIGS / scenario)] if scenario else []))
     return code
 
 

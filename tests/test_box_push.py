@@ -5,8 +5,10 @@ Real exudyn simulation, real LCM graphs, estimator in the loop."""
 from __future__ import annotations
 
 import importlib.util
+import json
 
 import numpy as np
+import yaml
 import pytest
 
 from conftest import CONFIGS, REPO
@@ -81,22 +83,28 @@ def test_sil_box_closes_the_loop_between_the_hands(tmp_path):
     assert free["sep_dev_cm"] > f["sep_dev_cm"]
 
 
-def test_eigen_moves_the_pushed_arms_otherwise_than_ff(tmp_path):
-    """Eigen and F&F meet the same push with the same low-gain feedback (the projection acts on
-    the primary motion's torques only), yet what the arms do after the push differs by more
-    than the report's 10 %, and by the projection itself: started at the primary pose like F&F,
-    Eigen still differs, while keeping every eigenvector (the projection is then the identity)
-    gives F&F's run to the hundredth of a degree."""
-    ff = report.push_figures(_run("box_push_ff", tmp_path, "ff"), *PUSH)
+def test_eigen_differs_from_ff_by_its_projection_alone(tmp_path):
+    """Both designed graphs meet the push with both arms and hold the box. With F&F's gains and
+    push scale, started at the primary pose, Eigen differs from F&F fed the nominal inverse
+    dynamics (what the identity projection feeds forward) only by its projection: keeping every
+    eigenvector gives that F&F run to the hundredth of a degree, keeping the designed split does
+    not (a projection skipped, or applied to the push too, fails here). How much the projection
+    changes on this motion is the report's figure (bench/box_push_report.py)."""
     ei = report.push_figures(_run("box_push_eigen", tmp_path, "eigen"), *PUSH)
-    assert report._differs(ei["arm_sum"], ff["arm_sum"]), (ei["arm_sum"], ff["arm_sum"])
     assert ei["left_arm"] > 1.0 and ei["right_arm"] > 1.0
     assert ei["sep_dev_cm"] < 2.0
-    at_primary = ("nodes.technique.params.start=primary",)
-    own = report.push_figures(_run("box_push_eigen", tmp_path, "own", *at_primary), *PUSH)
-    assert report._differs(own["arm_sum"], ff["arm_sum"]), (own["arm_sum"], ff["arm_sum"])
-    full = report.push_figures(_run("box_push_eigen", tmp_path, "all", *at_primary,
+    ff_params = yaml.safe_load((CONFIGS / "box_push_ff.yaml").read_text())["nodes"][
+        "technique"]["params"]
+    as_ff = ["nodes.technique.params.start=primary"] + [
+        f"nodes.technique.params.{k}={json.dumps(ff_params[k])}"
+        for k in ("kp", "kd", "external_scale") if k in ff_params]
+    nominal = report.push_figures(_run("box_push_ff", tmp_path, "nominal",
+                                       "nodes.technique.params.feedforward=nominal_id"), *PUSH)
+    own = report.push_figures(_run("box_push_eigen", tmp_path, "own", *as_ff), *PUSH)
+    full = report.push_figures(_run("box_push_eigen", tmp_path, "all", *as_ff,
                                     "nodes.technique.params.split=count",
                                     "nodes.technique.params.keep=16"), *PUSH)
-    assert abs(full["arm_sum"] - ff["arm_sum"]) < 0.01, (full["arm_sum"], ff["arm_sum"])
-    assert abs(full["torso"] - ff["torso"]) < 0.01
+    assert abs(full["arm_sum"] - nominal["arm_sum"]) < 0.01, (full["arm_sum"], nominal["arm_sum"])
+    assert abs(full["torso"] - nominal["torso"]) < 0.01
+    moved = max(abs(own["arm_sum"] - nominal["arm_sum"]), abs(own["torso"] - nominal["torso"]))
+    assert moved > 0.02, (own, nominal)

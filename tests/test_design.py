@@ -21,6 +21,8 @@ RIGHT_MOVED = {"right_shoulder_x", "right_shoulder_y", "right_shoulder_z", "righ
 LEFT = {"left_shoulder_x", "left_shoulder_y", "left_shoulder_z", "left_elbow_x",
         "left_forearm_z", "left_wrist_x", "left_wrist_y"}
 GRAPHS = sorted(p for p in CONFIGS.glob("*.yaml"))
+BOX = CONFIGS / "motions" / "box_carry.yaml"
+BOX_SCENARIO = CONFIGS / "scenarios" / "box_push.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -134,10 +136,13 @@ def test_designed_configs_are_current():
     spec = importlib.util.spec_from_file_location("regen", REPO / "bench" / "regenerate_configs.py")
     regen = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(regen)
-    for robot, motion, prefix in regen.DESIGNS:
+    from secact.plugins.design.scenario import load_scenario
+    assert {d[2] for d in regen.DESIGNS} >= {"tennis", "box_push"}
+    for robot, motion, prefix, scenario in regen.DESIGNS:
         info = json.loads((CONFIGS / f"{prefix}_design.json").read_text())
-        assert info["inputs_digest"] == inputs_digest(CONFIGS / robot, CONFIGS / motion), \
-            "configs are stale: run python bench/regenerate_configs.py"
+        extra = load_scenario(CONFIGS / scenario).files() if scenario else ()
+        assert info["inputs_digest"] == inputs_digest(CONFIGS / robot, CONFIGS / motion, extra), \
+            f"configs are stale: run python bench/regenerate_configs.py {prefix}"
         for tech in ("baseline", *info["techniques"]):
             text = (CONFIGS / f"{prefix}_{tech}.yaml").read_text()
             assert "written by `secact design" in text.splitlines()[0]
@@ -424,3 +429,62 @@ def test_amplification_ladder_stops_where_the_check_refuses(registry, simon_anal
     assert any(n.startswith("amplification ladder 8/12/") and "stopped at x12" in n for n in td.notes)
     shipped = info["techniques"]["sil"]
     assert shipped["amplification"] == 8.0 and shipped["amplification_stop"]["factor"] == 12.0
+
+
+def test_scenario_file_errors_name_the_file_and_key(tmp_path):
+    from secact.errors import ConfigError
+    from secact.plugins.design.scenario import load_scenario
+    bad = {"pushes: x\n": "unknown key(s) pushes",
+           "pushes_file: nowhere.yaml\n": "pushes_file:",
+           "estimator: {type: difference_estimator}\n": "estimator without pushes_file",
+           "seed: 1.5\n": "seed: an integer",
+           "estimator: [a]\npushes_file: ../p.yaml\n": "estimator: a mapping"}
+    (tmp_path / "p.yaml").write_text("pushes: []\n")
+    for text, want in bad.items():
+        path = tmp_path / "s" / "scenario.yaml"
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(text)
+        with pytest.raises(ConfigError) as err:
+            load_scenario(path)
+        assert want in str(err.value) and "scenario.yaml" in str(err.value), str(err.value)
+
+
+def test_push_scenario_graphs_are_the_whole_experiment(registry, tmp_path):
+    """A push scenario's graphs: the emulated robot starts at the motion's first pose with the
+    scenario's pushes; the technique reads the estimate one tick late, with the scenario's
+    objects; the baseline has neither technique nor estimator; every joint of F&F/eigen is in
+    the low-gain set and the amplification lever is the push's scale."""
+    from secact.model import load_robot
+    from secact.plugins.design.analysis import analyse_motion
+    from secact.plugins.design.scenario import load_scenario
+    from secact.plugins.design.search import PUSH_AMPLIFICATION, Designer
+    from secact.plugins.sources.motion import load_motion
+    model = load_robot(SIMON)
+    an = analyse_motion(model, BOX, registry.simulator_backend("exudyn").create)
+    sc = load_scenario(BOX_SCENARIO)
+    d = Designer(registry, model, SIMON, BOX, an, CONFIGS, "box_push", zeta=0.7,
+                 amplification=PUSH_AMPLIFICATION, log=lambda *a: None,
+                 work_dir=tmp_path, scenario=sc)
+    assert d.low_mask.all() and d.lever == "external_scale"
+    assert d.lever_params(0.25) == {"external_scale": 0.25}
+    g = d.graph("box_push_ff", {"type": "ff", "params": {"feedforward": "nominal_id"}})
+    nodes = g["nodes"]
+    q0 = load_motion(BOX, 1000.0, model.joint_names, missing="zero").q[0]
+    pose = nodes["emulator"]["params"]["initial_pose"]
+    assert {n: v for n, v in zip(model.joint_names, q0) if abs(v) > 1e-9} == \
+        pytest.approx(pose, abs=1e-6) and len(pose) >= 5
+    assert (CONFIGS / nodes["emulator"]["params"]["pushes_file"]).resolve() == sc.pushes_file
+    assert nodes["technique"]["inputs"]["external"] == {"channel": "EST_EXTERNAL", "delay": 1}
+    assert nodes["technique"]["params"]["virtual_objects"][0]["name"] == "box"
+    assert nodes["estimator"]["type"] == "difference_estimator"
+    assert list(nodes).index("estimator") < list(nodes).index("log")
+    base = d.graph("box_push_baseline", None)["nodes"]
+    assert "technique" not in base and "estimator" not in base
+    assert base["emulator"]["params"]["pushes_file"] == nodes["emulator"]["params"]["pushes_file"]
+    # the shipped box graphs are this design's (the currency test checks their digest)
+    for tech in ("baseline", "sil", "ff", "eigen"):
+        text = (CONFIGS / f"box_push_{tech}.yaml").read_text()
+        assert "written by `secact design" in text.splitlines()[0], tech
+    shipped = yaml.safe_load((CONFIGS / "box_push_ff.yaml").read_text())["nodes"]
+    assert shipped["technique"]["params"]["external_scale"] in PUSH_AMPLIFICATION or \
+        "bisected" in (CONFIGS / "box_push_ff.yaml").read_text()

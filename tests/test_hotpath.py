@@ -372,3 +372,24 @@ def test_stage_restores_a_generalized_force_set_elsewhere(tmp_path):
     tech.sim.set_generalized_force(np.ones(SIMON.dof))
     tech.tick(1, {"motion": motion_sample(names, zero), "external": None})
     assert np.array_equal(tech.sim._gext, zero)
+
+
+def test_sil_stops_sit_limit_inset_inside_the_limits(tmp_path):
+    """A passive joint's simulated stop acts ``limit_inset`` inside its limit (per joint by
+    pattern): at the limit itself the spring already pushes back by stiffness x inset, and a
+    joint the inset does not name has its stop at the limit."""
+    host = Host()
+    g = load_graph(str(CONFIGS / "tennis_sil.yaml"), host.registry, [
+        "nodes.technique.params.limit_stiffness=100.0",
+        "nodes.technique.params.limit_inset={left_wrist_x: 0.05}"])
+    g.nodes["log"].params["path"] = str(tmp_path / "log.npz")
+    tech = Runner(g, host.registry, record="").build_nodes()["technique"]
+    tech.start()
+    names = list(SIMON.joint_names)
+    q = np.zeros(SIMON.dof)
+    for j in ("left_wrist_x", "left_elbow_x"):
+        q[names.index(j)] = SIMON.lower[names.index(j)]
+    tech.sim.set_state(q, np.zeros(SIMON.dof))
+    tau = tech.limit_torque()
+    assert tau[names.index("left_wrist_x")] == pytest.approx(100.0 * 0.05)
+    assert tau[names.index("left_elbow_x")] == 0.0

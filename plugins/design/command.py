@@ -16,7 +16,7 @@ from secact.errors import ConfigError
 from .analysis import analyse_motion, primary_ramps
 from .evaluate import run_graph
 from .graphs import write_graph
-from .search import AMPLIFICATION, BISECT_RATIO, MAX_RAISES, Designer
+from .search import AMPLIFICATION, BISECT_RATIO, MAX_RAISES, PUSH_AMPLIFICATION, Designer
 
 TECHNIQUES = ("sil", "ff", "eigen")
 
@@ -41,11 +41,16 @@ def add_arguments(p) -> None:
     p.add_argument("--zeta", type=float, default=None,
                    help="damping ratio of every low-gain or passive mode (default: the smallest "
                    "of 0.2/0.3/0.4/0.5/0.7/1 whose low-gain loop passes the check)")
-    p.add_argument("--amplification", metavar="A,B,..", default=",".join(f"{a:g}" for a in AMPLIFICATION),
-                   help="mass/inertia factors tried in order, up to the first that cannot be "
-                   "designed (bisected below it while the motion still grew; the one with the "
-                   "largest secondary motion is kept); default: 1 and 1.5 times the powers of 2 up "
-                   "to the ladder's safety ceiling")
+    p.add_argument("--amplification", metavar="A,B,..", default=None,
+                   help="mass/inertia factors (with a push scenario: push scales) tried in order, "
+                   "up to the first that cannot be designed (bisected below it while the motion "
+                   "still grew; the one with the largest secondary motion is kept); default: 1 "
+                   "and 1.5 times the powers of 2 up to the ladder's safety ceiling (push scales: "
+                   "the same / 8)")
+    p.add_argument("--scenario", metavar="FILE",
+                   help="a push scenario (pushes on the emulated robot, the estimator, objects "
+                   "the simulation holds; see secact.plugins.design.scenario): the graphs are "
+                   "the whole experiment and the push's scale is the amplification")
     p.add_argument("--max-raises", type=int, default=MAX_RAISES, metavar="N",
                    help="how often a failing joint's gains (or passive damping) may be doubled in "
                    f"simulation (default {MAX_RAISES})")
@@ -75,14 +80,14 @@ def motion_params(items) -> dict:
     return out
 
 
-def inputs_digest(robot: Path, motion: Path) -> str:
+def inputs_digest(robot: Path, motion: Path, extra=()) -> str:
     """SHA-256 (16 hex digits) of what a design depends on: the robot file, the motion file and
     the design's own code (this package and the tuner); a committed design whose digest differs
     from this is out of date."""
     import hashlib
     import secact.stability.tune as tune
     h = hashlib.sha256()
-    files = [Path(robot), Path(motion), Path(tune.__file__),
+    files = [Path(robot), Path(motion), *map(Path, extra), Path(tune.__file__),
              *sorted(Path(__file__).parent.glob("*.py"))]
     for f in files:
         h.update(f.name.encode() + b"\0" + f.read_bytes())
@@ -115,6 +120,13 @@ def run(args, registry) -> int:
     ramps, ramp_note = primary_ramps(model, motion, mparams)
     mparams.update(ramps)
     an = analyse_motion(model, motion, make_sim, args.primary, motion_params=mparams)
+    scenario = None
+    if getattr(args, "scenario", None):
+        from .scenario import load_scenario
+        scenario = load_scenario(args.scenario)
+    pushed = scenario is not None and scenario.pushes
+    ladder = (_floats(args.amplification, "--amplification") if args.amplification
+              else PUSH_AMPLIFICATION if pushed else AMPLIFICATION)
     log = print
     log(f"secact design: robot '{model.name}' ({model.dof} DOF), motion {motion.name} "
         f"({an.traj.t[-1]:.2f} s)")
@@ -122,11 +134,14 @@ def run(args, registry) -> int:
     for ln in an.lines():
         log("  " + ln)
     d = Designer(registry, model, robot, motion, an, out, prefix, primary_bound=args.bound,
-                 zeta=args.zeta, amplification=_floats(args.amplification, "--amplification"),
-                 max_raises=args.max_raises, log=log, motion_params=mparams)
+                 zeta=args.zeta, amplification=ladder,
+                 max_raises=args.max_raises, log=log, motion_params=mparams, scenario=scenario)
+    who = ("every joint (the push scenario's rule: a joint at the hardware's gains cannot give "
+           "under the push; the feedforward carries the motion) at the lowest gains"
+           if pushed else
+           "primary joints at the hardware gains, secondary joints at the lowest gains")
     rules = [
-        f"rules: primary = {an.primary_rule}; F&F/eigen: primary joints at the hardware gains, "
-        f"secondary joints at the lowest gains that pass the stability check, then run: the "
+        f"rules: primary = {an.primary_rule}; F&F/eigen: {who} that pass the stability check, then run: the "
         f"gains of a joint whose command comes nearer a limit than min(5 deg, 10 % of range) or "
         f"exceeds its velocity limit are doubled (all secondary joints' when the primary RMS "
         f"exceeds {args.bound:g} rad or the driver clamps), at most {d.max_raises} "
@@ -138,27 +153,39 @@ def run(args, registry) -> int:
         f"SIL passive = the free secondary "
         f"joints (reached through the body, neither carrying nor riding on a primary joint), else "
         f"the reached ones it carries;",
-        f"amplification = the mass/inertia factor of {'/'.join(f'{a:g}' for a in d.amp_ladder)} "
+        f"amplification = the {'push scale (external_scale: the estimated push the technique applies)' if pushed else 'mass/inertia factor'} of {'/'.join(f'{a:g}' for a in d.amp_ladder)} "
         f"(the geometric ladder up to its safety ceiling, climbed up to the first factor that "
         f"cannot be designed: loops failing the check, or primary, limits or clamps out of their "
         f"bounds; bisected below it while the motion still grew, to within x{BISECT_RATIO:g}) "
-        f"with the largest secondary motion (most-moving free DOF, peak to peak)",
+        f"with the largest secondary motion (most-moving "
+        f"{'joint, peak to peak from the push to 1 s after it' if pushed else 'free DOF, peak to peak'})",
     ]
+    if scenario is not None:
+        rules.append(f"scenario {scenario.path.name}: {scenario.description or 'no description'}"
+                     f"; the emulated robot starts at the motion's first pose"
+                     + (f"; pushes {scenario.pushes_file.name}" if scenario.pushes else "")
+                     + (f"; the technique reads {scenario.estimator['type']}'s estimate one tick "
+                        f"late" if scenario.estimator else ""))
     for r in rules:
         log("  " + r)
+    how = f" --scenario {scenario.path.name}" if scenario is not None else ""
     # baseline: the hardware path alone
     base_graph = d.graph(f"{prefix}_baseline", None)
     base_path = write_graph(out / f"{prefix}_baseline.yaml", base_graph, [
-        f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}` -- no technique: "
+        f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}{how}` -- no technique: "
         f"the stiff hardware servo tracks the primary motion.",
-        "", "  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"])
+        "", "  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
+        + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None else []))
     bfig = run_graph(base_path, registry, an.primary, d.work / "baseline.npz")
     log(f"  baseline: {bfig.check_line.split(';')[0]}; primary RMS {bfig.primary_rms:.4f} rad, "
         f"driver clamps {bfig.clamps}; secondary p-p [deg]: {_fmt_top(bfig, d.judged, d.names)}")
     import os
     summary = {"robot": os.path.relpath(robot, out.resolve()),
                "motion": os.path.relpath(motion, out.resolve()), "prefix": prefix,
-               "inputs_digest": inputs_digest(robot, motion),
+               "inputs_digest": inputs_digest(robot, motion,
+                                              scenario.files() if scenario is not None else ()),
+               **({"scenario": os.path.relpath(scenario.path, out.resolve())}
+                  if scenario is not None else {}),
                "primary": an.select(an.primary), "judged": an.select(d.judged),
                "bound": args.bound, "zeta": d.zeta, "zeta_passive": d.zeta_passive, "techniques": {}}
     status = 0
@@ -173,16 +200,17 @@ def run(args, registry) -> int:
             continue
         pts = d.tradeoff(td)
         c, c1 = td.chosen, td.at_x1
-        lines = [f"{prefix}_{tech}: written by `secact design {robot.name} {motion.name}` "
+        lines = [f"{prefix}_{tech}: written by `secact design {robot.name} {motion.name}{how}` "
                  f"(regenerate, do not edit by hand).", ""] + [r for r in rules] + [""]
         lines += [n for n in td.notes]
-        scope = an.passive_set if tech == "sil" else an.secondary
+        scope = an.passive_set if tech == "sil" else d.low_mask
         raised = ", ".join(f"{n} x{m:g}" for n, m, sec in zip(d.names, c.mult, scope)
                            if sec and m != 1.0) or "none"
         what = "passive damping" if tech == "sil" else "secondary gains"
         lines.append(f"chosen: amplification x{c.amplification:g}; {what} the stability-lowest, "
                      f"raised on: {raised}; {c.figures.check_line}")
-        for label, x in (("at x1", c1), (f"at x{c.amplification:g}", None if c1 is c else c)):
+        first = d.amp_ladder[0]
+        for label, x in ((f"at x{first:g}", c1), (f"at x{c.amplification:g}", None if c1 is c else c)):
             if x is not None:
                 lines.append(f"{label}: primary RMS {x.figures.primary_rms:.4f} rad, clamps "
                              f"{x.figures.clamps}; secondary p-p [deg]: "
@@ -191,6 +219,9 @@ def run(args, registry) -> int:
             log(f"    {ln}")
         lines += ["", "  source --PRIMARY--> technique --TECH_COMMAND--> driver --ROBOT_COMMAND--> "
                   "emulator --ROBOT_STATE--> driver"]
+        if scenario is not None and scenario.estimator:
+            lines += [f"  driver --MEASURED, ROBOT_COMMAND--> estimator --EST_EXTERNAL (delay 1)--> "
+                      f"technique.external (x external_scale)"]
         write_graph(out / f"{prefix}_{tech}.yaml",
                     d.graph(f"{prefix}_{tech}", {"type": tech, "params": c.params}), lines)
         summary["techniques"][tech] = {

@@ -53,6 +53,16 @@ class RunFigures:
     t: np.ndarray = None
     q: np.ndarray = None
     check_joints: list = field(default_factory=list)
+    #: measured minus primary position per sample (what ``pp`` is the peak to peak of)
+    dev: np.ndarray = None
+
+    def window_pp(self, t0: float, t1: float) -> np.ndarray:
+        """Per joint the peak to peak of :attr:`dev` between ``t0`` and ``t1`` [s]."""
+        sel = (self.t >= t0) & (self.t <= t1)
+        if not sel.any():
+            return np.zeros(len(self.names))
+        d = self.dev[sel]
+        return d.max(axis=0) - d.min(axis=0)
 
     def secondary_peak(self, mask) -> tuple:
         """(joint name, peak-to-peak [rad]) of the most-moving joint in ``mask``."""
@@ -132,4 +142,5 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigu
     # secondary joint too; for a joint the primary holds still this is its own peak to peak)
     dev = q - mq
     return RunFigures(True, line, list(model.joint_names), rms, dev.max(axis=0) - dev.min(axis=0),
-                      q.var(axis=0), slack, speed, int(clamps), True, st / graph.rate_hz, q)
+                      q.var(axis=0), slack, speed, int(clamps), True, st / graph.rate_hz, q,
+                      dev=dev)

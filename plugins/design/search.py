@@ -72,6 +72,10 @@ AMPLIFICATION_CEILING = 64.0
 #: 1 and 1.5 times the powers of 2 (1, 2, 3, 4, 6, 8, 12, ...) up to :data:`AMPLIFICATION_CEILING`.
 AMPLIFICATION = tuple(float(m * 2 ** k) for k in range(7) for m in (1, 1.5)
                       if m * 2 ** k != 1.5 and m * 2 ** k <= AMPLIFICATION_CEILING)
+#: The ladder of the push's scale (``external_scale``) in a push scenario: the same steps from
+#: 1/8 of the estimated push (an estimate of a hard push, applied in full to a robot at 0.5 %
+#: of its gains, can throw it over; the requirements set the top) up to x8.
+PUSH_AMPLIFICATION = tuple(a / 8.0 for a in AMPLIFICATION)
 #: The interval between the last designed and the first failing factor is bisected until its
 #: ends are within this ratio (one bisection of a x1.5 or x4/3 step, two of the x2 step).
 BISECT_RATIO = 1.25
@@ -169,13 +173,25 @@ class Designer:
     def __init__(self, registry, model, robot: Path, motion: Path, analysis, out_dir: Path,
                  prefix: str, *, primary_bound: float = 0.05, zeta: float | None = None,
                  amplification=AMPLIFICATION, max_raises: int = MAX_RAISES, log=print,
-                 work_dir: Path | None = None, motion_params: dict | None = None):
+                 work_dir: Path | None = None, motion_params: dict | None = None,
+                 scenario=None):
         self.registry, self.model, self.robot, self.motion = registry, model, robot, motion
         self.an, self.out_dir, self.prefix = analysis, Path(out_dir), prefix
         self.bound, self.zeta = primary_bound, zeta
         self.amp_ladder, self.max_raises = tuple(amplification), int(max_raises)
         self.log = log
         self.motion_params = dict(motion_params or {})
+        #: the push scenario (:mod:`.scenario`) or None
+        self.scenario = scenario
+        pushed = scenario is not None and scenario.pushes
+        #: the joints F&F and eigen give low gains: the secondary ones; under a push all of
+        #: them (a joint held at the hardware's gains cannot give under the push)
+        self.low_mask = (np.ones(model.dof, dtype=bool) if pushed
+                         else analysis.secondary.copy())
+        #: what the amplification ladder scales: the simulated mass and inertia, or under a
+        #: push the estimated push the technique applies (``external_scale``)
+        self.lever = "external_scale" if pushed else "mass"
+        self._stability_cache: dict = {}
         self.work = Path(work_dir or (self.out_dir / ".design"))
         self.work.mkdir(parents=True, exist_ok=True)
         self.duration = float(analysis.traj.t[-1]) + 0.5
@@ -188,9 +204,13 @@ class Designer:
         # every reached secondary joint
         ps = analysis.passive_set
         self.judged = ps if ps.any() else (analysis.secondary & analysis.reached)
+        if pushed:   # the push moves the whole body: its response is judged on every joint
+            self.judged = np.ones(model.dof, dtype=bool)
         #: SIL's passive joints (the analysis' passive set less those the check refuses)
         self.sil_passive = ps.copy()
         self.sil_notes = []
+        #: SIL's simulated joint stops (:meth:`stop_params`), once a passive joint ran past a limit
+        self.sil_stops: dict | None = None
         self.zeta_rule = "given"
         self.zeta_passive = ZETA_LADDER[0] if zeta is None else zeta
         if zeta is None:
@@ -200,7 +220,7 @@ class Designer:
         """(zeta, how): the smallest of :data:`ZETA_LADDER` with which F&F's low-gain loop at x1
         has secondary gains passing the check."""
         base = {"feedforward": "reduced", "primary_joints": self.an.select(self.an.primary),
-                "mass_scale": 1.0, "inertia_scale": 1.0}
+                **self.lever_params(1.0)}
         tried = []
         for z in ZETA_LADDER:
             self.zeta = z
@@ -211,11 +231,27 @@ class Designer:
             tried.append(f"{z:g}")
         raise RuntimeError("no damping ratio of the ladder lets the low-gain loop pass the check")
 
+    def lever_params(self, amp: float) -> dict:
+        """The technique params of amplification ``amp`` (:attr:`lever`)."""
+        if self.lever == "external_scale":
+            return {"external_scale": float(amp)}
+        return {"mass_scale": float(amp), "inertia_scale": float(amp)}
+
     # -------------------------------------------------------------- graphs and runs
+    def first_pose(self) -> dict:
+        """The motion's first pose (joint -> rad, the joints away from 0): where the emulated
+        robot starts in a scenario."""
+        q0 = self.an.traj.q[0]
+        return {n: round(float(v), 6) for n, v in zip(self.names, q0) if abs(v) > 1e-9}
+
     def graph(self, name: str, technique: dict | None) -> dict:
         """The graph mapping of ``name`` with ``technique``."""
-        return graph_dict(name, self.out_dir, self.robot, self.motion, self.duration, technique,
-                          self.motion_params)
+        g = graph_dict(name, self.out_dir, self.robot, self.motion, self.duration, technique,
+                       self.motion_params)
+        if self.scenario is not None:
+            from .scenario import add_to_graph
+            add_to_graph(g, self.scenario, self.out_dir, self.first_pose(), technique is not None)
+        return g
 
     def _candidate_path(self, technique: dict | None) -> Path:
         self._n += 1
@@ -233,11 +269,17 @@ class Designer:
             path.unlink(missing_ok=True)
         fails = fig.failures(self.bound)
         mult = np.asarray(mult, dtype=float)
-        scope = self.an.passive_set if tech == "sil" else self.an.secondary
+        scope = self.an.passive_set if tech == "sil" else self.low_mask
         scale = float(mult[scope].max())
         c = Candidate(tech, variant, amp, scale, params, fig, fails, mult=mult)
         if fig.ran:
             c.magnitude_joint, c.magnitude = fig.secondary_peak(self.judged)
+            window = self.scenario.push_window() if self.scenario is not None else None
+            if window is not None:
+                # under a push: the motion from the push to a second after it
+                pp = np.where(self.judged, fig.window_pp(*window), -1.0)
+                i = int(np.argmax(pp))
+                c.magnitude_joint, c.magnitude = self.names[i], float(pp[i])
         raised = ", ".join(f"{n} x{m:g}" for n, m, sec in zip(self.names, mult, scope)
                            if sec and m != 1.0)
         self.log(f"    {tech:<6} {variant:<12} x{amp:<4g} " + (f"[{raised}] " if raised else "")
@@ -273,23 +315,34 @@ class Designer:
         damping rule; ``(kp, kd, lin, seconds)`` or None when no fraction passes."""
         from secact.stability import tune_loops
         t0 = time.perf_counter()
+        # the push's scale does not enter the loops: designed once for every factor
+        key = (tech, repr(sorted((k, v) for k, v in base.items() if k != "external_scale")),
+               self.zeta)
+        if key in self._stability_cache:
+            hit = self._stability_cache[key]
+            if hit is None:
+                return None
+            return (*hit[:3], 0.0)
         params = {**base, **self.gain_params(self.hw_kp, self.hw_kd)}
         spec, lin_of, th = self.loops_of(tech, params)
-        res = tune_loops([spec], th, lin_of.make_simulator, fixed={spec.name: self.an.primary},
+        res = tune_loops([spec], th, lin_of.make_simulator, fixed={spec.name: ~self.low_mask},
                          kd_rule="mode", damping_target=self.zeta, global_iters=10, joint_iters=6,
                          linearizer=lin_of)
         t = res.loops[0]
         if not t.tuned_joints:
             # kept for the amplification rule's stop line: the tuner's words on the check
             self.tune_note = t.note or "the check refuses every fraction"
+            self._stability_cache[key] = None
             return None
-        return np.array(t.tuned.kp), np.array(t.tuned.kd), lin_of(spec), time.perf_counter() - t0
+        out = np.array(t.tuned.kp), np.array(t.tuned.kd), lin_of(spec), time.perf_counter() - t0
+        self._stability_cache[key] = out
+        return out
 
     def scaled(self, kp, lin, mult):
         """Secondary Kp x ``mult`` (per joint; at most the hardware's), Kd re-derived by the
         damping rule."""
         from secact.stability import mode_damping
-        sec = self.an.secondary
+        sec = self.low_mask
         kp_s = np.where(sec, np.minimum(kp * mult, self.hw_kp), self.hw_kp)
         kd_s = np.where(sec, mode_damping(lin, kp_s, self.zeta), self.hw_kd)
         return kp_s, kd_s
@@ -314,17 +367,17 @@ class Designer:
                 return c, runs
             if not c.figures.ran:       # the check refused: higher gains will not help here
                 break
-            bad = c.figures.offending() & self.an.secondary
+            bad = c.figures.offending() & self.low_mask
             if not np.isfinite(c.figures.primary_rms) or c.figures.primary_rms > self.bound \
                     or not bad.any():
-                bad = self.an.secondary.copy()
+                bad = self.low_mask.copy()
             mult = np.where(bad, mult * 2.0, mult)
         return None, runs
 
     def low_gain(self, tech: str, variant: str, amp: float, base: dict, start=None, uniform=None):
         """Design a low-gain technique (F&F or eigen) at amplification ``amp``: the first
         passing candidate of the escalation (:meth:`_escalate`), and every candidate run."""
-        base = {**base, "mass_scale": amp, "inertia_scale": amp}
+        base = {**base, **self.lever_params(amp)}
         st = self.stability_gains(tech, base)
         if st is None:
             self.log(f"    {tech:<6} {variant:<12} x{amp:<4g} no secondary gains pass the check: "
@@ -350,7 +403,7 @@ class Designer:
             passive = self.an.select(self.sil_passive)
             if not passive:
                 return None, runs_all
-            base = {"passive": passive, "mass_scale": amp, "inertia_scale": amp}
+            base = {"passive": passive, **self.lever_params(amp), **(self.sil_stops or {})}
             spec, lin_of, _ = self.loops_of("sil", base)
             lin = lin_of(spec)
             c0 = mode_damping(lin, np.zeros(len(self.names)), self.zeta_passive)
@@ -360,12 +413,27 @@ class Designer:
             def make(mult, c0=c0, base=base):
                 damp = {n: float(f"{c0[i] * mult[i]:.3g}") for i, n in enumerate(self.names)
                         if self.sil_passive[i]}
-                return self.evaluate("sil", "passive", amp, mult, {**base, "passive_damping": damp})
+                params = {**base, "passive_damping": damp}
+                if self.sil_stops is not None:
+                    # a joint pressing its stop past the margin: its raise stiffens the stops
+                    # too (one stiffness for every stop: the largest raise; damping with it at
+                    # the same ratio, x sqrt)
+                    m = float(np.max(np.asarray(mult)[self.sil_passive]))
+                    params["limit_stiffness"] = float(f"{self.sil_stops['limit_stiffness'] * m:.3g}")
+                    params["limit_damping"] = float(f"{self.sil_stops['limit_damping'] * math.sqrt(m):.3g}")
+                return self.evaluate("sil", "passive", amp, mult, params)
             c, runs = self._escalate(make, start, uniform)
             runs_all += runs
             last = runs[-1].figures if runs else None
             bad = [j for j in (last.check_joints if last is not None and not last.ran else [])
                    if j in passive]
+            past = self._past_limits(runs)
+            if c is None and uniform is None and self.sil_stops is None and past:
+                # the simulation has no stops and the robot has: give the passive joints theirs
+                # and design again
+                self.sil_stops = self.stop_params(lin)
+                self.sil_notes.append(self._stops_note(past))
+                continue
             if c is not None or uniform is not None or not bad:
                 return c, runs_all
             for j in bad:
@@ -374,6 +442,49 @@ class Designer:
                 f"SIL passive set: {', '.join(bad)} kept actuated (hardware gains): passive, the "
                 f"check finds {'their modes' if len(bad) > 1 else 'its mode'} unstable at "
                 f"x{amp:g} ({last.check_line.split('worst: ')[-1]})")
+
+    def _past_limits(self, runs) -> list:
+        """SIL's passive joints whose simulated command went past a joint limit in any of
+        ``runs`` (the simulation has no stops unless given them)."""
+        from .evaluate import limit_margins
+        over = np.zeros(len(self.names), dtype=bool)
+        for r in runs:
+            f = r.figures
+            if f.ran and f.limit_slack is not None:
+                over |= f.limit_slack < -limit_margins(self.model)
+        return self.an.select(over & self.sil_passive)
+
+    def stop_params(self, lin) -> dict:
+        """The stop rule: SIL's passive joints get the robot's joint stops in simulation, a
+        one-sided spring each sits ``limit_inset`` inside the limit (1.25 x the joint's limit
+        margin, so a joint resting on it commands the robot inside the limits with the margin),
+        stiff enough that the largest torque the joint carries over the motion (the nominal
+        inverse dynamics) presses it at most a quarter of that margin in, damped at the passive
+        ratio on the joint's own mode against that stiffness (the stiffest joint's damping: one
+        value for the stops)."""
+        from secact.stability import mode_damping
+        from .evaluate import limit_margins
+        lo, hi = np.asarray(self.model.lower, float), np.asarray(self.model.upper, float)
+        q = self.an.traj.q
+        own = np.minimum(q.min(axis=0) - lo, hi - q.max(axis=0))
+        margin = np.minimum(limit_margins(self.model), 0.5 * np.maximum(own, 0.0))
+        mask = self.sil_passive
+        margin = np.maximum(margin, 1e-3)   # (a primary resting on a limit: a milliradian)
+        load = np.abs(self.an.tau).max(axis=0)
+        k = float(f"{float(np.max(4.0 * load[mask] / margin[mask])):.3g}")
+        c_all = mode_damping(lin, np.full(len(self.names), k), self.zeta_passive)
+        c = float(f"{float(np.max(c_all[mask])):.3g}")
+        inset = {n: float(f"{1.25 * margin[i]:.3g}") for i, n in enumerate(self.names) if mask[i]}
+        return {"limit_stiffness": k, "limit_damping": c, "limit_inset": inset}
+
+    def _stops_note(self, past) -> str:
+        st = self.sil_stops
+        return (f"SIL stops: {', '.join(past)} ran past a joint limit (the simulation had no stops);"
+                f" the passive joints get the robot's stops by the stop rule: inside the limits by "
+                f"1.25 x each joint's limit margin ({', '.join(f'{n} {math.degrees(v):.2f} deg' for n, v in st['limit_inset'].items())}), "
+                f"stiffness {st['limit_stiffness']:g} N m/rad (the largest carried torque presses "
+                f"a stop a quarter margin in), damping {st['limit_damping']:g} N m s/rad (ratio "
+                f"{self.zeta_passive:g} on the joint's own mode)")
 
     def sil_mode_note(self, c: Candidate) -> str:
         """The coupled modes of SIL candidate ``c``'s passive chain with its damping."""
@@ -405,7 +516,7 @@ class Designer:
         last, runs, ok = None, [], []
         fail, why = None, ""
         for a in self.amp_ladder:
-            if a == 1.0 and first is not None:
+            if a == self.amp_ladder[0] and first is not None:
                 c, r = first, []
             else:
                 c, r = design_at(a, None if last is None else last.mult)
@@ -446,11 +557,13 @@ class Designer:
                        " (the last factor given)"))
         else:
             stop = f"stopped at x{fail:g}, the first factor that cannot be designed: {why}"
-        notes = [f"amplification ladder {ladder}: {stop}"]
+        what = "the push's scale (external_scale)" if self.lever == "external_scale" else \
+            "amplification"
+        notes = [f"{what} ladder {ladder}: {stop}"]
         if bisected:
             notes.append("bisected below it (the motion still grew): " + "; ".join(bisected))
         if ok:
-            notes.append("amplification: secondary motion per factor designed [deg p-p]: " + ", ".join(
+            notes.append(f"{what}: secondary motion per factor designed [deg p-p]: " + ", ".join(
                 f"x{c.amplification:g} {math.degrees(c.magnitude):.2f}"
                 for c in sorted(ok, key=lambda c: c.amplification))
                 + (f"; kept x{chosen.amplification:g} (the largest)" if chosen else ""))
@@ -472,17 +585,18 @@ class Designer:
                 base = {"feedforward": src}
                 if src == "reduced":
                     base["primary_joints"] = self.an.select(self.an.primary)
-                c, r = self.low_gain("ff", src, 1.0, base)
+                c, r = self.low_gain("ff", src, self.amp_ladder[0], base)
                 runs += r
                 if c is not None and (best is None or c.magnitude > best[1].magnitude):
                     best = (base, c)
-            notes.append("feedforward sources at x1: " + "; ".join(
+            notes.append(f"feedforward sources at x{self.amp_ladder[0]:g}: " + "; ".join(
                 f"{c.variant}: {c.magnitude_joint} {math.degrees(c.magnitude):.2f} deg p-p"
                 for c in runs if c.ok))
             if best is None:
                 return TechniqueDesign(tech, None, None, runs, notes, time.perf_counter() - t0)
             base = best[0]
-            notes.append(f"feedforward: {base['feedforward']} (largest secondary motion at x1)")
+            notes.append(f"feedforward: {base['feedforward']} (largest secondary motion at "
+                         f"x{self.amp_ladder[0]:g})")
             chosen, at1, r2, stop = self.amplify(
                 lambda a, m: self.low_gain("ff", base["feedforward"], a, base, start=m), best[1])
             runs += r2
@@ -492,7 +606,7 @@ class Designer:
             # the paper's split first: the mostly-actuated eigenvectors, up to the largest gap
             for keep in range(self.an.gap_keep, len(self.names) + 1):
                 base = {"split": "count", "keep": keep, "start": "ramp", "ramp_s": round(ramp, 3)}
-                c, r = self.low_gain("eigen", f"keep {keep}", 1.0, base)
+                c, r = self.low_gain("eigen", f"keep {keep}", self.amp_ladder[0], base)
                 runs += r
                 if c is not None:
                     break

@@ -1,14 +1,12 @@
 """Simulation-in-the-loop (SIL): chosen DOFs passive in simulation, the rest at hardware gains."""
 from __future__ import annotations
 
-from typing import Mapping
-
 import numpy as np
 
 from secact.stability import GainParams
 
 from secact.plugins.technique_common import (COMMON_PARAMS, SimulatedRobotStage, gain_params, gains_from_params,
-                                             match_joints)
+                                             joint_values, match_joints)
 
 _DAMPING = {"oneOf": [{"type": "number", "minimum": 0},
                       {"type": "object", "additionalProperties": {"type": "number",
@@ -72,12 +70,7 @@ class SilTechnique(SimulatedRobotStage):
         self.damping = self._damping(p.get("passive_damping", 0.0))
 
     def _damping(self, spec) -> np.ndarray:
-        c = np.zeros(self.n)
-        if isinstance(spec, Mapping):
-            for pat, v in spec.items():
-                c[match_joints(self.names, [pat], "passive_damping")] = float(v)
-        else:
-            c[:] = float(spec)
+        c = joint_values(self.names, spec, "passive_damping")
         c[~self.passive] = 0.0
         return c
 

@@ -89,6 +89,14 @@ COMMON_PARAMS = {
                                        "0 = off"},
     "limit_damping": {"type": "number", "minimum": 0, "default": 0.0,
                       "description": "N m s/rad, acts while a passive joint is beyond a limit"},
+    "limit_inset": {"oneOf": [{"type": "number", "minimum": 0},
+                              {"type": "object", "x-joints": "keys",
+                               "additionalProperties": {"type": "number", "minimum": 0}}],
+                    "default": 0.0,
+                    "description": "rad (a number or {joint pattern: value}): the simulated "
+                                   "stops sit this far inside the joint limits, so that a "
+                                   "passive joint resting on its stop commands the robot inside "
+                                   "its limits (with the driver's margin)"},
     "command_gains": {"type": "boolean", "default": False,
                       "description": "also send the hardware gains in the command"},
     "motion": {"type": "string", "description": "the primary motion's file (the source's path, "
@@ -111,6 +119,18 @@ def technique_ports(extra_inputs: Mapping[str, PortSpec] | None = None):
         "sim_state": PortSpec(joint_state_t, "simulated joint state (q, qd, applied torque)"),
     }
     return inputs, outputs
+
+
+def joint_values(names, spec, what: str) -> np.ndarray:
+    """Per joint of ``names`` the value of a param that is a number (every joint) or a
+    ``{joint pattern: number}`` map (0 for the joints no pattern names)."""
+    out = np.zeros(len(names))
+    if isinstance(spec, Mapping):
+        for pat, v in spec.items():
+            out[match_joints(names, [pat], what)] = float(v)
+    else:
+        out[:] = float(spec)
+    return out
 
 
 def match_joints(names, patterns, what: str) -> np.ndarray:
@@ -260,7 +280,12 @@ class SimulatedRobotStage(Node):
             return np.zeros(self.n)
         c = float(self.params.get("limit_damping", 0.0))
         q, qd = self.sim.q, self.sim.qd
-        lo, hi = np.asarray(self.model.lower), np.asarray(self.model.upper)
+        inset = getattr(self, "_limit_inset", None)
+        if inset is None:
+            inset = self._limit_inset = joint_values(
+                self.names, self.params.get("limit_inset", 0.0), "limit_inset")
+        lo = np.asarray(self.model.lower, float) + inset
+        hi = np.asarray(self.model.upper, float) - inset
         below, above = self.passive & (q < lo), self.passive & (q > hi)
         tau = np.where(below, k * (lo - q) - c * np.minimum(qd, 0.0), 0.0)
         tau = np.where(above, k * (hi - q) - c * np.maximum(qd, 0.0), tau)
