@@ -108,3 +108,29 @@ def test_a_bad_trace_target_is_refused_before_the_run_and_a_failed_write_fails_i
     res = Runner(load_graph(DEMO, reg, sets=["duration=0.05"]), reg, record="",
                  trace_ticks="/dev/full").run()
     assert not res.ok and "could not write the tick trace" in res.faults["tick trace"][0]
+
+
+def test_stall_witness_lines_late_ticks_up_with_its_records():
+    """bench/stallwitness.py's attribution: a late tick counts as the machine's stall only when
+    a witness was held off for at least half its lateness inside the tick's own window (its
+    slot start to its end); a hold just before that window, or a short one, does not count."""
+    import importlib.util
+    import pytest
+    path = Path(__file__).resolve().parents[1] / "bench" / "stallwitness.py"
+    spec = importlib.util.spec_from_file_location("stallwitness", path)
+    sw = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sw)
+    n = 4
+    trace = {"end": np.array([-500.0, 2000.0, 1500.0, 800.0], np.float32),     # us past deadline
+             "total": np.array([300.0, 3000.0, 2500.0, 1800.0], np.float32),   # us
+             "start": np.zeros(n, np.float32),
+             "ended_at": np.array([10.001, 10.005, 10.009, 10.013])}           # s
+    # tick 1 ran 10.002 .. 10.005: held 2.5 ms inside it -> the machine's stall
+    # tick 2 ran 10.0065 .. 10.009: held 1.2 ms, but ending 10.0064, before it -> not
+    # tick 3 ran 10.0112 .. 10.013: held 0.3 ms inside (< half of 0.8 ms) -> not
+    held = np.array([[10.0048, 0.0025], [10.0064, 0.0012], [10.0125, 0.0003]])
+    ex = sw.explain_with(trace, {0: (held, 1000)})
+    assert ex["late"] == 3 and ex["stalled"] == 1
+    assert ex["worst_stalled_ms"] == pytest.approx(2.0)
+    assert ex["worst_other_ms"] == pytest.approx(1.5)
+    assert sw.explain_with({"end": trace["end"]}, {}) == {}
