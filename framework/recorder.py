@@ -105,10 +105,7 @@ class LogRecorder:
 
     def write_event(self, utime: int, channel: str, data: bytes) -> None:
         """Record ``data`` published on ``channel`` at ``utime`` (graph time in lockstep)."""
-        ch = self._channels.get(channel)
-        if ch is None:
-            ch = self.prepare(channel)
-        pack, name, size = ch
+        pack, name, size = self.prepare(channel)
         pending = self._pending
         pending += pack(_SYNC, self._events, utime, size, len(data), name)
         pending += data

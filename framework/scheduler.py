@@ -479,10 +479,8 @@ class Runner:
                 try:
                     final = nodes[name].stop()
                     if final:  # e.g. a driver's last hold command to the robot
-                        self._now_us = (int(round((self._last_tick + 1) * self.period_us))
+                        self._set_clock(int(round((self._last_tick + 1) * self.period_us))
                                         if self.mode == "lockstep" else int(time.time() * 1e6))
-                        if writer is not None:
-                            writer.utime = self._now_us
                         self._publish_outputs(bus, nodes[name], name,
                                               g.nodes[name].outputs, final, self._last_tick + 1)
                 except Exception:  # keep stopping the others: they may hold hardware
@@ -850,13 +848,18 @@ class Runner:
             node.ctx.report_fault(f"output '{port}' had NaN or infinite values from tick {k} "
                                   f"on (counter nonfinite_outputs:{port})")
 
+    def _set_clock(self, utime: int) -> None:
+        """The time stamped on what this tick publishes and records (graph time in lockstep,
+        wall time otherwise): the runner's ``_now_us`` and the recorder's ``utime``, which
+        its publish tap reads, set together."""
+        self._now_us = utime
+        if self._recorder is not None:
+            self._recorder.utime = utime
+
     def _loop_lockstep(self, bus: Bus, nodes: dict[str, Node]) -> None:
         remote = bool(self.remote)
-        rec = self._recorder
         for k in range(self.ticks):
-            self._now_us = now = int(round(k * self.period_us))
-            if rec is not None:
-                rec.utime = now
+            self._set_clock(int(round(k * self.period_us)))
             if remote:
                 lo = k - SYNC_WINDOW
                 self._wait(bus, lambda: min(self.remote_done[n] for n in self.remote) >= lo,
@@ -893,9 +896,7 @@ class Runner:
         trace = self._trace
         while k < self.ticks:
             began = perf()
-            self._now_us = now_us = int(time.time() * 1e6)
-            if self._recorder is not None:
-                self._recorder.utime = now_us
+            self._set_clock(int(time.time() * 1e6))
             bus.handle(0.0)
             self._run_tick(bus, nodes, k, False)
             deadline = epoch + (k + 1) * dt
@@ -977,9 +978,7 @@ class Runner:
                 if k > last_k + 1:
                     late.skipped += k - last_k - 1
             last_k, last_t = k, arrived
-            self._now_us = now_us = int(time.time() * 1e6)
-            if self._recorder is not None:
-                self._recorder.utime = now_us
+            self._set_clock(int(time.time() * 1e6))
             began = perf()
             self._run_tick(bus, nodes, k, False)
             # Late: the robot's next sample is already here (or due) before this tick is done.
