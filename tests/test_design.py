@@ -3,6 +3,7 @@ simulation, the shipped graphs as its output (current, passing their own check),
 secact tune keeping the primary joints."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -178,6 +179,28 @@ def test_shipped_gains_are_the_design_rule(designer, tech):
             dict(zip(d.names, got / want))
     sec = d.an.secondary
     assert np.all(got_kp[~sec] == d.hw_kp[~sec]) and np.all(got_kp[sec] < d.hw_kp[sec])
+
+
+def test_a_graph_run_before_is_not_run_again(designer, tmp_path):
+    """A raise that changes nothing (the gains it doubles are at the hardware's already) gives
+    the same graph: it comes back as a repeat without being run, and the escalation stops at
+    it instead of running it again and again up to its raise limit."""
+    d, _ = designer
+    g = yaml.safe_load((CONFIGS / "tennis_ff.yaml").read_text())["nodes"]["technique"]["params"]
+    params = {k: v for k, v in g.items() if k not in ("motion", "missing")}
+    first = d.evaluate("ff", "test", 2.0, np.ones(len(d.names)), params)
+    assert not first.repeat and first.figures.ran
+    again = d.evaluate("ff", "test", 2.0, np.full(len(d.names), 2.0), dict(params))
+    assert again.repeat and again.figures is first.figures and again.mult[0] == 2.0
+    calls = []
+
+    def make(mult):   # a failing candidate whose raises change nothing
+        calls.append(mult.copy())
+        c = d.evaluate("ff", "test", 2.0, mult, {**params, "kp": {**params["kp"]}})
+        return dataclasses.replace(c, failures=["too near a limit"])
+
+    c, runs = d._escalate(make)
+    assert c is None and len(runs) == 1 and len(calls) == 2   # stopped at the first repeat
 
 
 def test_sil_passive_damping_is_the_damping_rule(designer):
@@ -434,11 +457,12 @@ def test_amplification_ladder_stops_where_the_check_refuses(registry, simon_anal
 def test_scenario_file_errors_name_the_file_and_key(tmp_path):
     from secact.errors import ConfigError
     from secact.plugins.design.scenario import load_scenario
-    bad = {"pushes: x\n": "unknown key(s) pushes",
-           "pushes_file: nowhere.yaml\n": "pushes_file:",
+    bad = {"description: d\npushes: x\n":
+           "scenario.yaml:2: pushes: unknown key 'pushes'; did you mean 'pushes_file'?",
+           "pushes_file: nowhere.yaml\n": "scenario.yaml:1: pushes_file:",
            "estimator: {type: difference_estimator}\n": "estimator without pushes_file",
            "seed: 1.5\n": "seed: an integer",
-           "estimator: [a]\npushes_file: ../p.yaml\n": "estimator: a mapping"}
+           "estimator: [a]\npushes_file: ../p.yaml\n": "scenario.yaml:1: estimator: a mapping"}
     (tmp_path / "p.yaml").write_text("pushes: []\n")
     for text, want in bad.items():
         path = tmp_path / "s" / "scenario.yaml"
@@ -488,3 +512,68 @@ def test_push_scenario_graphs_are_the_whole_experiment(registry, tmp_path):
     shipped = yaml.safe_load((CONFIGS / "box_push_ff.yaml").read_text())["nodes"]
     assert shipped["technique"]["params"]["external_scale"] in PUSH_AMPLIFICATION or \
         "bisected" in (CONFIGS / "box_push_ff.yaml").read_text()
+
+
+def _reach_csv(path: Path, peak_rad_s: float) -> Path:
+    """A two-joint reach of arm7 (a1 and a2 swing), ``peak_rad_s`` a2's peak speed."""
+    t = np.arange(0.0, 3.0, 0.01)
+    a2 = peak_rad_s / (2 * math.pi) * np.sin(2 * math.pi * t)
+    a1 = 0.8 * np.sin(math.pi * t)
+    rows = "\n".join(f"{a:.3f},{b:.5f},{c:.5f}" for a, b, c in zip(t, a1, a2))
+    path.write_text("time,a1,a2\n" + rows + "\n")
+    return path
+
+
+def test_design_stops_on_a_motion_the_robot_cannot_follow(tmp_path):
+    """A motion faster than the robot's velocity limit (arm7: 1.7 rad/s) fails the baseline,
+    so no technique can meet the requirements: the design says what fails and how much to
+    slow the motion, in seconds, instead of running every candidate (or crashing)."""
+    motion = _reach_csv(tmp_path / "fast.csv", 2.5)
+    res = run_cli("design", str(REPO / "tests" / "urdf" / "arm7.urdf"), str(motion),
+                  "-o", str(tmp_path / "out"))
+    assert res.code == 1, (res.out + res.err)[-2000:]
+    assert "Traceback" not in res.err
+    assert "the baseline (the hardware's own servo following the primary motion) misses" in res.out
+    assert "147 % of its velocity limit (1.7 rad/s)" in res.out or "148 %" in res.out
+    assert "--motion-param time_scale=1.7" in res.out
+    assert not (tmp_path / "out" / "fast_ff.yaml").exists()
+    assert (tmp_path / "out" / "fast_baseline.yaml").exists()   # left to run and look at
+    assert not (tmp_path / "out" / ".design").exists()          # the work folder removed
+
+
+def test_design_refuses_a_robot_whose_own_gains_fail_the_check(tmp_path):
+    """A robot file whose hardware gains fail the check (a shoulder damped at a tenth of what it
+    needs): every designed graph runs the hardware at these gains, so the design stops with
+    exit 3, the joint named and what to change."""
+    robot = tmp_path / "arm7.yaml"
+    robot.write_text(f"name: arm7_weak\nurdf: {REPO / 'tests' / 'urdf' / 'arm7.urdf'}\n"
+                     "joints:\n  a2: {hardware: {kp: 5500, kd: 8}}\n")
+    motion = _reach_csv(tmp_path / "slow.csv", 1.0)
+    res = run_cli("design", str(robot), str(motion), "-o", str(tmp_path / "out"))
+    assert res.code == 3, (res.out + res.err)[-2000:]
+    assert "the robot's own gains fail the stability check" in res.out
+    assert "give a2 hardware gains that pass" in res.out and "Traceback" not in res.err
+
+
+def test_scenario_errors_in_the_designed_graph_name_the_scenario_line(tmp_path):
+    """What a scenario puts into the graphs (the estimator node, technique params) is checked
+    where the graph is: an error there names the scenario file's line and key, not the
+    design's temporary candidate graph."""
+    push = CONFIGS / "pushes" / "box_torso_push.yaml"
+    cases = {
+        f"pushes_file: {push}\nestimator: {{type: difference_estimatr}}\n":
+            "scenario.yaml:2: estimator.type: unknown node type 'difference_estimatr'; did you "
+            "mean 'difference_estimator'?",
+        f"pushes_file: {push}\ntechnique:\n  virtual_objects:\n"
+        f"    - {{name: box, links: [left_hnd, right_hand], mass: 0.5}}\n":
+            "scenario.yaml:4: technique.virtual_objects[0].links[0]: 'left_hnd' is not a link",
+    }
+    for text, want in cases.items():
+        sc = tmp_path / "scenario.yaml"
+        sc.write_text(text)
+        res = run_cli("design", str(SIMON), str(BOX), "--scenario", str(sc), "-o",
+                      str(tmp_path / "out"))
+        assert res.code == 2 and want in res.err, res.err[-1500:]
+        assert "candidate" not in res.err and "Traceback" not in res.err
+        assert not (tmp_path / "out" / ".design").exists()
+        assert not list((tmp_path / "out").glob(".*candidate*"))

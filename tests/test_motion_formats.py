@@ -196,3 +196,27 @@ def test_keyframes_parsed_once_per_file_version(tmp_path):
     os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
     edited = load_motion(path, 100.0)
     assert edited.q[-1].tolist() == [0.25, -0.5]
+
+
+@pytest.mark.parametrize("name, text, expected", [
+    ("ragged.csv", "time,a,b\n# a comment\n0,0,0\n0.5,0.1\n1,0.2,0.2\n",
+     r"ragged.csv:4: 2 value\(s\) for the 3 columns of the header \(time, a, b\)"),
+    ("word.csv", "time,a,b\n0,0,0\n0.5,0.1,abc\n", r"word.csv:3: column 'b': 'abc' is not a number"),
+    ("nan.csv", "time,a,b\n0,0,0\n0.5,nan,0\n1,0,0\n",
+     r"nan.csv: NaN or infinite position of a in sample 1 \(t = 0.5 s\)"),
+    ("short.yaml", "joints: [a, b]\ntimes: [0, 1]\nframes:\n  - [0, 0]\n  - [0.5]\n",
+     r"short.yaml:5: frames\[1\]: 1 value\(s\) for 2 joint\(s\) \(a, b\)"),
+    ("nan.yaml", "joints: [a, b]\ntimes: [0, 1]\nframes: [[0, 0], [0.5, .nan]]\n",
+     r"nan.yaml:3: frames\[1\]\[1\]: b: nan is not a finite number"),
+    ("rows.yaml", "joints: [a]\ntimes: [0, 1, 2]\nframes: [[0], [1]]\n",
+     r"rows.yaml:3: frames: 3 rows expected \(one per time\), got 2"),
+    ("twice.yaml", "joints: [a, a]\ntimes: [0, 1]\nframes: [[0, 0], [1, 1]]\n",
+     r"twice.yaml:1: joints: joint\(s\) named twice: a"),
+])
+def test_malformed_motion_names_the_line_and_the_value(tmp_path, name, text, expected):
+    """A malformed motion file is refused on one line naming the file, the line (or sample)
+    and the value, never with a numpy traceback."""
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(MotionFileError, match=expected):
+        load_motion(path, 1000.0)

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from secact.model import RobotModelError, load_robot, load_urdf
-from secact.model.derive import DeriveRule, carried_inertia_and_load, derive_hardware, mass_matrix
+from secact.model.derive import (DeriveRule, carried_inertia_and_load, derive_hardware,
+                                  mass_matrix, span_poses)
 from secact.robotnames import name_errors
 
 from conftest import run_cli
@@ -59,7 +60,15 @@ def test_derived_gains_follow_the_stated_rule():
     _, load = carried_inertia_and_load(bare)
     w, wmax = 2 * math.pi * rule.bandwidth_hz, 2 * math.pi * rule.max_bandwidth_hz
     kp = np.minimum(np.maximum(Ie * w * w, load / rule.max_sag), Ie * wmax * wmax)
-    assert np.allclose(m.hw_kp, kp) and np.allclose(m.hw_kd, 2 * np.sqrt(kp * Ie))
+    # kd damps the geometric mean of the reference pose's effective inertia and the heaviest
+    # of the span poses' (each joint at +-90 deg): the base yaw moves ~70x more inertia with the
+    # arm stretched out than upright
+    heavy = np.max([1 / np.diag(np.linalg.inv(mass_matrix(bare, q))) for q in span_poses(bare)],
+                   axis=0)
+    heavy = np.maximum(heavy, Ie)
+    assert np.allclose(m.hw_kp, kp) and np.allclose(m.hw_kd, 2 * np.sqrt(kp * np.sqrt(Ie * heavy)))
+    b = bare.joint_index("base_yaw")
+    assert heavy[b] > 20 * Ie[b] and m.hw_kd[b] > 2.5 * 2 * math.sqrt(kp[b] * Ie[b])
     # the upright shoulder holds the arm: its gain comes from the gravity load, not bandwidth
     s = bare.joint_index("shoulder")
     assert m.hw_kp[s] == pytest.approx(load[s] / rule.max_sag) and m.hw_kp[s] > Ie[s] * w * w

@@ -172,3 +172,21 @@ def test_bare_urdf_derives_hardware_with_one_warning(tmp_path, caplog):
     r = run_cli("run", str(ff))
     assert r.code == 0, r.out + r.err
     _measured_inside_limits(tmp_path / "s.npz", model)
+
+
+def test_derived_gains_pass_the_check_with_the_arm_stretched_out(tmp_path):
+    """arm7 from its bare URDF: the base joint a1 moves ~90x more inertia with the arm swung out
+    (a2 at 90 deg) than upright. Gains damped for the upright pose alone fail the check there
+    (phase margin ~23 deg); the derived ones pass along a motion that swings the arm out."""
+    from secact.plugins.design.graphs import graph_dict
+    from secact.plugins.design.graphs import write_graph as write_design_graph
+    t = np.arange(0.0, 4.0, 0.01)
+    motion = tmp_path / "swing_out.csv"
+    motion.write_text("time,a1,a2\n" + "\n".join(
+        f"{a:.2f},{0.5 * np.sin(0.5 * np.pi * a):.5f},{1.4 * np.sin(0.25 * np.pi * a):.5f}"
+        for a in t) + "\n")
+    g = graph_dict("arm7_base", tmp_path, ROBOTS.parent / "urdf" / "arm7.urdf", motion, 4.0, None,
+                   {"missing": "zero", "ramp_in_s": 1.0})
+    path = write_design_graph(tmp_path / "base.yaml", g, [])
+    r = run_cli("check", str(path))
+    assert r.code == 0, r.out[-1500:] + r.err[-500:]

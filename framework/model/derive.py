@@ -19,8 +19,14 @@ The rules (``DeriveRule``; every number can be set under ``derive:`` in a robot 
   the target bandwidth, and sags at most ``max_sag`` under the full gravity load), but at most
   ``Ie * (2 pi max_bandwidth_hz)^2`` (a light distal joint is not tuned past what a 1 kHz loop
   with a cycle of delay holds; it sags more instead); ``kd = 2 * damping_ratio * sqrt(kp *
-  Ie)`` (critically damped by default). A given ``kp`` without ``kd`` gets the same ``kd``
-  rule.
+  sqrt(Ie * Ie_heavy))`` with ``Ie_heavy`` the largest effective inertia over the span poses
+  (each joint in turn at +-90 deg, clipped into its limits): critically damped by default on
+  the geometric mean of the light and the heavy pose, so a joint whose load changes many times
+  over with the pose (a base yaw with the arm upright or stretched out) is damped at both
+  ends: at a 90x range 0.32 of critical at the heavy pose (0.11 damped for the light pose
+  alone, which fails the check's phase margin there) and 3.1 at the light one, whose faster
+  derivative loop a cycle of delay still holds. A given ``kp`` without ``kd`` gets the same
+  ``kd`` rule.
 * **acceleration limit**: ``effort_share * effort_limit / I``: the share of the joint's peak
   effort left for accelerating after holding the load (a joint without an effort limit gets
   none, and a node that needs one reports the joint at validation).
@@ -30,6 +36,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from dataclasses import dataclass, fields, replace
 from typing import Iterable, Mapping
 
@@ -67,12 +74,13 @@ class DeriveRule:
             parts.append(f"kp = max(Ie (2 pi {self.bandwidth_hz:g} Hz)^2, gravity load / "
                          f"{self.max_sag:g}) but at most Ie (2 pi {self.max_bandwidth_hz:g} Hz)^2")
         if "kd" in what:
-            parts.append(f"kd = 2 x {self.damping_ratio:g} sqrt(kp Ie)")
+            parts.append(f"kd = 2 x {self.damping_ratio:g} sqrt(kp sqrt(Ie Ie_heavy))")
         if "acceleration limit" in what:
             parts.append(f"acceleration = {self.effort_share:g} x effort / I")
         uses = (["I = carried inertia about the axis + rotor inertia"]
                 if "acceleration limit" in what else []) + \
-            (["Ie = 1 / (M^-1)_ii at the reference pose"] if {"kp", "kd"} & set(what) else [])
+            (["Ie = 1 / (M^-1)_ii at the reference pose"] if {"kp", "kd"} & set(what) else []) + \
+            (["Ie_heavy its largest with one joint at +-90 deg"] if "kd" in what else [])
         return ", ".join(parts) + "; " + ", ".join(uses)
 
 
@@ -141,6 +149,29 @@ def mass_matrix(model: RobotModel, q=None, rotor: bool = True) -> np.ndarray:
     return M
 
 
+def _effective_inertia(M: np.ndarray) -> np.ndarray:
+    """``1 / (M^-1)_ii``: what each joint's servo moves when the others give way."""
+    try:
+        return 1.0 / np.diag(np.linalg.inv(M))
+    except np.linalg.LinAlgError:   # a massless joint: fall back to the carried inertia
+        return np.diag(M).copy()
+
+
+def span_poses(model: RobotModel) -> list:
+    """The poses the damping rule looks at beside the reference: each joint in turn at +-90 deg
+    (+-0.1 m prismatic), clipped into its limits, the others at the reference pose."""
+    q0 = reference_pose(model)
+    poses = []
+    for i, j in enumerate(model.joints):
+        reach = 0.1 if j.is_prismatic else math.pi / 2
+        for s in (-reach, reach):
+            q = q0.copy()
+            q[i] = min(max(s, model.lower[i]), model.upper[i])
+            if q[i] != q0[i]:
+                poses.append(q)
+    return poses
+
+
 def derive_hardware(model: RobotModel, given: Mapping[str, Iterable[str]] | None = None,
                     rule: DeriveRule | None = None) -> tuple:
     """Fill what is not in ``given`` (``{joint: {"kp", "kd", "acceleration_limit"}}``; ``None``:
@@ -150,10 +181,13 @@ def derive_hardware(model: RobotModel, given: Mapping[str, Iterable[str]] | None
     given = {k: set(v) for k, v in (given or {}).items()}
     I_link, load = carried_inertia_and_load(model)
     M = mass_matrix(model)
-    try:
-        I_eff = 1.0 / np.diag(np.linalg.inv(M))
-    except np.linalg.LinAlgError:   # a massless joint: fall back to the carried inertia
-        I_eff = np.diag(M).copy()
+    I_eff = _effective_inertia(M)
+    # the damping is for every pose, not the reference alone: the inertia a joint moves can
+    # change many times over with the pose (a base yaw with the arm upright or stretched out)
+    I_span = I_eff
+    if any("kd" not in given.get(j.name, set()) for j in model.joints):
+        I_span = np.max([I_eff] + [_effective_inertia(mass_matrix(model, q))
+                                   for q in span_poses(model)], axis=0)
     w = 2.0 * math.pi * rule.bandwidth_hz
     w_max = 2.0 * math.pi * rule.max_bandwidth_hz
     derived: dict = {}
@@ -169,7 +203,8 @@ def derive_hardware(model: RobotModel, given: Mapping[str, Iterable[str]] | None
             derived.setdefault("kp", []).append(j.name)
         kp = kw.get("kp", hw.kp)
         if "kd" not in have:
-            kw["kd"] = 2.0 * rule.damping_ratio * math.sqrt(max(kp, 0.0) * Ie)
+            Ihi = max(float(I_span[i]), Ie)  # the heaviest pose's effective inertia
+            kw["kd"] = 2.0 * rule.damping_ratio * math.sqrt(max(kp, 0.0) * math.sqrt(Ie * Ihi))
             derived.setdefault("kd", []).append(j.name)
         lim = {}
         if "acceleration_limit" not in have and not math.isfinite(j.acceleration_limit) \
@@ -191,7 +226,9 @@ def warn_derived(model: RobotModel, derived: Mapping[str, list], rule: DeriveRul
     """One warning (once per process and robot file) listing what was derived and the rule."""
     if not derived:
         return
-    key = (model.source, model.fingerprint())
+    # (one robot file named two ways -- from the design's folder and from a graph's -- is one)
+    key = (os.path.normpath(os.path.abspath(model.source)) if model.source else "",
+           model.fingerprint())
     if key in _warned:
         return
     _warned.add(key)

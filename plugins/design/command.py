@@ -99,31 +99,84 @@ def _fmt_top(fig, mask, names, n=3) -> str:
     return ", ".join(f"{names[i]} {math.degrees(fig.pp[i]):.2f}" for i in idx)
 
 
+def _refused(log, robot: Path, baseline: Path, why: str, joints) -> int:
+    """Say why nothing can be designed on this robot and motion, and what to change; exit 3
+    (refused by the stability check), the baseline graph left for `secact check`."""
+    from secact.cli import EXIT_REFUSED
+    derived = robot.suffix.lower() == ".urdf"
+    fix = (f"give {', '.join(joints) if joints else 'the failing joints'} hardware gains that "
+           f"pass (hardware.kp / hardware.kd) in a robot file beside the URDF"
+           + (" (the gains now are derived from the model: see the warning above)"
+              if derived else "")
+           + f"; `secact check {baseline}` prints every joint's margins")
+    log(f"secact design: nothing designed: {why}.")
+    log(f"  to go on: {fix}; or name other primary joints with --primary.")
+    return EXIT_REFUSED
+
+
+def _infeasible(log, baseline: Path, fails: list, model, an, bound: float) -> int:
+    """The robot's own servo cannot follow the primary motion within the requirements: no
+    technique can (each runs the hardware at these gains behind a softer simulation). Say what
+    fails and what to change; exit 1, the baseline graph left to run."""
+    log(f"secact design: nothing designed: the baseline (the hardware's own servo following "
+        f"the primary motion) misses the requirements every graph must meet: {'; '.join(fails)}.")
+    qd = np.abs(np.asarray(an.traj.qd, dtype=float))
+    vmax = np.asarray(model.velocity_limit, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(np.isfinite(vmax) & (vmax > 0), qd / vmax, 0.0).max(axis=0)
+    j = int(np.argmax(share))
+    if share[j] > 1.0:
+        log(f"  the motion itself moves {model.joint_names[j]} at {qd[:, j].max():.2f} rad/s, "
+            f"{100 * share[j]:.0f} % of its velocity limit ({vmax[j]:g} rad/s): slow it down, e.g. "
+            f"--motion-param time_scale={math.ceil(10 * share[j] * 1.1) / 10:g}")
+    else:
+        log(f"  run {baseline} (`secact run`) to see it; raise the robot's gains, slow the motion "
+            f"(--motion-param time_scale=2) or loosen the bound (--bound, now {bound:g} rad)")
+    return 1
+
+
 def run(args, registry) -> int:
     """Design the graphs; exit 0 when every requested technique got a graph, 1 otherwise."""
-    from secact.model import load_robot
+    loaded: dict = {}
+    try:
+        return _design(args, registry, loaded)
+    except ConfigError as exc:
+        # an error met in a designed graph at what the scenario put there names the scenario
+        # file's key, not the (deleted) candidate graph's
+        scenario = loaded.get("scenario")
+        mapped = scenario.locate(exc) if scenario is not None else None
+        raise (mapped or exc) from None
+    finally:  # the candidates' work folder, however the design ended
+        if "work" in loaded:
+            shutil.rmtree(loaded["work"], ignore_errors=True)
+
+
+def _design(args, registry, loaded: dict) -> int:
+    """:func:`run`; the scenario, once read, and the work folder go into ``loaded``."""
+    from secact.robotnames import load_graph_robot
     t0 = time.perf_counter()
     robot, motion = Path(args.robot).resolve(), Path(args.motion).resolve()
     for p, what in ((robot, "robot file"), (motion, "motion file")):
         if not p.exists():
             raise ConfigError(f"{what} not found", str(p))
-    try:
-        model = load_robot(robot)
-    except ValueError as exc:
-        raise ConfigError(str(exc), str(robot)) from None
+    # as a graph loads it (a bare URDF's gains derived, one warning): the design's gains are
+    # fractions of these, and the graphs it writes run with them
+    model, why = load_graph_robot(robot)
+    if model is None:
+        raise ConfigError(why, str(robot))
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     prefix = args.name or motion.stem
     techs = TECHNIQUES if args.technique == "all" else (args.technique,)
     make_sim = registry.simulator_backend("exudyn").create
     mparams = motion_params(args.motion_param)
+    scenario = None
+    if getattr(args, "scenario", None):  # read first: a bad file is refused before any work
+        from .scenario import load_scenario
+        scenario = loaded["scenario"] = load_scenario(args.scenario)
     ramps, ramp_note = primary_ramps(model, motion, mparams)
     mparams.update(ramps)
     an = analyse_motion(model, motion, make_sim, args.primary, motion_params=mparams)
-    scenario = None
-    if getattr(args, "scenario", None):
-        from .scenario import load_scenario
-        scenario = load_scenario(args.scenario)
     pushed = scenario is not None and scenario.pushes
     ladder = (_floats(args.amplification, "--amplification") if args.amplification
               else PUSH_AMPLIFICATION if pushed else AMPLIFICATION)
@@ -133,9 +186,31 @@ def run(args, registry) -> int:
     log("  " + ramp_note)
     for ln in an.lines():
         log("  " + ln)
+    loaded["work"] = out / ".design"  # the Designer's (made by it, removed by run)
     d = Designer(registry, model, robot, motion, an, out, prefix, primary_bound=args.bound,
                  zeta=args.zeta, amplification=ladder,
-                 max_raises=args.max_raises, log=log, motion_params=mparams, scenario=scenario)
+                 max_raises=args.max_raises, log=log, motion_params=mparams, scenario=scenario,
+                 work_dir=loaded["work"])
+    how = f" --scenario {scenario.path.name}" if scenario is not None else ""
+    # baseline: the hardware path alone, at the robot's own gains -- checked before anything is
+    # designed on top of it (every designed graph runs the hardware at these gains)
+    base_graph = d.graph(f"{prefix}_baseline", None)
+    base_path = write_graph(out / f"{prefix}_baseline.yaml", base_graph, [
+        f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}{how}` -- no technique: "
+        f"the stiff hardware servo tracks the primary motion.",
+        "", "  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
+        + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None else []))
+    bfig = run_graph(base_path, registry, an.primary, d.work / "baseline.npz")
+    if not bfig.ran:
+        return _refused(log, robot, base_path,
+                        f"the robot's own gains fail the stability check along this motion "
+                        f"({bfig.check_line}); every designed graph runs the hardware at these "
+                        f"gains, so none could pass", bfig.check_joints)
+    if d.zeta is None:
+        return _refused(log, robot, base_path, d.zeta_rule, [])
+    base_fails = bfig.failures(args.bound)
+    if base_fails:
+        return _infeasible(log, base_path, base_fails, model, an, args.bound)
     who = ("every joint (the push scenario's rule: a joint at the hardware's gains cannot give "
            "under the push; the feedforward carries the motion) at the lowest gains"
            if pushed else
@@ -168,15 +243,6 @@ def run(args, registry) -> int:
                         f"late" if scenario.estimator else ""))
     for r in rules:
         log("  " + r)
-    how = f" --scenario {scenario.path.name}" if scenario is not None else ""
-    # baseline: the hardware path alone
-    base_graph = d.graph(f"{prefix}_baseline", None)
-    base_path = write_graph(out / f"{prefix}_baseline.yaml", base_graph, [
-        f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}{how}` -- no technique: "
-        f"the stiff hardware servo tracks the primary motion.",
-        "", "  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
-        + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None else []))
-    bfig = run_graph(base_path, registry, an.primary, d.work / "baseline.npz")
     log(f"  baseline: {bfig.check_line.split(';')[0]}; primary RMS {bfig.primary_rms:.4f} rad, "
         f"driver clamps {bfig.clamps}; secondary p-p [deg]: {_fmt_top(bfig, d.judged, d.names)}")
     import os
@@ -196,6 +262,10 @@ def run(args, registry) -> int:
             log(f"    {n}")
         if td.chosen is None:
             log(f"    {tech}: no design meets every requirement (see the candidates above)")
+            stale = out / f"{prefix}_{tech}.yaml"
+            if stale.exists() and "written by `secact design" in stale.read_text()[:400]:
+                stale.unlink()  # an earlier design's graph would read as this one's
+                log(f"    removed the earlier design's {stale.name}")
             status = 1
             continue
         pts = d.tradeoff(td)
@@ -233,6 +303,10 @@ def run(args, registry) -> int:
             "points": [p.point() for p in pts], "seconds": td.seconds, "notes": td.notes}
     (out / f"{prefix}_design.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
     shutil.rmtree(d.work, ignore_errors=True)
-    log(f"  wrote {', '.join(f'{prefix}_{t}.yaml' for t in ('baseline', *techs))} and "
-        f"{prefix}_design.json to {out} in {time.perf_counter() - t0:.0f} s")
+    written = ("baseline", *(t for t in techs if t in summary["techniques"]))
+    missing = [t for t in techs if t not in summary["techniques"]]
+    log(f"  wrote {', '.join(f'{prefix}_{t}.yaml' for t in written)} and "
+        f"{prefix}_design.json to {out} in {time.perf_counter() - t0:.0f} s"
+        + (f"; no graph for {', '.join(missing)} (no candidate met every requirement)"
+           if missing else ""))
     return status

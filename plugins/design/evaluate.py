@@ -104,10 +104,10 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigu
     lockstep without recording, log to ``npz``, and return the figures."""
     from secact import precheck
     from secact.graph import load_graph
-    from secact.model import load_robot
+    from secact.robotnames import load_graph_robot
     from secact.scheduler import Runner
     graph = load_graph(path, registry, [*sets, f"nodes.log.params.path={npz}"])
-    model = load_robot(graph.robot_path)
+    model, _ = load_graph_robot(graph.robot_path)  # load_graph has checked it loads
     check = precheck.stability_check(graph, registry)
     line = check.report.verdict() if check.report is not None else "no loops"
     if not check.ok:

@@ -27,8 +27,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from secact.errors import ConfigError
-from secact.yamlsrc import read_text, safe_load
+from secact.errors import ConfigError, did_you_mean
+from secact.yamlsrc import LineMap, load_yaml, read_text
 
 #: Keys a scenario file may have.
 KEYS = {"description", "pushes_file", "seed", "estimator", "technique"}
@@ -46,6 +46,9 @@ class Scenario:
     seed: int | None = None
     estimator: dict | None = None
     technique_params: dict = field(default_factory=dict)
+    #: the file's key lines (for errors the designed graphs meet in what the scenario wrote)
+    lines: LineMap | None = None
+    _window: dict = field(default_factory=dict, repr=False)
 
     @property
     def pushes(self) -> bool:
@@ -57,11 +60,31 @@ class Scenario:
         judged; None without pushes."""
         if self.pushes_file is None:
             return None
-        from secact.plugins.hw_robot.pushes import build_pushes, load_push_file
-        pushes = build_pushes(load_push_file(self.pushes_file))
-        if not pushes:
+        spans = self._window.get("spans")
+        if spans is None:  # read once: every candidate of a design asks
+            from secact.plugins.hw_robot.pushes import build_pushes, load_push_file
+            pushes = build_pushes(load_push_file(self.pushes_file))
+            spans = self._window["spans"] = ((min(p.start for p in pushes),
+                                              max(p.end for p in pushes)) if pushes else ())
+        if not spans:
             return None
-        return min(p.start for p in pushes), max(p.end for p in pushes) + settle_s
+        return spans[0], spans[1] + settle_s
+
+    def locate(self, err: ConfigError) -> ConfigError | None:
+        """``err``, met in a designed graph at what this scenario put there (the estimator
+        node, a technique param), as an error of the scenario file at its key and line; None
+        for an error of the graph's own."""
+        p = tuple(err.path)
+        if p[:2] == ("nodes", "estimator") and self.estimator is not None:
+            mine = ("estimator",) + p[2:]
+        elif (len(p) >= 4 and p[:3] == ("nodes", "technique", "params")
+              and p[3] in self.technique_params):
+            mine = ("technique",) + p[3:]
+        else:
+            return None
+        out = (self.lines.error(mine, err.message) if self.lines is not None
+               else ConfigError(err.message, str(self.path), None, mine))
+        return out
 
     def files(self) -> list:
         """The files a design depends on beside the robot and the motion."""
@@ -71,41 +94,41 @@ class Scenario:
 def load_scenario(path) -> Scenario:
     """Read and check a scenario file (a :class:`ConfigError` names the file and key)."""
     path = Path(path).resolve()
-    data = safe_load(read_text(path, "scenario file"), str(path))
+    data, lines = load_yaml(path, read_text(path, "scenario file"))
     if not isinstance(data, dict):
-        raise ConfigError("a scenario file is a mapping (description, pushes_file, seed, "
-                          "estimator, technique)", str(path))
-    unknown = sorted(set(data) - KEYS)
-    if unknown:
-        raise ConfigError(f"unknown key(s) {', '.join(unknown)} (known: "
-                          f"{', '.join(sorted(KEYS))})", str(path))
-    sc = Scenario(path, str(data.get("description", "")))
+        raise lines.error((), "a scenario file is a mapping (description, pushes_file, seed, "
+                              "estimator, technique)")
+    for key in data:
+        if key not in KEYS:
+            raise lines.error((key,), f"unknown key '{key}'{did_you_mean(str(key), KEYS)}")
+    sc = Scenario(path, str(data.get("description", "")), lines=lines)
     if data.get("pushes_file") is not None:
         pf = (path.parent / str(data["pushes_file"])).resolve()
         if not pf.exists():
-            raise ConfigError(f"pushes_file: {pf} does not exist", str(path))
+            raise lines.error(("pushes_file",), f"{pf} does not exist")
         sc.pushes_file = pf
         try:
             sc.push_window()
         except Exception as exc:  # the pushes file's own error, named
-            raise ConfigError(f"pushes_file: {exc}", str(path)) from None
+            raise lines.error(("pushes_file",), str(exc)) from None
     if data.get("seed") is not None:
         if not isinstance(data["seed"], int) or isinstance(data["seed"], bool):
-            raise ConfigError(f"seed: an integer, got {data['seed']!r}", str(path))
+            raise lines.error(("seed",), f"an integer, got {data['seed']!r}")
         sc.seed = int(data["seed"])
     est = data.get("estimator")
     if est is not None:
         if not isinstance(est, dict) or not isinstance(est.get("type"), str) or \
                 set(est) - {"type", "params"} or not isinstance(est.get("params", {}), dict):
-            raise ConfigError("estimator: a mapping with 'type' (a node type) and optional "
-                              "'params'", str(path))
+            raise lines.error(("estimator",), "a mapping with 'type' (a node type) and "
+                                              "optional 'params'")
         sc.estimator = {"type": est["type"], "params": dict(est.get("params") or {})}
     tp = data.get("technique") or {}
     if not isinstance(tp, dict):
-        raise ConfigError("technique: a mapping of params every technique gets", str(path))
+        raise lines.error(("technique",), "a mapping of params every technique gets")
     sc.technique_params = dict(tp)
     if sc.estimator is not None and not sc.pushes:
-        raise ConfigError("an estimator without pushes_file has nothing to estimate", str(path))
+        raise lines.error(("estimator",), "an estimator without pushes_file has nothing to "
+                                          "estimate")
     return sc
 
 

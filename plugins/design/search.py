@@ -48,6 +48,7 @@ Rules (each printed with the figures that verified it):
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -135,6 +136,9 @@ class Candidate:
     magnitude: float = 0.0       # p-p [rad] of the most-moving judged secondary joint
     magnitude_joint: str = ""
     mult: np.ndarray = None      # per-joint factor on the stability-lowest gains / damping
+    #: the graph of an earlier candidate, not run again (a raise that changed nothing: the
+    #: gains it doubles are at the hardware's already)
+    repeat: bool = False
 
     @property
     def ok(self) -> bool:
@@ -192,6 +196,8 @@ class Designer:
         #: push the estimated push the technique applies (``external_scale``)
         self.lever = "external_scale" if pushed else "mass"
         self._stability_cache: dict = {}
+        #: every candidate run, by its graph (:meth:`evaluate`)
+        self._evaluated: dict = {}
         self.work = Path(work_dir or (self.out_dir / ".design"))
         self.work.mkdir(parents=True, exist_ok=True)
         self.duration = float(analysis.traj.t[-1]) + 0.5
@@ -218,7 +224,7 @@ class Designer:
 
     def pick_zeta(self) -> tuple:
         """(zeta, how): the smallest of :data:`ZETA_LADDER` with which F&F's low-gain loop at x1
-        has secondary gains passing the check."""
+        has secondary gains passing the check; ``(None, why)`` when none has."""
         base = {"feedforward": "reduced", "primary_joints": self.an.select(self.an.primary),
                 **self.lever_params(1.0)}
         tried = []
@@ -229,7 +235,9 @@ class Designer:
                            f"loop passes the check" + (f" ({', '.join(tried)} fail its margins)"
                                                        if tried else ""))
             tried.append(f"{z:g}")
-        raise RuntimeError("no damping ratio of the ladder lets the low-gain loop pass the check")
+        # no graph of a low-gain technique can pass: said by the command, not raised here
+        return None, (f"no damping ratio of {'/'.join(f'{x:g}' for x in ZETA_LADDER)} lets F&F's "
+                      f"low-gain loop at x1 pass the check ({self.tune_note})")
 
     def lever_params(self, amp: float) -> dict:
         """The technique params of amplification ``amp`` (:attr:`lever`)."""
@@ -261,7 +269,15 @@ class Designer:
         return path
 
     def evaluate(self, tech: str, variant: str, amp: float, mult, params: dict) -> Candidate:
-        """Run one candidate graph (checked first, as ``secact run`` does) and judge it."""
+        """Run one candidate graph (checked first, as ``secact run`` does) and judge it; a
+        graph run before is not run again (its candidate comes back marked ``repeat``)."""
+        import json
+        key = (tech, variant, json.dumps(params, sort_keys=True, default=repr))
+        seen = self._evaluated.get(key)
+        if seen is not None:
+            self.log(f"    {tech:<6} {variant:<12} x{amp:<4g} the same graph as an earlier "
+                     f"candidate (a raise of gains already at the hardware's): not run again")
+            return dataclasses.replace(seen, mult=np.asarray(mult, dtype=float), repeat=True)
         path = self._candidate_path({"type": tech, "params": params})
         try:
             fig = run_graph(path, self.registry, self.an.primary, self.work / "candidate.npz")
@@ -286,6 +302,7 @@ class Designer:
                  + (f"primary RMS {fig.primary_rms:.4f} rad, {c.magnitude_joint} "
                     f"{math.degrees(c.magnitude):.1f} deg p-p" if fig.ran else "not run")
                  + (f"  -- {'; '.join(fails)}" if fails else "  ok"))
+        self._evaluated[key] = c
         return c
 
     def loops_of(self, tech: str, params: dict):
@@ -347,12 +364,14 @@ class Designer:
         kd_s = np.where(sec, mode_damping(lin, kp_s, self.zeta), self.hw_kd)
         return kp_s, kd_s
 
-    def _escalate(self, make, start=None, uniform=None):
+    def _escalate(self, make, start=None, uniform=None, scope=None):
         """Run ``make(mult)`` candidates: from ``start`` (ones), doubling the multiplier of the
-        joints that failed (too near a limit or too fast; every secondary joint when the primary
-        is out of its bound or the driver clamped without a joint to blame), at most
-        ``max_raises`` times, until one passes. With ``uniform``, run ``start x u`` for
+        joints that failed (too near a limit or too fast; every joint of ``scope`` -- those
+        ``make`` reads the multiplier of: the low-gain joints, SIL's passive ones -- when the
+        primary is out of its bound, the driver clamped, or no failing joint is in ``scope``),
+        at most ``max_raises`` times, until one passes. With ``uniform``, run ``start x u`` for
         each ``u`` instead (the trade-off figure's extra points)."""
+        scope = self.low_mask if scope is None else scope
         n = len(self.names)
         mult = np.ones(n) if start is None else np.array(start, dtype=float)
         runs = []
@@ -362,15 +381,20 @@ class Designer:
             return None, runs
         for _ in range(self.max_raises + 1):
             c = make(mult)
+            if c.repeat and runs:
+                # the raise changed nothing (the joints it doubles are at the hardware's
+                # gains): raising further cannot either
+                break
             runs.append(c)
             if c.ok:
                 return c, runs
             if not c.figures.ran:       # the check refused: higher gains will not help here
                 break
-            bad = c.figures.offending() & self.low_mask
+            # (a failing joint outside the scope: raising it would run the same graph again)
+            bad = c.figures.offending() & scope
             if not np.isfinite(c.figures.primary_rms) or c.figures.primary_rms > self.bound \
                     or not bad.any():
-                bad = self.low_mask.copy()
+                bad = scope.copy()
             mult = np.where(bad, mult * 2.0, mult)
         return None, runs
 
@@ -422,7 +446,7 @@ class Designer:
                     params["limit_stiffness"] = float(f"{self.sil_stops['limit_stiffness'] * m:.3g}")
                     params["limit_damping"] = float(f"{self.sil_stops['limit_damping'] * math.sqrt(m):.3g}")
                 return self.evaluate("sil", "passive", amp, mult, params)
-            c, runs = self._escalate(make, start, uniform)
+            c, runs = self._escalate(make, start, uniform, scope=self.sil_passive.copy())
             runs_all += runs
             last = runs[-1].figures if runs else None
             bad = [j for j in (last.check_joints if last is not None and not last.ran else [])
@@ -589,9 +613,9 @@ class Designer:
                 runs += r
                 if c is not None and (best is None or c.magnitude > best[1].magnitude):
                     best = (base, c)
-            notes.append(f"feedforward sources at x{self.amp_ladder[0]:g}: " + "; ".join(
+            notes.append(f"feedforward sources at x{self.amp_ladder[0]:g}: " + ("; ".join(
                 f"{c.variant}: {c.magnitude_joint} {math.degrees(c.magnitude):.2f} deg p-p"
-                for c in runs if c.ok))
+                for c in runs if c.ok) or "none meets every requirement"))
             if best is None:
                 return TechniqueDesign(tech, None, None, runs, notes, time.perf_counter() - t0)
             base = best[0]

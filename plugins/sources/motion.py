@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -18,7 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from secact.errors import ConfigError, did_you_mean
-from secact.yamlsrc import read_text, safe_load
+from secact.yamlsrc import load_yaml, read_text
 
 from .recorded import MotionFileError, read_recorded
 
@@ -76,27 +77,56 @@ def _read_keyframes(path: Path):
 
 
 def _parse_keyframes(path: Path):
-    """:func:`_read_keyframes` without the cache."""
+    """:func:`_read_keyframes` without the cache; a malformed file is refused naming its line
+    and key (``frames[3]: 1 value for 2 joints``)."""
     try:  # the project's loader: size limits, YAML 1.2 floats, the line of a syntax error
-        data = safe_load(read_text(path, "motion file"), str(path))
+        data, lines = load_yaml(path, read_text(path, "motion file"))
     except ConfigError as exc:
         raise MotionFileError(str(exc)) from None
+
+    def bad(key_path, message):
+        line = lines.line(key_path)
+        where = f"{path}:{line}" if line else str(path)
+        key = ".".join(str(k) if isinstance(k, str) else f"[{k}]" for k in key_path)
+        return MotionFileError(f"{where}: {key.replace('.[', '[')}: {message}" if key
+                               else f"{where}: {message}")
+
     if not isinstance(data, dict) or "joints" not in data or "times" not in data:
-        raise MotionFileError(f"{path}: a keyframes file needs 'joints', 'times' and 'frames'")
-    names = [str(n) for n in data["joints"]]
-    times = np.asarray(data["times"], dtype=float) * float(data.get("time_scale", 1.0))
+        raise bad((), "a keyframes file needs 'joints', 'times' and 'frames'")
+    joints, times_in = data["joints"], data["times"]
+    if not isinstance(joints, list) or not joints:
+        raise bad(("joints",), "a list of joint names")
+    names = [str(n) for n in joints]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise bad(("joints",), f"joint(s) named twice: {', '.join(dup)}")
+    if not isinstance(times_in, list) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                             for v in times_in):
+        raise bad(("times",), "a list of numbers (seconds)")
+    scale = data.get("time_scale", 1.0)
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not scale > 0:
+        raise bad(("time_scale",), f"a positive number, got {scale!r}")
+    times = np.asarray(times_in, dtype=float) * float(scale)
     frames = data.get("frames")
     if frames is None:
-        raise MotionFileError(f"{path}: missing 'frames' (one row of joint values per time)")
+        raise bad((), "missing 'frames' (one row of joint values per time)")
+    if not isinstance(frames, list) or len(frames) != len(times):
+        raise bad(("frames",), f"{len(times)} rows expected (one per time), got "
+                  f"{len(frames) if isinstance(frames, list) else type(frames).__name__}")
+    for i, row in enumerate(frames):
+        if not isinstance(row, list) or len(row) != len(names):
+            n = len(row) if isinstance(row, list) else "not a list of"
+            raise bad(("frames", i), f"{n} value(s) for {len(names)} joint(s) "
+                      f"({', '.join(names[:6])}{', ...' if len(names) > 6 else ''})")
+        for j, v in enumerate(row):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise bad(("frames", i, j), f"{names[j]}: {v!r} is not a finite number")
     unit = data.get("units", "rad")
     vals = np.asarray(frames, dtype=float)
-    if vals.shape != (len(times), len(names)):
-        raise MotionFileError(f"{path}: 'frames' must be {len(times)} rows x {len(names)} "
-                              f"values (times x joints), got shape {vals.shape}")
     if unit == "deg":
         vals = np.radians(vals)
     elif unit != "rad":
-        raise MotionFileError(f"{path}: units must be 'rad' or 'deg', got {unit!r}")
+        raise bad(("units",), f"must be 'rad' or 'deg', got {unit!r}")
     return names, times, vals, "clamped"
 
 
@@ -198,8 +228,11 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
         vel = vel / float(time_scale)
     if len(times) < 2 or np.any(np.diff(times) <= 0):
         raise MotionFileError(f"{path}: needs >= 2 samples at strictly increasing times")
-    if not np.all(np.isfinite(vals)) or (vel is not None and not np.all(np.isfinite(vel))):
-        raise MotionFileError(f"{path}: NaN or infinite values in the samples")
+    for arr, what in ((vals, "position"), (vel, "velocity")):
+        if arr is not None and not np.all(np.isfinite(arr)):
+            i, j = (int(x[0]) for x in np.nonzero(~np.isfinite(arr)))
+            raise MotionFileError(f"{path}: NaN or infinite {what} of {fnames[j]} in sample {i} "
+                                  f"(t = {times[i]:g} s)")
     robot_joints = list(robot_joints) if robot_joints is not None else None
     fnames, keep = _map_names(path, list(fnames), names, robot_joints, extra)
     if not keep.all():

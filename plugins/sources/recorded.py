@@ -165,20 +165,38 @@ def _from_columns(path, cols, frame_rate, floating_base=None) -> Recording:
     return Recording(names, t, q, None, notes)
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def _csv(path, frame_rate, floating_base) -> Recording:
     with open(path, newline="") as f:
         rows = [r for r in csv.reader(row for row in f if not row.lstrip().startswith("#")) if r]
     if len(rows) < 3:
         raise MotionFileError(f"{path}: needs a header row of column names and >= 2 rows")
     header = [h.strip() for h in rows[0]]
-    try:
-        data = np.array([[float(v) for v in r] for r in rows[1:]], dtype=float)
-    except ValueError as exc:
-        raise MotionFileError(f"{path}: non-numeric value ({exc}); expected a header row of "
-                              f"names, then numbers") from None
-    if data.shape[1] != len(header):
-        raise MotionFileError(f"{path}: {data.shape[1]} values per row for {len(header)} names "
-                              f"in the header")
+    # (the file's line numbers: comment and blank lines count, as an editor shows them)
+    with open(path, newline="") as f:
+        numbered = [(n, r) for n, r in enumerate(csv.reader(f), start=1)
+                    if r and not (r[0].lstrip().startswith("#"))]
+    values = []
+    for line, r in numbered[1:]:
+        if len(r) != len(header):
+            raise MotionFileError(f"{path}:{line}: {len(r)} value(s) for the {len(header)} "
+                                  f"columns of the header ({', '.join(header[:6])}"
+                                  f"{', ...' if len(header) > 6 else ''})")
+        try:
+            values.append([float(v) for v in r])
+        except ValueError:
+            col = next(i for i, v in enumerate(r) if not _is_number(v))
+            raise MotionFileError(f"{path}:{line}: column {header[col]!r}: {r[col].strip()!r} "
+                                  f"is not a number (expected a header row of names, then "
+                                  f"numbers)") from None
+    data = np.array(values, dtype=float)
     return _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
                          floating_base)
 
