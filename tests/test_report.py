@@ -142,3 +142,22 @@ def test_bad_input_is_one_line_exit_2(tmp_path):
     junk.write_bytes(b"this is not an LCM log at all" * 10)
     r = run_cli("report", str(junk))
     assert r.code == 2 and r.err.count("\n") == 1, r.err
+
+
+def test_a_log_cut_mid_event_is_read_up_to_it_and_said(runs, tmp_path):
+    """A recording cut short (the run killed, the disk full) ends inside an event: the whole
+    events before it are used, and the reader says where the log was cut, instead of passing
+    a shorter run off as the whole one."""
+    from secact.plugins.report.logdata import load_log
+    d, out = runs
+    whole = load_log(out["sil"][0])
+    assert whole.truncated is None
+    data = out["sil"][0].read_bytes()
+    cut = tmp_path / "cut.lcmlog"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    part = load_log(cut)
+    assert part.truncated is not None and "ends in the middle of an event" in part.truncated
+    n = int(re.search(r"after event (\d+)", part.truncated).group(1))
+    assert 0 < n and len(part.first("measured").tick) < len(whole.first("measured").tick)
+    r = run_cli("metrics", str(cut))
+    assert r.code == 0 and "note: the log ends in the middle of an event" in r.out, r.out

@@ -16,6 +16,7 @@ Shared by the ``report`` and ``viewer`` plugins.
 from __future__ import annotations
 
 import fnmatch
+import logging
 import os
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -26,6 +27,8 @@ import numpy as np
 import yaml
 
 from secact import msgs
+
+_log = logging.getLogger("secact.logdata")
 from secact.errors import ConfigError
 
 #: Channel names the scheduler uses for itself (not data of the robot).
@@ -124,6 +127,9 @@ class RunLog:
     node_kinds: dict[str, str]   # node -> kind (source, technique, driver, ...)
     node_types: dict[str, str]   # node -> node type name
     undecoded: dict[str, int]
+    #: Why the log ends early (a partial event at its end: a run killed, or a disk that
+    #: filled, while recording), or None for a log read to its last byte.
+    truncated: str | None = None
 
     def role(self, role: str) -> list[Series]:
         """Channels playing ``role`` (see :data:`ROLES`), in log order."""
@@ -330,8 +336,13 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
         log = lcm.EventLog(path, "r")
     except Exception as exc:  # lcm raises IOError with little text
         raise ConfigError(f"not an LCM log ({exc})", path) from None
+    read_to, first_t, last_t, events = 0, None, None, 0
     try:
         for ev in log:
+            # where the last whole event ends: bytes after it are an event cut short
+            read_to, last_t, events = log.tell(), ev.timestamp, events + 1
+            if first_t is None:
+                first_t = ev.timestamp
             cls = fps.get(bytes(ev.data[:8]))
             if cls is None:
                 undecoded[ev.channel] += 1
@@ -361,6 +372,14 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
         log.close()
     if not types:
         raise ConfigError("the log holds no secact messages", path)
+    truncated = None
+    size = os.path.getsize(path)
+    if read_to < size:
+        at = f" (t = {(last_t - first_t) / 1e6:.3f} s)" if events else ""
+        truncated = (f"the log ends in the middle of an event: {size - read_to} byte(s) after "
+                     f"event {events}{at} are cut short (the run killed, or the disk full, "
+                     f"while recording); the {events} whole events before them are used")
+        _log.warning("%s: %s", path, truncated)
 
     data, source, robot, base = None, "inferred", None, None
     if graph_info is not None:
@@ -406,7 +425,7 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
         rate = _rate_from_utime(series) or 1000.0
     name = (data or {}).get("name") or Path(path).stem
     return RunLog(path, name, rate, series, status, data, source, robot, base, kinds, ntypes,
-                  dict(undecoded))
+                  dict(undecoded), truncated)
 
 
 def _rate_from_utime(series: dict[str, Series]) -> float | None:
