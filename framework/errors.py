@@ -46,6 +46,16 @@ class ConfigError(Exception):
         return f"{where}:{key} {self.message}"
 
 
+def located(message: str, path) -> ConfigError:
+    """A :class:`ConfigError` of file ``path`` from a reader's ``message``, the file (and line)
+    named once: a message that starts with ``path`` (``"path:12: what"``) keeps its own line."""
+    path = str(path)
+    if message.startswith(path) and ": " in message:
+        where, rest = message.split(": ", 1)
+        return ConfigError(rest, where)
+    return ConfigError(message, path)
+
+
 class ConfigErrors(ConfigError):
     """Several configuration errors found in one validation pass (each printed on its own line)."""
 

@@ -264,6 +264,13 @@ def test_design_bad_input_is_one_line(tmp_path):
     assert res.code == 2 and "robot file not found" in res.err and "Traceback" not in res.err
     res = run_cli("design", str(SIMON), str(TENNIS), "--primary", "rght_*", "-o", str(tmp_path))
     assert res.code == 2 and "rght_*" in res.err and len(res.err.strip().splitlines()) == 1
+    # a robot file's own error: its file and line named once
+    robot = tmp_path / "arm.yaml"
+    robot.write_text(f"name: a\nurdf: {REPO / 'tests' / 'urdf' / 'arm7.urdf'}\njoints:\n"
+                     f"  a9: {{hardware: {{kp: 100}}}}\n")
+    res = run_cli("design", str(robot), str(TENNIS), "-o", str(tmp_path))
+    assert res.code == 2 and res.err.strip().startswith(f"{robot}:4: joints: 'a9'"), res.err
+    assert res.err.count(str(robot)) == 1
 
 
 @pytest.fixture(scope="module")

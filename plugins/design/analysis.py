@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from secact.errors import ConfigError, did_you_mean
+from secact.errors import ConfigError, did_you_mean, located
 
 #: Peak-to-peak motion [rad] above which the primary trajectory "moves" a joint.
 MOVE_THRESHOLD = math.radians(1.0)
@@ -136,16 +136,6 @@ class MotionAnalysis:
         return out
 
 
-def _motion_error(exc: Exception, motion_path) -> ConfigError:
-    """A motion file's error as a :class:`ConfigError`, the file (and line) named once: the
-    reader's message starts with them already."""
-    msg, path = str(exc), str(motion_path)
-    if msg.startswith(path) and ": " in msg:
-        where, rest = msg.split(": ", 1)
-        return ConfigError(rest, where)
-    return ConfigError(msg, path)
-
-
 def primary_ramps(model, motion_path, motion_params: dict | None = None,
                   rate_hz: float = 1000.0) -> tuple:
     """``(params, note)``: the motion-file params (``ramp_in_s``, ``ramp_out_s``, ``rest``) that
@@ -159,7 +149,7 @@ def primary_ramps(model, motion_path, motion_params: dict | None = None,
     try:
         traj = load_motion(Path(motion_path), rate_hz, names, **mp)
     except (MotionFileError, TypeError) as exc:
-        raise _motion_error(exc, motion_path) from None
+        raise located(str(exc), motion_path) from None
     ends = np.abs(np.stack([traj.qd[0], traj.qd[-1]]))
     if ends.max() <= MOVING_SPEED:
         return {}, (f"ramps: none (the motion starts and ends at rest: every joint under "
@@ -249,7 +239,7 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     try:
         traj = load_motion(Path(motion_path), rate_hz, names, **kw)
     except (MotionFileError, TypeError) as exc:
-        raise _motion_error(exc, motion_path) from None
+        raise located(str(exc), motion_path) from None
     body = traj
     if kw.get("ramp_in_s") or kw.get("ramp_out_s"):
         # what the motion moves is judged on the motion itself, not on the ramps to rest

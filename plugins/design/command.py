@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from secact.errors import ConfigError
+from secact.errors import ConfigError, located
 
 from .analysis import analyse_motion, primary_ramps
 from .evaluate import run_graph
@@ -163,7 +163,7 @@ def _design(args, registry, loaded: dict) -> int:
     # fractions of these, and the graphs it writes run with them
     model, why = load_graph_robot(robot)
     if model is None:
-        raise ConfigError(why, str(robot))
+        raise located(why, robot)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     prefix = args.name or motion.stem
