@@ -233,11 +233,11 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
     ``joints`` (default all). Raises :class:`ConfigError` naming the log for a log without a
     measured state, or without a primary motion and no control."""
     o = options
-    notes: list[str] = [run.truncated] if getattr(run, "truncated", None) else []
+    notes: list[str] = [run.truncated] if run.truncated else []
     meas = run.first("measured")
     if meas is None or len(meas) < 16 or not meas.names:
         raise ConfigError("the log holds no measured joint state (joint_state_t) to measure"
-                          + (f"; {run.truncated}" if getattr(run, "truncated", None) else ""),
+                          + (f"; {run.truncated}" if run.truncated else ""),
                           run.path)
     ticks, step = _grid(meas)
     fs = run.rate_hz / step

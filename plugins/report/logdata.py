@@ -27,9 +27,9 @@ import numpy as np
 import yaml
 
 from secact import msgs
+from secact.errors import ConfigError
 
 _log = logging.getLogger("secact.logdata")
-from secact.errors import ConfigError
 
 #: Channel names the scheduler uses for itself (not data of the robot).
 STATUS_CHANNEL = "SECACT_STATUS"

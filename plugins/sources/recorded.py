@@ -174,15 +174,14 @@ def _is_number(text: str) -> bool:
 
 
 def _csv(path, frame_rate, floating_base) -> Recording:
+    # one read, each row with its line in the file (comment and blank lines count, as an
+    # editor shows them)
     with open(path, newline="") as f:
-        rows = [r for r in csv.reader(row for row in f if not row.lstrip().startswith("#")) if r]
-    if len(rows) < 3:
+        numbered = [(n, next(csv.reader([line]))) for n, line in enumerate(f, start=1)
+                    if line.strip() and not line.lstrip().startswith("#")]
+    if len(numbered) < 3:
         raise MotionFileError(f"{path}: needs a header row of column names and >= 2 rows")
-    header = [h.strip() for h in rows[0]]
-    # (the file's line numbers: comment and blank lines count, as an editor shows them)
-    with open(path, newline="") as f:
-        numbered = [(n, r) for n, r in enumerate(csv.reader(f), start=1)
-                    if r and not (r[0].lstrip().startswith("#"))]
+    header = [h.strip() for h in numbered[0][1]]
     values = []
     for line, r in numbered[1:]:
         if len(r) != len(header):
