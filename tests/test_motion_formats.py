@@ -220,3 +220,101 @@ def test_malformed_motion_names_the_line_and_the_value(tmp_path, name, text, exp
     path.write_text(text)
     with pytest.raises(MotionFileError, match=expected):
         load_motion(path, 1000.0)
+
+
+# ---------------------------------------------------------------- joint ranges
+
+PLAIN_MODEL = load_robot(PLAIN, derive=True)
+
+
+def _plain_joint():
+    """A joint of plain_arm with a finite range, and its (lower, upper)."""
+    j = next(i for i in range(PLAIN_MODEL.dof) if np.isfinite(PLAIN_MODEL.upper[i])
+             and PLAIN_MODEL.upper[i] - PLAIN_MODEL.lower[i] < 2 * np.pi)
+    return PLAIN_MODEL.joint_names[j], PLAIN_MODEL.lower[j], PLAIN_MODEL.upper[j]
+
+
+def test_a_csv_in_degrees_is_refused_at_validation_naming_line_joint_and_units(tmp_path):
+    """A recorded motion written in degrees asks for poses tens of radians away: refused before
+    anything runs (the driver would hold the robot for the whole stretch), at the CSV line of
+    the worst sample, with the hint that the values fit as degrees; ``units: deg`` loads it."""
+    name, lo, hi = _plain_joint()
+    mid = 0.5 * (lo + hi)
+    deg = np.degrees([mid, mid + 0.4 * (hi - mid), mid + 0.8 * (hi - mid), mid])
+    text = f"time,{name}\n# recorded in degrees\n" + "".join(
+        f"{0.5 * i:g},{v:.6f}\n" for i, v in enumerate(deg))
+    (tmp_path / "deg.csv").write_text(text)
+    worst = 2 + 1 + int(np.argmax(np.abs(deg)))   # header, comment, then the sample rows
+    g = write_graph(tmp_path / "g.yaml", PLAIN,
+                    {"type": "trajectory_file", "params": {"path": "deg.csv", "missing": "zero"}})
+    r = run_cli("check", str(g))
+    assert r.code == 2 and "Traceback" not in r.err
+    assert f"deg.csv:{worst}: {name} = " in r.err and "beyond its range" in r.err
+    assert "units: deg" in r.err and "nodes.source.params.path" in r.err
+    # the same file declared in degrees: accepted, and the same motion as radians
+    tr = load_motion(tmp_path / "deg.csv", 100.0, PLAIN_MODEL.joint_names, missing="zero",
+                     units="deg", limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+    j = PLAIN_MODEL.joint_names.index(name)
+    assert tr.q[50, j] == pytest.approx(np.radians(deg[1]), abs=1e-9)
+    g2 = write_graph(tmp_path / "g2.yaml", PLAIN,
+                     {"type": "trajectory_file",
+                      "params": {"path": "deg.csv", "missing": "zero", "units": "deg"}})
+    assert run_cli("check", str(g2)).code == 0
+
+
+def test_a_keyframe_beyond_a_joint_range_names_its_frame_line(tmp_path):
+    name, lo, hi = _plain_joint()
+    path = tmp_path / "far.yaml"
+    path.write_text(f"joints: [{name}]\ntimes: [0, 1, 2]\nframes:\n  - [{0.5 * (lo + hi)}]\n"
+                    f"  - [{hi + 0.5}]\n  - [{0.5 * (lo + hi)}]\n")
+    with pytest.raises(MotionFileError, match=rf"far.yaml:5: {name} = .* at t = 1 s "
+                                              rf"\(frames\[1\]\) is 0.5 rad beyond its range"):
+        load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero",
+                    limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+    # a little past the range (a recording on the robot itself): loaded, with a note
+    path.write_text(f"joints: [{name}]\ntimes: [0, 1]\nframes: [[{hi - 0.1}], [{hi + 0.01}]]\n")
+    notes = []
+    load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero", notes=notes,
+                limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+    assert any(name in n and "driver clamps" in n for n in notes)
+
+
+def test_a_joint_the_file_lacks_held_at_a_rest_outside_its_range_is_refused(tmp_path):
+    name, lo, hi = _plain_joint()
+    other = next(n for n in PLAIN_MODEL.joint_names if n != name)
+    path = tmp_path / "one.csv"
+    path.write_text(f"time,{other}\n0,0\n1,0.1\n")
+    rest = {name: hi + 1.0}
+    with pytest.raises(MotionFileError, match=rf"robot joint {name} is not in the file and is "
+                                              rf"held at its rest value .* \(rest: \{{{name}: "):
+        load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero", rest=rest,
+                    limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+
+
+@pytest.mark.parametrize("name, data", [
+    ("bom.csv", b"\xef\xbb\xbftime,a,b\n0,0,0\n0.5,0.25,-0.5\n1,0,0\n"),
+    ("semicolon.csv", b"time;a;b\n0;0;0\n0,5;0,25;-0,5\n1;0;0\n"),
+    ("tabs.csv", b"time\ta\tb\n0\t0\t0\n0.5\t0.25\t-0.5\n1\t0\t0\n"),
+    ("trailing.csv", b"time,a,b,\n0,0,0,\n0.5,0.25,-0.5,\n1,0,0,\n"),
+    ("crlf.csv", b"time,a,b\r\n0,0,0\r\n0.5,0.25,-0.5\r\n1,0,0\r\n"),
+])
+def test_spreadsheet_exports_load_as_the_plain_csv(tmp_path, name, data):
+    """What spreadsheets write (a byte-order mark, ';' with decimal commas, tabs, a separator
+    at every line's end, CRLF) reads as the plain CSV, the same samples."""
+    (tmp_path / "plain.csv").write_text("time,a,b\n0,0,0\n0.5,0.25,-0.5\n1,0,0\n")
+    (tmp_path / name).write_bytes(data)
+    plain = load_motion(tmp_path / "plain.csv", 100.0)
+    other = load_motion(tmp_path / name, 100.0)
+    assert other.names == ["a", "b"]
+    assert np.array_equal(other.q, plain.q) and np.array_equal(other.t, plain.t)
+
+
+@pytest.mark.parametrize("name, data, expected", [
+    ("again.csv", b"time,a\n0,0\n# same stamp twice\n1,0.2\n1,0.3\n2,0\n",
+     r"again.csv:5: sample times must increase strictly: time 1 after 1"),
+    ("latin1.csv", b"time,a\n0,0\n1,0.2 \xb0\n", r"latin1.csv:3: not UTF-8 text \(byte 0xb0\)"),
+])
+def test_bad_csv_times_and_encodings_name_their_line(tmp_path, name, data, expected):
+    (tmp_path / name).write_bytes(data)
+    with pytest.raises(MotionFileError, match=expected):
+        load_motion(tmp_path / name, 100.0)

@@ -147,7 +147,8 @@ def primary_ramps(model, motion_path, motion_params: dict | None = None,
         return {}, "ramps: given by the motion params"
     names = list(model.joint_names)
     try:
-        traj = load_motion(Path(motion_path), rate_hz, names, **mp)
+        traj = load_motion(Path(motion_path), rate_hz, names, **mp,
+                           limits=(model.lower, model.upper))
     except (MotionFileError, TypeError) as exc:
         raise located(str(exc), motion_path) from None
     ends = np.abs(np.stack([traj.qd[0], traj.qd[-1]]))
@@ -237,7 +238,8 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     names = list(model.joint_names)
     kw = {"missing": "zero", **(motion_params or {})}
     try:
-        traj = load_motion(Path(motion_path), rate_hz, names, **kw)
+        traj = load_motion(Path(motion_path), rate_hz, names, **kw,
+                           limits=(model.lower, model.upper))
     except (MotionFileError, TypeError) as exc:
         raise located(str(exc), motion_path) from None
     body = traj

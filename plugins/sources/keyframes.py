@@ -63,5 +63,6 @@ class KeyframesSource(FileMotionSource):
         "type": "object", "additionalProperties": False, "required": ["path"],
         "properties": {"path": {"type": "string", "description": "keyframes .yaml, relative to "
                                                                  "the graph file"},
-                       **{k: v for k, v in MOTION_PARAMS.items() if k != "frame_rate"}},
+                       **{k: v for k, v in MOTION_PARAMS.items()
+                          if k not in ("frame_rate", "units")}},
     }

@@ -62,8 +62,9 @@ _KEYFRAMES_MAX = 16
 
 
 def _read_keyframes(path: Path):
-    """(names, times, values T x n, bc) from a keyframes YAML file (parsed once per file
-    version and process; the arrays returned are the caller's own copies)."""
+    """(names, times, values T x n, bc, the line of each frame) from a keyframes YAML file
+    (parsed once per file version and process; the arrays returned are the caller's own
+    copies)."""
     st = path.stat()
     key = (str(path.resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
     hit = _KEYFRAMES.get(key)
@@ -72,8 +73,8 @@ def _read_keyframes(path: Path):
         if len(_KEYFRAMES) >= _KEYFRAMES_MAX:
             _KEYFRAMES.pop(next(iter(_KEYFRAMES)))
         _KEYFRAMES[key] = hit
-    names, times, vals, bc = hit
-    return list(names), times.copy(), vals.copy(), bc
+    names, times, vals, bc, rows = hit
+    return list(names), times.copy(), vals.copy(), bc, list(rows)
 
 
 def _parse_keyframes(path: Path):
@@ -127,7 +128,7 @@ def _parse_keyframes(path: Path):
         vals = np.radians(vals)
     elif unit != "rad":
         raise bad(("units",), f"must be 'rad' or 'deg', got {unit!r}")
-    return names, times, vals, "clamped"
+    return names, times, vals, "clamped", [lines.line(("frames", i)) for i in range(len(frames))]
 
 
 def _quintic(t, T, a, b):
@@ -183,12 +184,78 @@ def _map_names(path, names, name_map, robot_joints, extra):
     return names, keep
 
 
+#: A motion file's sample further than this beyond its joint's range is refused (rad): no
+#: servo can follow it, and the robot driver would hold the robot (a command far beyond a
+#: limit) or clamp it for the whole stretch. Less than this (a recording on the robot itself
+#: reads a little past its URDF limits) is noted; the driver clamps it into the range.
+LIMIT_TOLERANCE = 0.05
+
+
+def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, units: str,
+                 keyframes: bool, notes: list) -> None:
+    """Refuse a motion whose file samples (``vals``, T x len(``fnames``), file rows ``rows``)
+    lie more than :data:`LIMIT_TOLERANCE` outside the joint ranges ``limits = (lower, upper)``
+    (per joint of ``robot_joints``), naming the file line, the joint, the time and the value,
+    with a hint when the values fit the ranges as degrees; refuse a joint the file lacks whose
+    rest value is outside its range. Smaller overshoots go to ``notes``."""
+    lower, upper = (np.asarray(a, dtype=float).reshape(-1) for a in limits)
+    index = {n: i for i, n in enumerate(robot_joints)}
+    rest = dict(rest or {})
+    for j, name in enumerate(robot_joints):
+        r = float(rest.get(name, 0.0))
+        if name not in fnames and not lower[j] - LIMIT_TOLERANCE <= r <= upper[j] + LIMIT_TOLERANCE:
+            raise MotionFileError(
+                f"{path}: robot joint {name} is not in the file and is held at its rest value "
+                f"{r:g} rad, outside its range [{lower[j]:.4g}, {upper[j]:.4g}] rad: give it a "
+                f"rest value inside the range (rest: {{{name}: "
+                f"{float(np.clip(0.0, lower[j], upper[j])):.4g}}}), or add it to the file")
+    if not len(fnames):
+        return
+    cols = [index[n] for n in fnames]
+    lo, hi = lower[cols], upper[cols]
+    with np.errstate(invalid="ignore"):   # (infinite limits: continuous joints)
+        beyond = np.fmax(lo - vals, vals - hi)
+    worst = np.nanmax(np.where(np.isfinite(beyond), beyond, -np.inf), axis=0)
+    bad = np.flatnonzero(worst > LIMIT_TOLERANCE)
+    if not bad.size:
+        over = [(fnames[c], worst[c]) for c in np.flatnonzero(worst > 1e-9)]
+        if over:
+            notes.append("beyond the joint range by less than "
+                         f"{LIMIT_TOLERANCE:g} rad (the driver clamps it): "
+                         + ", ".join(f"{n} {w:.3g} rad" for n, w in over))
+        return
+    c = int(bad[np.argmax(worst[bad])])
+    i = int(np.argmax(beyond[:, c]))
+    line = rows[i] if rows is not None and i < len(rows) else None
+    where = f"{path}:{line}" if line else str(path)
+    outside = int((beyond[:, bad] > LIMIT_TOLERANCE).any(axis=1).sum())
+    others = [fnames[b] for b in bad if b != c]
+    v = float(vals[i, c])
+    message = (f"{where}: {fnames[c]} = {v:.4g} rad ({math.degrees(v):.4g} deg) at t = {times[i]:g} s "
+               f"({'frames[%d]' % i if keyframes else 'sample %d' % i}) is {worst[c]:.3g} rad "
+               f"beyond its range [{lo[c]:.4g}, {hi[c]:.4g}] rad "
+               f"([{math.degrees(lo[c]):.1f}, {math.degrees(hi[c]):.1f}] deg); {outside} of "
+               f"{len(times)} samples are outside a joint's range"
+               + (f" (also {', '.join(others[:5])}{', ...' if len(others) > 5 else ''})"
+                  if others else ""))
+    as_deg = np.radians(vals)
+    with np.errstate(invalid="ignore"):
+        fits_deg = np.all(~(np.fmax(lo - as_deg, as_deg - hi) > LIMIT_TOLERANCE))
+    if units == "rad" and not keyframes and fits_deg:
+        message += ("; the values fit the ranges as degrees: a recorded motion holds radians "
+                    "unless the source's params say units: deg")
+    elif keyframes and fits_deg and np.nanmax(np.abs(vals)) > 2 * math.pi:
+        message += "; the values fit the ranges as degrees: add units: deg to the file"
+    raise MotionFileError(message)
+
+
 def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
                 missing: str = "error", frame_rate: float | None = None,
                 time_scale: float = 1.0, names: dict | None = None, extra: str = "error",
                 floating_base: bool | None = None, ramp_in_s: float = 0.0,
                 ramp_out_s: float = 0.0, rest: dict | None = None,
-                notes: list | None = None, topic: str | None = None) -> Trajectory:
+                notes: list | None = None, topic: str | None = None, units: str = "rad",
+                limits: tuple | None = None) -> Trajectory:
     """Load a motion file and sample it at ``rate_hz``.
 
     ``.yaml``/``.yml``: keyframes (``joints``, ``times``, ``frames`` rows, optional
@@ -201,19 +268,29 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
     rest value when ``missing="zero"``. ``time_scale`` stretches the motion (>1 = slower).
     ``ramp_in_s``/``ramp_out_s`` add a C2 quintic from the ``rest`` pose (joint -> value;
     default 0) into the motion's first state and from its last state back to rest. ``notes``
-    (a list) receives what was dropped or assumed.
+    (a list) receives what was dropped or assumed. ``units="deg"``: a recorded file's positions
+    and velocities are in degrees (a keyframes file says so itself). ``limits`` (lower, upper
+    per robot joint, with ``robot_joints``): the file's samples and the rest of the joints it
+    lacks are checked against the joint ranges (:func:`check_limits`).
     """
     path = Path(path)
     notes = [] if notes is None else notes
     if not path.exists():
         raise MotionFileError(f"motion file {path} does not exist")
     vel = None
+    rows = None   # the file line of each sample, where the format has lines
     suffix = path.suffix.lower()
+    if units not in ("rad", "deg"):
+        raise MotionFileError(f"{path}: units must be 'rad' or 'deg', got {units!r}")
     if suffix in (".yaml", ".yml"):
-        fnames, times, vals, bc = _read_keyframes(path)
+        if units != "rad":
+            raise MotionFileError(f"{path}: a keyframes file gives its units itself (units: "
+                                  f"deg in the file), not through the node's params")
+        fnames, times, vals, bc, rows = _read_keyframes(path)
     elif suffix in (".csv", ".npz"):
         rec = read_recorded(path, frame_rate, floating_base)
         fnames, times, vals, vel, bc = rec.names, rec.t, rec.q, rec.qd, "natural"
+        rows = rec.lines
         notes.extend(rec.notes)
     elif suffix in (".db3", ".mcap") or path.is_dir():
         from .rosbag import read_bag_motion
@@ -224,6 +301,9 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
         raise MotionFileError(f"{path}: unknown motion file type (expected .yaml keyframes, "
                               f".csv, .npz, or a ROS 2 bag: .db3 / .mcap / bag folder)")
     times = np.asarray(times, dtype=float) * float(time_scale)
+    if units == "deg" and not suffix in (".yaml", ".yml"):
+        vals = np.radians(vals)
+        vel = np.radians(vel) if vel is not None else None
     if vel is not None:
         vel = vel / float(time_scale)
     if len(times) < 2 or np.any(np.diff(times) <= 0):
@@ -246,6 +326,9 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
         if absent and missing == "error":
             raise MotionFileError(f"{path}: robot joint(s) {', '.join(absent)} missing from the "
                                   f"file (set missing: zero to hold them at rest)")
+        if limits is not None:
+            check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, units,
+                         suffix in (".yaml", ".yml"), notes)
     spline = _interpolant(times, vals, vel, bc)
     n_ticks = int(round(times[-1] * rate_hz)) + 1
     ts = np.arange(n_ticks) / float(rate_hz)
@@ -309,6 +392,9 @@ MOTION_PARAMS = {
                    "description": "frame rate of a recorded file without a time column [Hz]"},
     "time_scale": {"type": "number", "exclusiveMinimum": 0, "default": 1.0,
                    "description": "stretch the motion in time (> 1 slower)"},
+    "units": {"enum": ["rad", "deg"], "default": "rad",
+              "description": "units of a recorded file's positions and velocities (a keyframes "
+                             "file gives its own)"},
 }
 
 
@@ -317,18 +403,20 @@ def motion_file_errors(params, base_dir, defaults, path_key: str = "path") -> li
     ``validate_params``); robot joints from the graph's robot when it loads."""
     if not params.get(path_key):
         return []
-    joints = None
+    joints = limits = None
     if defaults.get("robot"):
         from secact.robotnames import load_graph_robot
         model, _ = load_graph_robot(Path(base_dir) / defaults["robot"])
         joints = model.joint_names if model is not None else None
+        limits = (model.lower, model.upper) if model is not None else None
     p = params
     try:
         load_motion(Path(base_dir) / Path(p[path_key]).expanduser(), 100.0, joints,
                     missing=p.get("missing", "error"), frame_rate=p.get("frame_rate"),
                     time_scale=p.get("time_scale", 1.0), names=p.get("names"),
                     extra=p.get("extra", "error"), floating_base=p.get("floating_base"),
-                    rest=p.get("rest"), topic=p.get("topic"))
+                    rest=p.get("rest"), topic=p.get("topic"), units=p.get("units", "rad"),
+                    limits=limits)
     except MotionFileError as exc:
         return [((path_key,), str(exc))]
     return []
@@ -337,14 +425,17 @@ def motion_file_errors(params, base_dir, defaults, path_key: str = "path") -> li
 def load_for_node(node, path_key: str = "path") -> Trajectory:
     """:func:`load_motion` with a node's params (path relative to the graph file) and robot."""
     p = node.params
-    joints = node.ctx.robot.joint_names if node.ctx._robot_loader is not None else None
+    robot = node.ctx.robot if node.ctx._robot_loader is not None else None
+    joints = robot.joint_names if robot is not None else None
     notes: list = []
     traj = load_motion(node.ctx.resolve(p[path_key]), node.ctx.rate_hz, joints,
                        missing=p.get("missing", "error"), frame_rate=p.get("frame_rate"),
                        time_scale=p.get("time_scale", 1.0), names=p.get("names"),
                        extra=p.get("extra", "error"), floating_base=p.get("floating_base"),
                        ramp_in_s=p.get("ramp_in_s", 0.0), ramp_out_s=p.get("ramp_out_s", 0.0),
-                       rest=p.get("rest"), notes=notes, topic=p.get("topic"))
+                       rest=p.get("rest"), notes=notes, topic=p.get("topic"),
+                       units=p.get("units", "rad"),
+                       limits=(robot.lower, robot.upper) if robot is not None else None)
     key = (str(traj.source), tuple(notes))
     if notes and key not in _NOTED:   # once per file per process (validation loads it too)
         _NOTED.add(key)

@@ -47,16 +47,23 @@ class Recording:
     q: np.ndarray
     qd: np.ndarray | None
     notes: list
+    #: the line of the file each sample came from (CSV; ``None`` for binary files)
+    lines: list | None = None
 
 
-def _times(path, n, t=None, fps=None, dt=None, frame_rate=None) -> np.ndarray:
+def _times(path, n, t=None, fps=None, dt=None, frame_rate=None, rows=None,
+           key=None) -> np.ndarray:
     if t is not None:
         t = np.asarray(t, dtype=float).reshape(-1)
         if len(t) != n:
             raise MotionFileError(f"{path}: the time array has {len(t)} samples, the positions "
                                   f"{n} (expected one time per sample)")
-        if np.any(np.diff(t) <= 0):
-            raise MotionFileError(f"{path}: sample times must increase strictly")
+        back = np.flatnonzero(~(np.diff(t) > 0))
+        if back.size:
+            i = int(back[0]) + 1
+            where = f"{path}:{rows[i]}" if rows is not None else f"{path}: sample {i}"
+            raise MotionFileError(f"{where}: sample times must increase strictly: "
+                                  f"{key or 'time'} {t[i]:g} after {t[i - 1]:g}")
         return t - t[0]
     rate = None
     if fps is not None:
@@ -144,7 +151,7 @@ def _column_npz(path, z, frame_rate) -> Recording:
     return _from_columns(path, cols, frame_rate)
 
 
-def _from_columns(path, cols, frame_rate, floating_base=None) -> Recording:
+def _from_columns(path, cols, frame_rate, floating_base=None, rows=None) -> Recording:
     tk = next((c for c in TIME_KEYS if c in cols), None)
     names = [c for c in cols if c != tk]
     if not names:
@@ -161,7 +168,8 @@ def _from_columns(path, cols, frame_rate, floating_base=None) -> Recording:
         notes.append(f"dropped the {BASE_POS} floating-base columns "
                      f"({', '.join(names[:BASE_POS])}) for a fixed-base run")
         names, q = names[BASE_POS:], q[:, BASE_POS:]
-    t = _times(path, len(q), t=cols[tk] if tk else None, frame_rate=frame_rate)
+    t = _times(path, len(q), t=cols[tk] if tk else None, frame_rate=frame_rate, rows=rows,
+               key=tk)
     return Recording(names, t, q, None, notes)
 
 
@@ -173,15 +181,41 @@ def _is_number(text: str) -> bool:
     return True
 
 
+def _delimiter(header_line: str) -> str:
+    """The CSV's field separator, from its header row: ``,`` unless the header has none and
+    has ``;`` (spreadsheets in locales with a decimal comma) or tabs."""
+    if "," not in header_line:
+        for sep in (";", "\t"):
+            if sep in header_line:
+                return sep
+    return ","
+
+
 def _csv(path, frame_rate, floating_base) -> Recording:
     # one read, each row with its line in the file (comment and blank lines count, as an
-    # editor shows them)
-    with open(path, newline="") as f:
-        numbered = [(n, next(csv.reader([line]))) for n, line in enumerate(f, start=1)
-                    if line.strip() and not line.lstrip().startswith("#")]
-    if len(numbered) < 3:
+    # editor shows them); utf-8-sig: a spreadsheet's byte-order mark is not part of the
+    # first column's name
+    raw = Path(path).read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise MotionFileError(f"{path}:{line}: not UTF-8 text (byte 0x{raw[exc.start]:02x}); "
+                              f"save the CSV as UTF-8") from None
+    lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
+             if line.strip() and not line.lstrip().startswith("#")]
+    if len(lines) < 3:
         raise MotionFileError(f"{path}: needs a header row of column names and >= 2 rows")
+    sep = _delimiter(lines[0][1])
+    numbered = [(n, next(csv.reader([line], delimiter=sep))) for n, line in lines]
+    if sep == ";":   # a decimal comma goes with the semicolon
+        numbered = [(n, [v.replace(",", ".") for v in r]) for n, r in numbered]
     header = [h.strip() for h in numbered[0][1]]
+    # a trailing separator on every line (spreadsheet exports) is an empty last column
+    while header and not header[-1] and all(len(r) == len(header) and not r[-1].strip()
+                                             for _, r in numbered[1:]):
+        header.pop()
+        numbered = [(n, r[:-1]) for n, r in numbered]
     values = []
     for line, r in numbered[1:]:
         if len(r) != len(header):
@@ -196,8 +230,11 @@ def _csv(path, frame_rate, floating_base) -> Recording:
                                   f"is not a number (expected a header row of names, then "
                                   f"numbers)") from None
     data = np.array(values, dtype=float)
-    return _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
-                         floating_base)
+    rows = [line for line, _ in numbered[1:]]
+    rec = _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
+                        floating_base, rows)
+    rec.lines = rows
+    return rec
 
 
 def read_recorded(path: Path, frame_rate: float | None = None,
