@@ -157,3 +157,19 @@ def test_cli_command_may_not_shadow_a_builtin():
         return [CliCommand("run", "x", lambda p: None, lambda a, r: 0)]
     with pytest.raises(PluginError, match="command 'run' is already taken"):
         Host(extra_plugins=[("shadow", _module("shadow", secact_cli_commands=secact_cli_commands))])
+
+
+def test_a_closed_pipe_on_stdout_ends_the_command_quietly():
+    """`secact plugins | head -1`: the reader going away ends the command as SIGPIPE would
+    (exit 141), without a traceback on stderr."""
+    import os
+    import subprocess
+    import sys
+    r, w = os.pipe()
+    os.close(r)   # nobody reads: the first write fails with EPIPE
+    try:
+        done = subprocess.run([sys.executable, "-m", "secact", "plugins"], stdout=w,
+                              stderr=subprocess.PIPE, text=True, timeout=120)
+    finally:
+        os.close(w)
+    assert done.returncode == 141 and "Traceback" not in done.stderr, done.stderr
