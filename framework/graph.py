@@ -223,6 +223,13 @@ def apply_sets(data: dict, sets: Sequence[str], lines: LineMap) -> None:
     """Apply ``--set`` overrides to the raw graph data (validated afterwards like the file)."""
     for expr in sets:
         path, value = parse_set(expr)
+        nodes = data.get("nodes") if isinstance(data, dict) else None
+        if (len(path) > 2 and path[0] == "nodes" and isinstance(nodes, dict)
+                and path[1] not in nodes and path[2] != "type"):
+            # a new node starts with its type: anything else is a misspelt node name
+            raise ConfigError(f"--set {expr}: no node '{path[1]}' in the graph"
+                              f"{did_you_mean(str(path[1]), [str(n) for n in nodes])} (a new "
+                              f"node is added with nodes.{path[1]}.type first)", "<command line>")
         target: Any = data
         for i, key in enumerate(path[:-1]):
             if isinstance(target, list) and isinstance(key, int) and key < len(target):

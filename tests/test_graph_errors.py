@@ -79,6 +79,10 @@ def test_set_override_is_validated_like_the_file(tmp_path):
     assert res.code == 2 and "did you mean 'cutoff_hz'" in res.err
     res = run_cli("check", str(graph), "--set", "nodes.filter.params.cutoff_hz=7")
     assert res.code == 0, res.err
+    # a misspelt node name is not a new node missing its type
+    res = run_cli("check", str(graph), "--set", "nodes.filtr.params.cutoff_hz=7")
+    assert res.code == 2 and "no node 'filtr' in the graph; did you mean 'filter'?" in res.err
+    assert "missing required key" not in res.err
 
 
 def test_malformed_set_expression():
