@@ -271,6 +271,12 @@ def test_a_keyframe_beyond_a_joint_range_names_its_frame_line(tmp_path):
                                               rf"\(frames\[1\]\) is 0.5 rad beyond its range"):
         load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero",
                     limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+    # written in degrees without saying so: the hint names the file's units key
+    path.write_text(f"joints: [{name}]\ntimes: [0, 1]\nframes: [[0], [{np.degrees(hi) - 10}]]\n")
+    with pytest.raises(MotionFileError, match=r"fit the ranges as degrees: add units: deg to "
+                                              r"the file"):
+        load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero",
+                    limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
     # a little past the range (a recording on the robot itself): loaded, with a note
     path.write_text(f"joints: [{name}]\ntimes: [0, 1]\nframes: [[{hi - 0.1}], [{hi + 0.01}]]\n")
     notes = []
@@ -288,6 +294,11 @@ def test_a_joint_the_file_lacks_held_at_a_rest_outside_its_range_is_refused(tmp_
     with pytest.raises(MotionFileError, match=rf"robot joint {name} is not in the file and is "
                                               rf"held at its rest value .* \(rest: \{{{name}: "):
         load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero", rest=rest,
+                    limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+    # a joint the file moves, with a rest (the ramps' pose) outside its range
+    with pytest.raises(MotionFileError, match=rf"robot joint {other} has a rest value"):
+        load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero",
+                    rest={other: 100.0}, ramp_in_s=0.5,
                     limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
 
 

@@ -203,12 +203,16 @@ def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, un
     rest = dict(rest or {})
     for j, name in enumerate(robot_joints):
         r = float(rest.get(name, 0.0))
-        if name not in fnames and not lower[j] - LIMIT_TOLERANCE <= r <= upper[j] + LIMIT_TOLERANCE:
+        if name in fnames and name not in rest:
+            continue   # the file moves it; rest is only the ramps' pose, 0 unless given
+        if not lower[j] - LIMIT_TOLERANCE <= r <= upper[j] + LIMIT_TOLERANCE:
+            held = ("is not in the file and is held at its rest value" if name not in fnames
+                    else "has a rest value (the ramps' pose)")
             raise MotionFileError(
-                f"{path}: robot joint {name} is not in the file and is held at its rest value "
-                f"{r:g} rad, outside its range [{lower[j]:.4g}, {upper[j]:.4g}] rad: give it a "
-                f"rest value inside the range (rest: {{{name}: "
-                f"{float(np.clip(0.0, lower[j], upper[j])):.4g}}}), or add it to the file")
+                f"{path}: robot joint {name} {held} {r:g} rad, outside its range "
+                f"[{lower[j]:.4g}, {upper[j]:.4g}] rad: give it a rest value inside the range "
+                f"(rest: {{{name}: {float(np.clip(0.0, lower[j], upper[j])):.4g}}})"
+                + (", or add it to the file" if name not in fnames else ""))
     if not len(fnames):
         return
     cols = [index[n] for n in fnames]
@@ -231,21 +235,24 @@ def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, un
     outside = int((beyond[:, bad] > LIMIT_TOLERANCE).any(axis=1).sum())
     others = [fnames[b] for b in bad if b != c]
     v = float(vals[i, c])
-    message = (f"{where}: {fnames[c]} = {v:.4g} rad ({math.degrees(v):.4g} deg) at t = {times[i]:g} s "
-               f"({'frames[%d]' % i if keyframes else 'sample %d' % i}) is {worst[c]:.3g} rad "
+    message = (f"{where}: {fnames[c]} = {v:.4g} rad ({math.degrees(v):.4g} deg) at t = "
+               f"{times[i]:g} s ({'frames[%d]' % i if keyframes else 'sample %d' % i}) is "
+               f"{worst[c]:.3g} rad "
                f"beyond its range [{lo[c]:.4g}, {hi[c]:.4g}] rad "
                f"([{math.degrees(lo[c]):.1f}, {math.degrees(hi[c]):.1f}] deg); {outside} of "
                f"{len(times)} samples are outside a joint's range"
                + (f" (also {', '.join(others[:5])}{', ...' if len(others) > 5 else ''})"
                   if others else ""))
+    # degrees read as radians: values past a full turn that fit the ranges once converted
     as_deg = np.radians(vals)
     with np.errstate(invalid="ignore"):
-        fits_deg = np.all(~(np.fmax(lo - as_deg, as_deg - hi) > LIMIT_TOLERANCE))
-    if units == "rad" and not keyframes and fits_deg:
+        fits_deg = (np.all(~(np.fmax(lo - as_deg, as_deg - hi) > LIMIT_TOLERANCE))
+                    and np.nanmax(np.abs(vals)) > 2 * math.pi)
+    if fits_deg and keyframes:
+        message += "; the values fit the ranges as degrees: add units: deg to the file"
+    elif fits_deg and units == "rad":
         message += ("; the values fit the ranges as degrees: a recorded motion holds radians "
                     "unless the source's params say units: deg")
-    elif keyframes and fits_deg and np.nanmax(np.abs(vals)) > 2 * math.pi:
-        message += "; the values fit the ranges as degrees: add units: deg to the file"
     raise MotionFileError(message)
 
 
@@ -301,7 +308,7 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
         raise MotionFileError(f"{path}: unknown motion file type (expected .yaml keyframes, "
                               f".csv, .npz, or a ROS 2 bag: .db3 / .mcap / bag folder)")
     times = np.asarray(times, dtype=float) * float(time_scale)
-    if units == "deg" and not suffix in (".yaml", ".yml"):
+    if units == "deg" and suffix not in (".yaml", ".yml"):
         vals = np.radians(vals)
         vel = np.radians(vel) if vel is not None else None
     if vel is not None:
