@@ -204,3 +204,47 @@ def test_bad_robot_file_is_reported_once_at_defaults_robot(tmp_path):
     r = run_cli("check", str(g))
     assert r.code == 2
     assert r.err.count("rename: no joint 'nope'") == 1 and "defaults.robot" in r.err
+
+
+PLANAR = Path(__file__).resolve().parent / "urdf" / "planar2.urdf"
+
+
+@pytest.mark.parametrize("inertia, mass, mended, how", [
+    # CAD rounding: izz 2.5 % above ixx + iyy
+    ('ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.00205"', "2.0",
+     np.diag([0.001, 0.001, 0.002]), "triangle inequality missed by 2.4 %"),
+    # a point mass whose entries are float noise (one slightly negative)
+    ('ixx="1e-30" ixy="2.4e-35" ixz="-3e-33" iyy="1e-31" iyz="0" izz="-2e-30"', "2.0",
+     np.zeros((3, 3)), "float noise"),
+    # a placeholder tensor on a one-milligram antenna: not physical, and it moves nothing
+    ('ixx="2.4e-08" ixy="6.1e-08" ixz="1.2e-08" iyy="2.8e-08" iyz="7.7e-09" izz="3.8e-08"',
+     "0.000001", np.zeros((3, 3)), "on a body of 1e-06 kg: a point mass"),
+])
+def test_urdf_inertia_a_cad_export_rounds_is_mended_once_with_a_warning(tmp_path, caplog,
+                                                                         inertia, mass, mended,
+                                                                         how):
+    """Real URDFs carry exports' rounding: a triangle inequality missed by a few percent, point
+    masses at float noise, junk tensors on milligram frames. They load (one warning naming the
+    link and its line); a tensor that is wrong on a real body is still refused."""
+    text = PLANAR.read_text().replace(
+        '<mass value="2.0"/>\n      <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" '
+        'izz="0.002"/>', f'<mass value="{mass}"/>\n      <inertia {inertia}/>')
+    path = tmp_path / "cad.urdf"
+    path.write_text(text)
+    caplog.set_level("WARNING", logger="secact.model")
+    model = load_robot(path, derive=True)
+    load_robot(path, derive=True)
+    said = [r.getMessage() for r in caplog.records if "inertia mended" in r.getMessage()]
+    assert len(said) == 1 and "link2 (" in said[0] and "cad.urdf:" in said[0] and how in said[0]
+    assert np.allclose(model.links["link2"].inertia, mended, atol=1e-15)
+    assert run_cli("check", str(write_graph(
+        tmp_path / "g.yaml", path, {"type": "hold", "params": {}}))).code != 2
+
+
+def test_urdf_inertia_wrong_on_a_real_body_is_still_refused(tmp_path):
+    text = PLANAR.read_text().replace('izz="0.002"', 'izz="0.01"')
+    path = tmp_path / "placeholder.urdf"
+    path.write_text(text)
+    r = run_cli("check", str(write_graph(tmp_path / "g.yaml", path,
+                                         {"type": "hold", "params": {}})))
+    assert r.code == 2 and "triangle inequality" in r.err and "real inertia" in r.err

@@ -22,8 +22,65 @@ from .errors import RobotModelError
 from .robot import JointHardware, Joint, Link, RawJoint, RobotModel, build_model, matrix_to_rpy
 
 
+_log = logging.getLogger("secact.model")
+
+#: Principal moments at or below this are float noise of a CAD export (kg m^2): such a tensor
+#: is a point mass.
+INERTIA_NOISE = 1e-12
+#: A link lighter than this (kg) whose tensor is not physical (a placeholder on a sensor frame
+#: or an antenna) is taken as a point mass: whatever its tensor, it moves nothing measurable.
+NEGLIGIBLE_MASS = 1e-3
+#: A triangle inequality missed by at most this share of the largest moment (rounding of CAD
+#: exports) is mended by lowering the largest moment to the sum of the other two.
+TRIANGLE_MEND = 0.10
+
+
+#: URDF files whose mended inertias were said already (a command loads a robot several times).
+_MENDED_SAID: set = set()
+
+
 def _f(v, default):
     return default if v is None else float(v)
+
+
+def mend_inertia(m: float, inertia: np.ndarray) -> tuple[np.ndarray, str | None]:
+    """The link-frame ``inertia`` of a body of mass ``m`` as a simulator can take it, and what
+    was changed (``None``: nothing): float noise (every principal moment within
+    :data:`INERTIA_NOISE` of zero) and a non-physical tensor on a body under
+    :data:`NEGLIGIBLE_MASS` become a point mass; a principal moment slightly negative (within
+    1e-9 of the largest) becomes 1e-9 of it; a triangle inequality missed by at most
+    :data:`TRIANGLE_MEND` of the largest moment is met by lowering it to the sum of the other
+    two. Anything else is returned as it is, for the validation to refuse."""
+    sym = 0.5 * (inertia + inertia.T)
+    if not np.all(np.isfinite(sym)) or not np.any(sym):
+        return inertia, None
+    ev, vec = np.linalg.eigh(sym)
+    big = float(np.abs(ev).max())
+    if big <= INERTIA_NOISE:
+        return np.zeros((3, 3)), (f"inertia entries at float noise (principal moments up to "
+                                  f"{big:.2g}): a point mass")
+    fixed = ev.copy()
+    what = []
+    if fixed[0] <= 0 and fixed[0] >= -1e-9 * big:
+        fixed[0:2] = np.maximum(fixed[0:2], 1e-9 * big)
+        what.append("a principal moment at zero raised to 1e-9 of the largest")
+    a, b, c = fixed
+    if fixed[0] > 0 and c > a + b:
+        miss = (c - (a + b)) / c
+        if miss <= TRIANGLE_MEND:
+            fixed[2] = a + b
+            what.append(f"the triangle inequality missed by {100 * miss:.1f} % of the largest "
+                        f"moment: lowered to the sum of the other two")
+    physical = fixed[0] > 0 and fixed[2] <= fixed[0] + fixed[1] * (1 + 1e-12)
+    if not physical:
+        if 0 <= m < NEGLIGIBLE_MASS:
+            return np.zeros((3, 3)), (f"a non-physical inertia (principal moments "
+                                      f"{', '.join(f'{e:.3g}' for e in ev)}) on a body of "
+                                      f"{m:g} kg: a point mass")
+        return inertia, None
+    if not what:
+        return inertia, None
+    return (vec * fixed) @ vec.T, "; ".join(what)
 
 
 def load_urdf(path: str) -> RobotModel:
@@ -87,6 +144,7 @@ def read_urdf(path: str) -> tuple:
     robot = u.robot
 
     links = []
+    mended: list[str] = []
     for l in robot.links:
         inert = l.inertial
         if inert is None or inert.mass is None:
@@ -99,11 +157,18 @@ def read_urdf(path: str) -> tuple:
         I = np.zeros((3, 3)) if inert.inertia is None else np.asarray(inert.inertia, dtype=float)
         R = T[:3, :3]
         Il = R @ I @ R.T  # inertial frame -> link frame
+        Il, mended_how = mend_inertia(m, Il)
+        if mended_how:
+            mended.append(f"{l.name} ({where('link', l.name)}): {mended_how}")
         ev = np.linalg.eigvalsh(0.5 * (Il + Il.T))
         if not np.all(np.isfinite(Il)) or ev.min() < -1e-9 * max(1.0, abs(ev).max()):
             raise RobotModelError(f"{where('link', l.name)}: link {l.name!r}: inertia is not positive "
                                   f"semi-definite (eigenvalues {ev})")
         links.append(Link(l.name, m, T[:3, 3], Il))
+    if mended and os.path.normpath(os.path.abspath(path)) not in _MENDED_SAID:
+        _MENDED_SAID.add(os.path.normpath(os.path.abspath(path)))   # once per file and process
+        _log.warning("%s: link inertia mended (a CAD export's rounding or a placeholder; fix the "
+                     "URDF to silence this): %s", path, "; ".join(mended))
 
     raw = []
     for j in robot.joints:

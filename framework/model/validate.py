@@ -40,7 +40,9 @@ def _inertia_problem(m: float, inertia: np.ndarray) -> str | None:
     tol = 1e-9 * (a + b + c)
     if c > a + b + tol:
         return (f"principal moments {a:.3g}, {b:.3g}, {c:.3g} violate the triangle inequality "
-                f"(the largest exceeds the sum of the other two)")
+                f"(the largest exceeds the sum of the other two, {a + b:.3g}, by "
+                f"{100 * (c - a - b) / c:.0f} %: a placeholder? give the link its real inertia; "
+                f"a miss within 10 % is mended when a URDF loads)")
     return None
 
 
