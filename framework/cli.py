@@ -194,7 +194,8 @@ def _cmd_tune(host: Host, args) -> int:
     graph = _load(host, args)
     result = precheck.tune(graph, host.registry, primary=args.primary)
     if result is None:
-        print("# secact tune: the graph declares no feedback loops")
+        print("# secact tune: no technique loop to tune (tune searches a technique's simulated "
+              "gains; a hardware loop runs the robot's own, set in the robot file)")
         return EXIT_OK
     print(result.as_yaml(), end="")
     print("# " + result.report.verdict(), file=sys.stderr)
@@ -214,9 +215,15 @@ def _cmd_run(host: Host, args) -> int:
         for f in check.failures():
             print(f, file=sys.stderr)
         if not args.skip_checks:
+            # `secact tune` searches a technique's simulated gains; a hardware loop runs the
+            # robot's own gains, which only the robot file sets
+            failing = [lr for lr in check.report.loops if not lr.ok]
+            fix = (f"`secact tune {graph.file}` for passing gains"
+                   if any(lr.spec.kind == "simulation" for lr in failing) else
+                   "passing hardware gains (hardware.kp / hardware.kd) in the robot file: "
+                   "the failing loop runs the robot's own gains")
             print(f"secact: refusing to run {graph.file}; see `secact check {graph.file}` for the "
-                  f"table, `secact tune {graph.file}` for passing gains, or pass --skip-checks",
-                  file=sys.stderr)
+                  f"table, {fix}, or pass --skip-checks", file=sys.stderr)
             return EXIT_REFUSED
         note = "secact: stability check failed; running anyway because of --skip-checks"
         print(note, file=sys.stderr)

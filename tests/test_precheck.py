@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import json
+import sys
+from pathlib import Path
 
 import yaml
 
@@ -60,3 +62,18 @@ def test_hardware_loop_is_checked_along_the_source_motion_without_a_technique():
     assert res.code == 0
     line = next(ln for ln in res.out.splitlines() if ln.startswith("loop 'driver.hardware'"))
     assert "50 poses" in line
+
+
+def test_a_refused_hardware_loop_points_to_the_robot_file_not_tune(tmp_path):
+    """`secact tune` searches a technique's simulated gains; when the loop that fails is the
+    robot's own (its hardware gains), the refusal says to fix the robot file instead."""
+    here = Path(__file__).resolve().parent
+    sys.path.insert(0, str(here / "robots"))
+    from graphs import write_graph
+    robot = tmp_path / "arm7.yaml"
+    robot.write_text(f"name: arm7_weak\nurdf: {here / 'urdf' / 'arm7.urdf'}\n"
+                     "joints:\n  a2: {hardware: {kp: 5500, kd: 8}}\n")
+    g = write_graph(tmp_path / "g.yaml", robot, {"type": "hold", "params": {}}, duration=0.1)
+    r = run_cli("run", str(g), "--no-record")
+    assert r.code == 3 and "driver.hardware" in r.err, r.err
+    assert "hardware.kp / hardware.kd) in the robot file" in r.err and "secact tune" not in r.err

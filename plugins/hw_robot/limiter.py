@@ -66,7 +66,8 @@ class JointLimiter:
         self.lower = np.asarray(lower, dtype=float) + position_margin
         self.upper = np.asarray(upper, dtype=float) - position_margin
         # A margin larger than half the range would invert it: keep the midpoint then.
-        mid = 0.5 * (np.asarray(lower, dtype=float) + np.asarray(upper, dtype=float))
+        with np.errstate(invalid="ignore"):   # (-inf + inf of a continuous joint: never used)
+            mid = 0.5 * (np.asarray(lower, dtype=float) + np.asarray(upper, dtype=float))
         bad = self.lower > self.upper
         self.lower[bad] = self.upper[bad] = mid[bad]
         self.vmax = np.asarray(vmax, dtype=float)

@@ -191,6 +191,13 @@ def _map_names(path, names, name_map, robot_joints, extra):
 LIMIT_TOLERANCE = 0.05
 
 
+def _inside(value: float, lo: float, hi: float) -> float:
+    """``value`` moved into ``[lo, hi]`` and off its ends by a tenth of the range (at most 0.1
+    rad): a pose to suggest, which no limit margin of the driver or the design sits on."""
+    m = min(0.1, 0.1 * (hi - lo)) if math.isfinite(hi - lo) else 0.1
+    return float(np.clip(value, lo + m, hi - m))
+
+
 def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, units: str,
                  keyframes: bool, notes: list) -> None:
     """Refuse a motion whose file samples (``vals``, T x len(``fnames``), file rows ``rows``)
@@ -211,7 +218,7 @@ def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, un
             raise MotionFileError(
                 f"{path}: robot joint {name} {held} {r:g} rad, outside its range "
                 f"[{lower[j]:.4g}, {upper[j]:.4g}] rad: give it a rest value inside the range "
-                f"(rest: {{{name}: {float(np.clip(0.0, lower[j], upper[j])):.4g}}})"
+                f"(rest: {{{name}: {_inside(0.0, lower[j], upper[j]):.4g}}})"
                 + (", or add it to the file" if name not in fnames else ""))
     if not len(fnames):
         return
