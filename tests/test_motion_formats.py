@@ -329,3 +329,27 @@ def test_bad_csv_times_and_encodings_name_their_line(tmp_path, name, data, expec
     (tmp_path / name).write_bytes(data)
     with pytest.raises(MotionFileError, match=expected):
         load_motion(tmp_path / name, 100.0)
+
+
+def test_a_mimic_joint_in_a_recording_is_dropped_with_a_note(tmp_path):
+    """A recording of the robot's joint states has its mimic joints too (the robot moves them
+    itself): dropped with a note, where the hint to map them onto another joint was wrong."""
+    robot = ROBOTS / "dual_arm.urdf"
+    path = tmp_path / "states.csv"
+    path.write_text("time,left_gripper_finger1_joint,left_gripper_finger2_joint\n0,0,0\n"
+                    "1,0.02,0.02\n")
+    g = write_graph(tmp_path / "g.yaml", robot,
+                    {"type": "trajectory_file", "params": {"path": "states.csv",
+                                                           "missing": "zero"}})
+    r = run_cli("check", str(g))
+    assert r.code != 2, r.err
+    model = load_robot(robot, derive=True)
+    notes = []
+    tr = load_motion(path, 100.0, model.joint_names, missing="zero", notes=notes,
+                     followers={j.name: j.mimic[0] for j in model.mimic_joints})
+    assert "left_gripper_finger2_joint" not in tr.names
+    assert any("left_gripper_finger2_joint: a mimic joint of the robot (it follows "
+               "left_gripper_finger1_joint)" in n for n in notes)
+    # without the robot's mimic joints it is an unknown joint, as before
+    with pytest.raises(MotionFileError, match="not a joint of the robot"):
+        load_motion(path, 100.0, model.joint_names, missing="zero")

@@ -141,14 +141,14 @@ def primary_ramps(model, motion_path, motion_params: dict | None = None,
     """``(params, note)``: the motion-file params (``ramp_in_s``, ``ramp_out_s``, ``rest``) that
     the ramp rule (module doc) adds to ``motion_params``, and the printed note; ``({}, note)``
     when the motion starts and ends at rest or the params already give ramps."""
-    from secact.plugins.sources.motion import MotionFileError, load_motion
+    from secact.plugins.sources.motion import MotionFileError, load_motion, mimic_followers
     mp = {"missing": "zero", **(motion_params or {})}
     if mp.get("ramp_in_s") or mp.get("ramp_out_s"):
         return {}, "ramps: given by the motion params"
     names = list(model.joint_names)
     try:
         traj = load_motion(Path(motion_path), rate_hz, names, **mp,
-                           limits=(model.lower, model.upper))
+                           limits=(model.lower, model.upper), followers=mimic_followers(model))
     except (MotionFileError, TypeError) as exc:
         raise located(str(exc), motion_path) from None
     ends = np.abs(np.stack([traj.qd[0], traj.qd[-1]]))
@@ -166,7 +166,8 @@ def primary_ramps(model, motion_path, motion_params: dict | None = None,
     a_own = np.abs(traj.qdd).max(axis=0) / alim
     for T in RAMP_LADDER:
         p = {"ramp_in_s": T, "ramp_out_s": T}
-        tr = load_motion(Path(motion_path), rate_hz, names, **mp, **p)
+        tr = load_motion(Path(motion_path), rate_hz, names, **mp, **p,
+                         followers=mimic_followers(model))
         k = int(round(T * rate_hz))
         ramp = np.r_[0:k, k + n_body:len(tr.t)]
         v = np.abs(tr.qd[ramp]).max(axis=0) / vlim
@@ -234,18 +235,18 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     """:class:`MotionAnalysis` of ``motion_path`` on ``model`` (``make_simulator(model,
     overrides)`` gives the nominal robot's inverse dynamics); ``motion_params`` are the
     sources' motion-file params (``names``, ``floating_base``, ...)."""
-    from secact.plugins.sources.motion import MotionFileError, load_motion
+    from secact.plugins.sources.motion import MotionFileError, load_motion, mimic_followers
     names = list(model.joint_names)
     kw = {"missing": "zero", **(motion_params or {})}
     try:
         traj = load_motion(Path(motion_path), rate_hz, names, **kw,
-                           limits=(model.lower, model.upper))
+                           limits=(model.lower, model.upper), followers=mimic_followers(model))
     except (MotionFileError, TypeError) as exc:
         raise located(str(exc), motion_path) from None
     body = traj
     if kw.get("ramp_in_s") or kw.get("ramp_out_s"):
         # what the motion moves is judged on the motion itself, not on the ramps to rest
-        body = load_motion(Path(motion_path), rate_hz, names,
+        body = load_motion(Path(motion_path), rate_hz, names, followers=mimic_followers(model),
                            **{k: v for k, v in kw.items() if k not in ("ramp_in_s", "ramp_out_s")})
     rng = body.q.max(axis=0) - body.q.min(axis=0)
     if primary_patterns:

@@ -160,8 +160,10 @@ def _interpolant(times, vals, vel, bc):
     return CubicSpline(times, vals, axis=0, bc_type=bc)
 
 
-def _map_names(path, names, name_map, robot_joints, extra):
-    """Apply the ``names`` map (file name -> robot name); return (names, keep mask)."""
+def _map_names(path, names, name_map, robot_joints, extra, followers=None, notes=None):
+    """Apply the ``names`` map (file name -> robot name); return (names, keep mask). A mimic
+    joint of the robot (``followers``: mimic joint -> the joint it follows) is dropped with a
+    note: a recording of the robot's joint states has it, and the robot moves it itself."""
     name_map = dict(name_map or {})
     unknown = [k for k in name_map if k not in names]
     if unknown:
@@ -172,8 +174,15 @@ def _map_names(path, names, name_map, robot_joints, extra):
         dup = sorted({n for n in names if names.count(n) > 1})
         raise MotionFileError(f"{path}: duplicate joint names {dup}")
     keep = np.ones(len(names), dtype=bool)
+    followers = dict(followers or {})
     if robot_joints is not None:
         for i, n in enumerate(names):
+            if n in followers and n not in robot_joints:
+                keep[i] = False
+                if notes is not None:
+                    notes.append(f"ignored {n}: a mimic joint of the robot (it follows "
+                                 f"{followers[n]})")
+                continue
             if n not in robot_joints:
                 if extra == "drop":
                     keep[i] = False
@@ -269,7 +278,7 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
                 floating_base: bool | None = None, ramp_in_s: float = 0.0,
                 ramp_out_s: float = 0.0, rest: dict | None = None,
                 notes: list | None = None, topic: str | None = None, units: str = "rad",
-                limits: tuple | None = None) -> Trajectory:
+                limits: tuple | None = None, followers: dict | None = None) -> Trajectory:
     """Load a motion file and sample it at ``rate_hz``.
 
     ``.yaml``/``.yml``: keyframes (``joints``, ``times``, ``frames`` rows, optional
@@ -285,7 +294,8 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
     (a list) receives what was dropped or assumed. ``units="deg"``: a recorded file's positions
     and velocities are in degrees (a keyframes file says so itself). ``limits`` (lower, upper
     per robot joint, with ``robot_joints``): the file's samples and the rest of the joints it
-    lacks are checked against the joint ranges (:func:`check_limits`).
+    lacks are checked against the joint ranges (:func:`check_limits`). ``followers`` (mimic
+    joint -> the joint it follows): the robot's mimic joints, dropped from the file with a note.
     """
     path = Path(path)
     notes = [] if notes is None else notes
@@ -328,10 +338,12 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
             raise MotionFileError(f"{path}: NaN or infinite {what} of {fnames[j]} in sample {i} "
                                   f"(t = {times[i]:g} s)")
     robot_joints = list(robot_joints) if robot_joints is not None else None
-    fnames, keep = _map_names(path, list(fnames), names, robot_joints, extra)
+    followers = followers or {}
+    fnames, keep = _map_names(path, list(fnames), names, robot_joints, extra, followers, notes)
     if not keep.all():
-        notes.append(f"ignored {int((~keep).sum())} joint(s) the robot lacks: "
-                     f"{', '.join(n for n, k in zip(fnames, keep) if not k)}")
+        lacks = [n for n, k in zip(fnames, keep) if not k and n not in followers]
+        if lacks:
+            notes.append(f"ignored {len(lacks)} joint(s) the robot lacks: {', '.join(lacks)}")
         fnames = [n for n, k in zip(fnames, keep) if k]
         vals = vals[:, keep]
         vel = vel[:, keep] if vel is not None else None
@@ -412,12 +424,19 @@ MOTION_PARAMS = {
 }
 
 
+def mimic_followers(model) -> dict:
+    """Mimic joint -> the joint it follows, of a robot model (empty without one)."""
+    if model is None:
+        return {}
+    return {j.name: j.mimic[0] for j in getattr(model, "mimic_joints", ()) if j.mimic}
+
+
 def motion_file_errors(params, base_dir, defaults, path_key: str = "path") -> list:
     """``[(key path, message)]`` when the motion file of a node's params cannot be loaded (for
     ``validate_params``); robot joints from the graph's robot when it loads."""
     if not params.get(path_key):
         return []
-    joints = limits = None
+    joints = limits = model = None
     if defaults.get("robot"):
         from secact.robotnames import load_graph_robot
         model, _ = load_graph_robot(Path(base_dir) / defaults["robot"])
@@ -430,7 +449,7 @@ def motion_file_errors(params, base_dir, defaults, path_key: str = "path") -> li
                     time_scale=p.get("time_scale", 1.0), names=p.get("names"),
                     extra=p.get("extra", "error"), floating_base=p.get("floating_base"),
                     rest=p.get("rest"), topic=p.get("topic"), units=p.get("units", "rad"),
-                    limits=limits)
+                    limits=limits, followers=mimic_followers(model))
     except MotionFileError as exc:
         return [((path_key,), str(exc))]
     return []
@@ -448,7 +467,7 @@ def load_for_node(node, path_key: str = "path") -> Trajectory:
                        extra=p.get("extra", "error"), floating_base=p.get("floating_base"),
                        ramp_in_s=p.get("ramp_in_s", 0.0), ramp_out_s=p.get("ramp_out_s", 0.0),
                        rest=p.get("rest"), notes=notes, topic=p.get("topic"),
-                       units=p.get("units", "rad"),
+                       units=p.get("units", "rad"), followers=mimic_followers(robot),
                        limits=(robot.lower, robot.upper) if robot is not None else None)
     key = (str(traj.source), tuple(notes))
     if notes and key not in _NOTED:   # once per file per process (validation loads it too)
