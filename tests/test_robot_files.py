@@ -66,16 +66,27 @@ def test_derived_gains_follow_the_stated_rule():
     heavy = np.max([1 / np.diag(np.linalg.inv(mass_matrix(bare, q))) for q in span_poses(bare)],
                    axis=0)
     heavy = np.maximum(heavy, Ie)
-    assert np.allclose(m.hw_kp, kp) and np.allclose(m.hw_kd, 2 * np.sqrt(kp * np.sqrt(Ie * heavy)))
+    kd = 2 * np.sqrt(kp * np.sqrt(Ie * heavy))
+    # but no more derivative gain than a cycle of delay at 1 kHz holds with the check's gain
+    # margin (kd dt / Ie <= 0.25), kp then lowered so that the capped kd keeps the damping
+    kd_max = rule.derivative_share * Ie * rule.rate_hz
+    capped = kd > kd_max
+    kp = np.where(capped, np.minimum(kp, (kd_max / 2) ** 2 / np.sqrt(Ie * heavy)), kp)
+    kd = np.minimum(kd, kd_max)
+    assert np.allclose(m.hw_kp, kp) and np.allclose(m.hw_kd, kd)
+    assert capped.any() and np.allclose(m.hw_kd[capped] / (Ie[capped] * rule.rate_hz), 0.25)
     b = bare.joint_index("base_yaw")
-    assert heavy[b] > 20 * Ie[b] and m.hw_kd[b] > 2.5 * 2 * math.sqrt(kp[b] * Ie[b])
+    assert heavy[b] > 20 * Ie[b]
     # the upright shoulder holds the arm: its gain comes from the gravity load, not bandwidth
+    # (unless the delay's cap lowered it)
     s = bare.joint_index("shoulder")
-    assert m.hw_kp[s] == pytest.approx(load[s] / rule.max_sag) and m.hw_kp[s] > Ie[s] * w * w
+    assert m.hw_kp[s] == pytest.approx(min(load[s] / rule.max_sag, kp[s])) and \
+        m.hw_kp[s] > Ie[s] * w * w
     # a bandwidth asked for in the robot file changes the gains
-    faster, _ = derive_hardware(bare, rule=DeriveRule(bandwidth_hz=15.0))
+    # (a slower one, below the delay's cap: the base yaw has no gravity load, kp = Ie w^2)
+    slower, _ = derive_hardware(bare, rule=DeriveRule(bandwidth_hz=2.0))
     b = bare.joint_index("base_yaw")
-    assert faster.hw_kp[b] == pytest.approx(m.hw_kp[b] * (15 / 8) ** 2)
+    assert slower.hw_kp[b] == pytest.approx(Ie[b] * (2 * math.pi * 2.0) ** 2)
 
 
 def test_rename_and_fixed_joints(tmp_path):
@@ -248,3 +259,15 @@ def test_urdf_inertia_wrong_on_a_real_body_is_still_refused(tmp_path):
     r = run_cli("check", str(write_graph(tmp_path / "g.yaml", path,
                                          {"type": "hold", "params": {}})))
     assert r.code == 2 and "triangle inequality" in r.err and "real inertia" in r.err
+
+
+@pytest.mark.parametrize("urdf", ["dual_arm.urdf", "humanoid29.urdf", "plain_arm.urdf"])
+def test_derived_gains_of_a_bare_urdf_pass_the_check(tmp_path, urdf):
+    """A URDF used as it is (no hardware data) gets gains the product's own check admits at its
+    reference pose: before the delay's cap on kd, the two humanoids' light distal joints failed
+    it (gain margins 2.6-3.6 dB at 1 kHz with a cycle of delay)."""
+    g = write_graph(tmp_path / "g.yaml", ROBOTS / urdf, {"type": "hold", "params": {}},
+                    duration=0.1)
+    r = run_cli("check", str(g))
+    assert r.code == 0, r.err[-1500:]
+    assert "stability check: PASS" in r.out + r.err

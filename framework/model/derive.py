@@ -25,8 +25,13 @@ The rules (``DeriveRule``; every number can be set under ``derive:`` in a robot 
   over with the pose (a base yaw with the arm upright or stretched out) is damped at both
   ends: at a 90x range 0.32 of critical at the heavy pose (0.11 damped for the light pose
   alone, which fails the check's phase margin there) and 3.1 at the light one, whose faster
-  derivative loop a cycle of delay still holds. A given ``kp`` without ``kd`` gets the same
-  ``kd`` rule.
+  derivative loop a cycle of delay still holds. But ``kd`` is at most ``derivative_share * Ie *
+  rate_hz`` (0.25 at 1 kHz): past that the derivative loop's gain at the phase crossover a
+  cycle of delay makes (~170 Hz) leaves less than the check's 6 dB of gain margin (a URDF has
+  no rotor inertia, so its light distal joints moved too little inertia for the kd the rule
+  gave: Panda, Baxter, iCub, TALOS, TIAGo and the test humanoids failed the check with their
+  derived gains); capped, ``kp`` comes down to the stiffness that kd still damps by the rule.
+  A given ``kp`` without ``kd`` gets the same ``kd`` rule.
 * **acceleration limit**: ``effort_share * effort_limit / I``: the share of the joint's peak
   effort left for accelerating after holding the load (a joint without an effort limit gets
   none, and a node that needs one reports the joint at validation).
@@ -61,6 +66,8 @@ class DeriveRule:
     max_sag: float = 0.01        # rad (m for prismatic) under the full gravity load
     effort_share: float = 0.5
     max_bandwidth_hz: float = 20.0
+    rate_hz: float = 1000.0      # the servo loop's rate (one cycle of delay)
+    derivative_share: float = 0.25
 
     @classmethod
     def keys(cls) -> list:
@@ -74,7 +81,9 @@ class DeriveRule:
             parts.append(f"kp = max(Ie (2 pi {self.bandwidth_hz:g} Hz)^2, gravity load / "
                          f"{self.max_sag:g}) but at most Ie (2 pi {self.max_bandwidth_hz:g} Hz)^2")
         if "kd" in what:
-            parts.append(f"kd = 2 x {self.damping_ratio:g} sqrt(kp sqrt(Ie Ie_heavy))")
+            parts.append(f"kd = 2 x {self.damping_ratio:g} sqrt(kp sqrt(Ie Ie_heavy)) but at most "
+                         f"{self.derivative_share:g} Ie x {self.rate_hz:g} Hz (then kp lowered "
+                         f"to keep that damping)")
         if "acceleration limit" in what:
             parts.append(f"acceleration = {self.effort_share:g} x effort / I")
         uses = (["I = carried inertia about the axis + rotor inertia"]
@@ -186,8 +195,9 @@ def derive_hardware(model: RobotModel, given: Mapping[str, Iterable[str]] | None
     # change many times over with the pose (a base yaw with the arm upright or stretched out)
     I_span = I_eff
     if any("kd" not in given.get(j.name, set()) for j in model.joints):
-        I_span = np.max([I_eff] + [_effective_inertia(mass_matrix(model, q))
-                                   for q in span_poses(model)], axis=0)
+        spans = [I_eff] + [_effective_inertia(mass_matrix(model, q)) for q in span_poses(model)]
+        I_span = np.max(spans, axis=0)
+    dt = 1.0 / rule.rate_hz
     w = 2.0 * math.pi * rule.bandwidth_hz
     w_max = 2.0 * math.pi * rule.max_bandwidth_hz
     derived: dict = {}
@@ -204,7 +214,17 @@ def derive_hardware(model: RobotModel, given: Mapping[str, Iterable[str]] | None
         kp = kw.get("kp", hw.kp)
         if "kd" not in have:
             Ihi = max(float(I_span[i]), Ie)  # the heaviest pose's effective inertia
-            kw["kd"] = 2.0 * rule.damping_ratio * math.sqrt(max(kp, 0.0) * math.sqrt(Ie * Ihi))
+            kd = 2.0 * rule.damping_ratio * math.sqrt(max(kp, 0.0) * math.sqrt(Ie * Ihi))
+            # the derivative loop a cycle of delay holds: kd dt / Ie at most derivative_share
+            # (0.3: ~9 dB of gain margin at the phase crossover); capped there, the stiffness
+            # comes down with it so that the damping rule still holds
+            kd_max = rule.derivative_share * Ie / dt
+            if kd > kd_max:
+                kd = kd_max
+                if "kp" in kw:
+                    kw["kp"] = min(kw["kp"], (kd / (2.0 * rule.damping_ratio)) ** 2
+                                   / math.sqrt(Ie * Ihi))
+            kw["kd"] = kd
             derived.setdefault("kd", []).append(j.name)
         lim = {}
         if "acceleration_limit" not in have and not math.isfinite(j.acceleration_limit) \
