@@ -89,6 +89,17 @@ def test_derived_gains_follow_the_stated_rule():
     assert slower.hw_kp[b] == pytest.approx(Ie[b] * (2 * math.pi * 2.0) ** 2)
 
 
+def test_fixed_takes_patterns_as_joints_does(tmp_path):
+    p = _robot(tmp_path, f"urdf: {DUAL_URDF}\nfixed: ['*_gripper_finger1_joint']\n")
+    m = load_robot(p)
+    assert m.dof == 15 and not m.mimic_joints     # both grippers, their mimics with them
+    assert not any("gripper" in n for n in m.joint_names)
+    bad = _robot(tmp_path, f"urdf: {DUAL_URDF}\nfixed: ['*_grippr_*']\n", "bad.yaml")
+    with pytest.raises(RobotModelError, match=r"bad.yaml:2: fixed: pattern '\*_grippr_\*' "
+                                              r"matches no movable joint"):
+        load_robot(bad)
+
+
 def test_rename_and_fixed_joints(tmp_path):
     p = _robot(tmp_path, f"""
 urdf: {DUAL_URDF}

@@ -200,19 +200,34 @@ def _fix(ctx, doc, raw: list) -> list:
                       "fixed")
     from .yaml_robot import _num
     by = {r.name: r for r in raw if r.joint is not None}
-    values = {}
+    expanded: dict = {}
     for n, v in fx.items():
+        if isinstance(n, str) and any(c in n for c in "*?[") and n not in by:
+            # a pattern, as `joints:` takes them: every movable joint it matches (a mimic follows
+            # its leader), in the URDF's order
+            hits = [m for m in by if fnmatch.fnmatchcase(m, n) and not by[m].joint.mimic]
+            if not hits:
+                raise ctx.err(f"fixed: pattern {n!r} matches no movable joint of the URDF"
+                              f"{did_you_mean(n.replace('*', ''), list(by))}",
+                              *_where(doc, at, n))
+            for m in hits:
+                expanded.setdefault(m, (v, n))
+        else:
+            expanded[n] = (v, n)
+    values = {}
+    for n, (v, key) in expanded.items():
         if n not in by:
             raise ctx.err(f"fixed: no movable joint {n!r} in the URDF"
                           f"{did_you_mean(str(n), list(by))}", *_where(doc, at, n))
         j = by[n].joint
         if j.mimic:
             raise ctx.err(f"fixed: {n!r} is a mimic of {j.mimic[0]!r}; fix {j.mimic[0]!r}",
-                          *_where(doc, at, n))
-        x = _num(ctx, v, f"fixed.{n}", *_where(doc, at, n))
+                          *_where(doc, at, key))
+        x = _num(ctx, v, f"fixed.{key}", *_where(doc, at, key))
         if not j.lower - 1e-12 <= x <= j.upper + 1e-12:
-            raise ctx.err(f"fixed: {n!r} at {x:g} is outside its limits [{j.lower:g}, "
-                          f"{j.upper:g}]", *_where(doc, at, n))
+            via = f" (matched by {key!r})" if key != n else ""
+            raise ctx.err(f"fixed: {n!r}{via} at {x:g} is outside its limits [{j.lower:g}, "
+                          f"{j.upper:g}]", *_where(doc, at, key))
         values[n] = x
     for r in raw:
         j = r.joint
