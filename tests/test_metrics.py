@@ -53,6 +53,17 @@ def test_pure_delay_lag_correlation_coherence():
     assert sg.correspondence([(r, 1.0), (r_i, 1.0)]) > 0.98
 
 
+def test_a_lag_beyond_the_search_is_not_reported_as_the_edge():
+    x = smooth_noise(8000, 2)
+    assert sg.measured_lag(x, sg.shift(x, FS, 0.037), FS, 0.3)[0] == pytest.approx(0.037,
+                                                                                  abs=5e-4)
+    t = np.arange(6000) / FS
+    bump = np.exp(-((t - 2.0) / 0.4) ** 2)     # one slow bump, a copy 0.5 s later: beyond the
+    far = sg.shift(bump, FS, 0.5)              # +-0.3 s searched, best_lag gives the edge
+    assert sg.best_lag(bump, far, FS, 0.3)[0] == pytest.approx(0.3, abs=2e-3)
+    assert sg.measured_lag(bump, far, FS, 0.3) == (None, None)
+
+
 def test_transport_delay_of_a_delayed_copy():
     t = np.arange(4000) / FS
     prim = np.stack([min_jerk(t, 0.5, 1.5, 1.0), min_jerk(t, 1.0, 2.5, -0.5), 0 * t], axis=1)

@@ -303,7 +303,7 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
             m.parent = p
             m.dynamic_share = sg.dynamic_share(x, q[:, col[p]])
             if np.std(x) >= o.min_motion and np.std(e[:, col[p]]) >= o.min_motion:
-                m.lag_s, m.xcorr = sg.best_lag(velocity(p), velocity(n), fs, o.max_lag_s)
+                m.lag_s, m.xcorr = sg.measured_lag(velocity(p), velocity(n), fs, o.max_lag_s)
                 m.coherence = sg.coherence(e[:, col[p]], x, fs, (0.2, o.high_hz))
         if i_stop is not None and np.std(x) >= o.min_motion:  # a still joint has none
             m.follow_through = sg.follow_through(x[i_stop:], fs, o.settle_frac)

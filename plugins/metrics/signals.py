@@ -142,6 +142,16 @@ def best_lag(x, y, fs: float, max_lag_s: float, min_lag_s: float | None = None,
     return float((lags[i] + frac) / fs), float(c[i])
 
 
+def measured_lag(x, y, fs: float, max_lag_s: float) -> tuple:
+    """:func:`best_lag` within ``+-max_lag_s``, or ``(None, None)`` when the best match is at
+    an end of that range: the lag lies beyond the search (or there is none), and the edge is
+    not a measured figure."""
+    lag, r = best_lag(x, y, fs, max_lag_s)
+    if lag is None or abs(lag) >= max_lag_s - 0.5 / fs:
+        return None, None
+    return lag, r
+
+
 def transport_delay(primary, measured, fs: float, max_lag_s: float = 0.25) -> float:
     """The delay [s] (>= 0) between a commanded (primary) motion and the measured one: the lag
     maximising the summed correlation (:func:`xcorr`) of their velocities over the columns where
