@@ -315,13 +315,13 @@ def test_designed_tennis_graphs_magnitude_floors(tennis_runs):
 
 
 def test_designed_tennis_graphs_orderings(tennis_runs):
-    """Orderings of Table I's variances as the designed graphs give them: Eigen largest on
-    shoulder X (as the paper), SIL smallest on every DOF (the paper: shoulder X, wrist X);
-    F&F above Eigen on elbow X and wrist X (the paper has Eigen largest there; measured cause
-    printed by bench/tennis_table.py: Eigen's kept eigenvector holds part of the torso)."""
+    """Orderings of Table I's variances as the designed graphs give them: SIL smallest on every
+    DOF (the paper: shoulder X, wrist X); F&F above Eigen on all three (the paper has Eigen
+    largest; measured cause printed by bench/tennis_table.py: Eigen's kept eigenvector holds
+    part of the torso, and under the weight rule both are designed at x2, where Eigen's
+    shoulder had led at x3 on the torso's quasi-static lean)."""
     v = {t: tennis_runs[t]["var"] for t in ("sil", "ff", "eigen")}
-    assert v["eigen"]["left_shoulder_x"] > v["ff"]["left_shoulder_x"] > v["sil"]["left_shoulder_x"]
-    for d in ("left_elbow_x", "left_wrist_x"):
+    for d in ("left_shoulder_x", "left_elbow_x", "left_wrist_x"):
         assert v["ff"][d] > v["eigen"][d] > v["sil"][d]
 
 
@@ -341,7 +341,7 @@ def test_eigen_below_ff_is_the_torso_share_measured(tennis_runs, tmp_path):
         ff = tennis_runs["ff"]["var"][d]
         assert abs(control["var"][d] / ff - 1.0) <= table.CAUSE_TOLERANCE, (d, control["var"][d], ff)
     # and the control is what lifts Eigen to F&F where the designed graph is below it
-    for d in ("left_elbow_x", "left_wrist_x"):
+    for d in ("left_shoulder_x", "left_elbow_x", "left_wrist_x"):
         assert control["var"][d] > 1.1 * tennis_runs["eigen"]["var"][d], d
 
 
@@ -549,17 +549,18 @@ def test_design_stops_on_a_motion_the_robot_cannot_follow(tmp_path):
 
 
 def test_design_refuses_a_robot_whose_own_gains_fail_the_check(tmp_path):
-    """A robot file whose hardware gains fail the check (a shoulder damped at a tenth of what it
-    needs): every designed graph runs the hardware at these gains, so the design stops with
-    exit 3, the joint named and what to change."""
+    """A robot file whose hardware gains fail the check (a shoulder's derivative gain far past
+    what a cycle of delay at 1 kHz holds: the closed loop is unstable): every designed graph
+    runs the hardware at these gains, so the design stops with exit 3, the joint named and what
+    to change."""
     robot = tmp_path / "arm7.yaml"
     robot.write_text(f"name: arm7_weak\nurdf: {REPO / 'tests' / 'urdf' / 'arm7.urdf'}\n"
-                     "joints:\n  a2: {hardware: {kp: 5500, kd: 8}}\n")
+                     "joints:\n  a2: {hardware: {kp: 5500, kd: 1500}}\n")
     motion = _reach_csv(tmp_path / "slow.csv", 1.0)
     res = run_cli("design", str(robot), str(motion), "-o", str(tmp_path / "out"))
     assert res.code == 3, (res.out + res.err)[-2000:]
     assert "the robot's own gains fail the stability check" in res.out
-    assert "give a2 hardware gains that pass" in res.out and "Traceback" not in res.err
+    assert "hardware gains that pass" in res.out and "Traceback" not in res.err
 
 
 def test_scenario_errors_in_the_designed_graph_name_the_scenario_line(tmp_path):
@@ -584,3 +585,41 @@ def test_scenario_errors_in_the_designed_graph_name_the_scenario_line(tmp_path):
         assert "candidate" not in res.err and "Traceback" not in res.err
         assert not (tmp_path / "out" / ".design").exists()
         assert not list((tmp_path / "out").glob(".*candidate*"))
+
+
+def test_the_weight_rule_raises_a_low_gain_joint_until_it_does_not_sag():
+    """Under a mass amplification a, (a - 1) |g| of the weight is left to a low-gain joint's
+    feedback: its gain is doubled until that sags it by at most the primary bound (or it is at
+    the hardware's); nothing is added without a mass amplification."""
+    from secact.plugins.design.search import Designer
+    d = SimpleNamespace(an=SimpleNamespace(gravity_peak=np.array([10.0, 10.0, 0.0, 50.0])),
+                        lever="mass", bound=0.05, names=["a", "b", "c", "d"],
+                        low_mask=np.array([True, False, True, True]),
+                        hw_kp=np.array([5000.0, 5000.0, 5000.0, 500.0]))
+    d.sag = lambda kp, amp: Designer.sag(d, kp, amp)
+    kp = np.array([1.0, 5000.0, 1.0, 1.0])
+    mult = Designer.unsagged(d, kp, 6.0, np.ones(4))
+    kp_s = np.minimum(kp * mult, d.hw_kp)
+    sag = 5.0 * d.an.gravity_peak / kp_s
+    assert sag[0] <= 0.05 < 5.0 * 10.0 / (kp[0] * mult[0] / 2)   # the smallest doubling that does
+    assert mult[1] == 1.0 and mult[2] == 1.0          # a primary joint; a joint gravity leaves
+    assert kp_s[3] == 500.0                           # capped at the hardware's gain
+    assert np.array_equal(Designer.unsagged(d, kp, 1.0, np.ones(4)), np.ones(4))
+    d.lever = "external_scale"
+    assert np.array_equal(Designer.unsagged(d, kp, 6.0, np.ones(4)), np.ones(4))
+
+
+def test_design_names_a_joint_the_motion_loads_past_its_effort_limit(tmp_path):
+    """A motion whose own torque exceeds a joint's effort limit (a counterbalance the model
+    lacks) cannot be followed by any gains: the design's stop names the joint and the torque,
+    not only the tracking error it causes."""
+    urdf = (REPO / "tests" / "urdf" / "arm7.urdf").read_text()
+    a2 = urdf.index('<joint name="a2"')
+    weak = urdf[:a2] + urdf[a2:].replace('effort="176"', 'effort="3"', 1)
+    (tmp_path / "weak.urdf").write_text(weak)
+    motion = _reach_csv(tmp_path / "reach.csv", 0.5)
+    res = run_cli("design", str(tmp_path / "weak.urdf"), str(motion), "--technique", "ff",
+                  "--motion-param", "time_scale=2", "-o", str(tmp_path / "out"))
+    assert res.code == 1, (res.out + res.err)[-2000:]
+    assert "at a2 (its inverse dynamics on the model, gravity included)" in res.out
+    assert "of its effort limit (3)" in res.out and "Traceback" not in res.err

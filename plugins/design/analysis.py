@@ -72,6 +72,8 @@ class MotionAnalysis:
     eigvecs: np.ndarray
     gap_keep: int                # eigenvectors kept by the largest linear gap
     actuation: np.ndarray        # per joint, torque variance share of the largest
+    #: per joint the largest gravity torque along the motion on the nominal robot [N m]
+    gravity_peak: np.ndarray = None
 
     @property
     def secondary(self) -> np.ndarray:
@@ -272,6 +274,7 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     sel = slice(None, None, stride)
     tau = np.array([sim.inverse_dynamics(q, qd, qdd)
                     for q, qd, qdd in zip(traj.q[sel], traj.qd[sel], traj.qdd[sel])])
+    grav = np.abs([sim.gravity_torques(q) for q in traj.q[sel]]).max(axis=0)
     d = tau - tau.mean(axis=0)
     cov = d.T @ d / max(len(tau), 1)
     u, s, _ = np.linalg.svd(cov)          # symmetric PSD: the SVD is the eigendecomposition
@@ -281,4 +284,5 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     sup, car = chain_joints(model, primary)
     poses = traj.q[np.linspace(0, len(traj.t) - 1, 5).round().astype(int)]
     reached = reached_joints(sim, poses, primary)
-    return MotionAnalysis(names, traj, rng, primary, rule, sup, car, reached, tau, s, u, keep, act)
+    return MotionAnalysis(names, traj, rng, primary, rule, sup, car, reached, tau, s, u, keep, act,
+                          grav)

@@ -125,6 +125,26 @@ def _infeasible(log, baseline: Path, fails: list, model, an, bound: float) -> in
     with np.errstate(divide="ignore", invalid="ignore"):
         share = np.where(np.isfinite(vmax) & (vmax > 0), qd / vmax, 0.0).max(axis=0)
     j = int(np.argmax(share))
+    effort = np.asarray(model.effort_limit, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        load = np.where(np.isfinite(effort) & (effort > 0),
+                        np.abs(np.asarray(an.tau, float)) / effort, 0.0).max(axis=0)
+    k = int(np.argmax(load))
+    if load[k] > 1.0:
+        # the servo saturates whatever its gains: say so before the speed or the gains
+        log(f"  the motion needs {load[k] * effort[k]:.3g} N m at {model.joint_names[k]} (its "
+            f"inverse dynamics on the model, gravity included), {100 * load[k]:.0f} % of its "
+            f"effort limit ({effort[k]:g}): the robot cannot carry it there (a counterbalance "
+            f"the model lacks? a higher effort limit in the robot file, or a motion that loads "
+            f"it less)")
+    lo, hi = np.asarray(model.lower, float), np.asarray(model.upper, float)
+    q = np.asarray(an.traj.q, float)
+    at_limit = np.isclose(q, lo, atol=1e-6) | np.isclose(q, hi, atol=1e-6)
+    on_stop = [n for i, n in enumerate(model.joint_names) if at_limit[:, i].any()]
+    if on_stop and any("limit margin" in f or "clamped" in f for f in fails):
+        log(f"  the motion holds {', '.join(on_stop[:6])} on a joint limit, where no command can "
+            f"keep a margin: give {'them' if len(on_stop) > 1 else 'it'} a pose off the limit "
+            f"(--motion-param rest='{{\"{on_stop[0]}\": ...}}', or in the motion file)")
     if share[j] > 1.0:
         log(f"  the motion itself moves {model.joint_names[j]} at {qd[:, j].max():.2f} rad/s, "
             f"{100 * share[j]:.0f} % of its velocity limit ({vmax[j]:g} rad/s): slow it down, e.g. "
@@ -220,7 +240,9 @@ def _design(args, registry, loaded: dict) -> int:
         f"gains of a joint whose command comes nearer a limit than min(5 deg, 10 % of range) or "
         f"exceeds its velocity limit are doubled (all secondary joints' when the primary RMS "
         f"exceeds {args.bound:g} rad or the driver clamps), at most {d.max_raises} "
-        f"times, until every requirement is met;",
+        f"times, until every requirement is met; weight: under a mass amplification a, a "
+        f"low-gain joint's gain is doubled until the weight the feedforward does not hold, "
+        f"(a - 1) |g(q)| along the motion, sags it by at most {args.bound:g} rad;",
         f"damping: the smallest ratio of 0.2/0.3/0.4/0.5/0.7/1 the check admits on each joint's "
         f"mode (gravity stiffness included): low-gain joints {d.zeta:g} ({d.zeta_rule}), passive "
         f"joints {d.zeta_passive:g} (no loop to reject it) on every mode of the coupled passive "

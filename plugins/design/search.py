@@ -28,6 +28,14 @@ Rules (each printed with the figures that verified it):
   in the last 0.5 s): less damping moves more and rings more (own ratio 0.1: 2.23 / 1.14 deg;
   0.05: 2.89 / 1.12; undamped: 5.13 / 1.94), more moves less (0.3: 1.50 / 0.46; 0.5: 1.31 /
   0.21): no damping gives more motion without more ringing.
+- **weight** (F&F, eigen, under a mass amplification ``a``): the feedforward is computed on
+  the nominal robot, so ``(a - 1) |g(q)|`` of the simulated weight is left to the feedback; a
+  low-gain joint's gain is doubled until that sags it by at most the primary bound along the
+  motion (:meth:`Designer.unsagged`). The amplification is there to make the robot swing:
+  without the rule a wrist at 0.5 % gains under six times its weight hangs tens of degrees
+  off the motion before anything moves, and the ladder kept the factor for that droop. The
+  joints secondary motion is judged on are the reached ones only: a joint the motion does not
+  reach can only move by its weight.
 - **F&F feedforward**: each source in :data:`FF_SOURCES` is designed at x1; the one whose
   secondary motion is largest (with every requirement met) is kept.
 - **eigen split**: the paper's, the mostly-actuated eigenvectors up to the largest gap of the
@@ -206,10 +214,12 @@ class Designer:
         self.names = list(model.joint_names)
         self._n = 0
         self.tune_note = ""
-        # judged secondary joints: SIL's passive set (free, or the reached carried ones), else
-        # every reached secondary joint
+        # judged secondary joints: the reached ones of SIL's passive set (free, or the reached
+        # carried ones), else every reached secondary joint; a joint the motion does not reach
+        # can only move by its own weight, which is not secondary action
         ps = analysis.passive_set
-        self.judged = ps if ps.any() else (analysis.secondary & analysis.reached)
+        judged = ps & analysis.reached
+        self.judged = judged if judged.any() else (analysis.secondary & analysis.reached)
         if pushed:   # the push moves the whole body: its response is judged on every joint
             self.judged = np.ones(model.dof, dtype=bool)
         #: SIL's passive joints (the analysis' passive set less those the check refuses)
@@ -410,10 +420,35 @@ class Designer:
         kp, kd, lin, secs = st
 
         def make(mult):
+            mult = self.unsagged(kp, amp, mult)
             kp_s, kd_s = self.scaled(kp, lin, mult)
             c = self.evaluate(tech, variant, amp, mult, {**base, **self.gain_params(kp_s, kd_s)})
             return c
         return self._escalate(make, start, uniform)
+
+    def sag(self, kp, amp: float) -> np.ndarray:
+        """Per joint the static sag [rad] the weight amplification ``amp`` adds under gains
+        ``kp``: the feedforward holds the nominal robot's weight, so ``(amp - 1) |g(q)|`` is
+        left to the feedback, largest along the motion (0 where nothing is added)."""
+        g = self.an.gravity_peak
+        if g is None or self.lever != "mass" or amp <= 1.0:
+            return np.zeros(len(self.names))
+        return (amp - 1.0) * np.asarray(g, float) / np.maximum(np.asarray(kp, float), 1e-12)
+
+    def unsagged(self, kp, amp: float, mult) -> np.ndarray:
+        """The weight rule: ``mult`` with each low-gain joint's multiplier doubled until the
+        weight the amplification adds sags it by at most the primary bound (:meth:`sag`), or
+        its gain is the hardware's: amplifying the simulated robot must make it swing, not
+        droop (a wrist at 0.5 % gains under six times its weight hangs tens of degrees off the
+        motion before anything moves)."""
+        mult = np.array(mult, dtype=float)
+        for _ in range(32):
+            kp_s = np.where(self.low_mask, np.minimum(kp * mult, self.hw_kp), self.hw_kp)
+            over = self.low_mask & (self.sag(kp_s, amp) > self.bound) & (kp_s < self.hw_kp)
+            if not over.any():
+                break
+            mult[over] *= 2.0
+        return mult
 
     def sil(self, amp: float, start=None, uniform=None):
         """Design SIL at ``amp``: the free secondary joints passive, the others at hardware
