@@ -72,7 +72,7 @@ def test_a_refused_hardware_loop_points_to_the_robot_file_not_tune(tmp_path):
     from graphs import write_graph
     robot = tmp_path / "arm7.yaml"
     robot.write_text(f"name: arm7_weak\nurdf: {here / 'urdf' / 'arm7.urdf'}\n"
-                     "joints:\n  a2: {hardware: {kp: 5500, kd: 8}}\n")
+                     "joints:\n  a2: {hardware: {kp: 5500, kd: 1500}}\n")   # past the delay
     g = write_graph(tmp_path / "g.yaml", robot, {"type": "hold", "params": {}}, duration=0.1)
     r = run_cli("run", str(g), "--no-record")
     assert r.code == 3 and "driver.hardware" in r.err, r.err

@@ -11,6 +11,7 @@ import datetime as _dt
 import html
 import io
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -142,7 +143,10 @@ def intervention_figure(run: RunLog) -> str | None:
         joints = [n for n in sent.names if n in asked.names]
         aq = asked.at_ticks(sent.tick)
         d = np.stack([sent.joint(j) - aq[:, asked.names.index(j)] for j in joints], axis=1)
-        worst = np.nanmax(np.abs(d), axis=1)
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            # a tick before the asked command's first sample is NaN in every joint: no point
+            warnings.simplefilter("ignore", RuntimeWarning)
+            worst = np.nanmax(np.abs(d), axis=1)
         a2.plot(sent.t(run.rate_hz), np.degrees(worst), color="#b00020", lw=1.2)
         a2.set_ylabel("deg")
         a2.set_title(f"largest |command sent to the robot - {ROLE_LABELS[asked.role]}| over "
