@@ -216,8 +216,8 @@ def derive_hardware(model: RobotModel, given: Mapping[str, Iterable[str]] | None
             Ihi = max(float(I_span[i]), Ie)  # the heaviest pose's effective inertia
             kd = 2.0 * rule.damping_ratio * math.sqrt(max(kp, 0.0) * math.sqrt(Ie * Ihi))
             # the derivative loop a cycle of delay holds: kd dt / Ie at most derivative_share
-            # (0.3: ~9 dB of gain margin at the phase crossover); capped there, the stiffness
-            # comes down with it so that the damping rule still holds
+            # (0.25 keeps the check's 6 dB of gain margin at the phase crossover with room);
+            # capped there, the stiffness comes down with it so that the damping rule holds
             kd_max = rule.derivative_share * Ie / dt
             if kd > kd_max:
                 kd = kd_max

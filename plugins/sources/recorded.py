@@ -170,7 +170,7 @@ def _from_columns(path, cols, frame_rate, floating_base=None, rows=None) -> Reco
         names, q = names[BASE_POS:], q[:, BASE_POS:]
     t = _times(path, len(q), t=cols[tk] if tk else None, frame_rate=frame_rate, rows=rows,
                key=tk)
-    return Recording(names, t, q, None, notes)
+    return Recording(names, t, q, None, notes, rows)
 
 
 def _is_number(text: str) -> bool:
@@ -230,11 +230,8 @@ def _csv(path, frame_rate, floating_base) -> Recording:
                                   f"is not a number (expected a header row of names, then "
                                   f"numbers)") from None
     data = np.array(values, dtype=float)
-    rows = [line for line, _ in numbered[1:]]
-    rec = _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
-                        floating_base, rows)
-    rec.lines = rows
-    return rec
+    return _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
+                         floating_base, [line for line, _ in numbered[1:]])
 
 
 def read_recorded(path: Path, frame_rate: float | None = None,
