@@ -282,3 +282,42 @@ def test_derived_gains_of_a_bare_urdf_pass_the_check(tmp_path, urdf):
     r = run_cli("check", str(g))
     assert r.code == 0, r.err[-1500:]
     assert "stability check: PASS" in r.out + r.err
+
+
+def _elbow_folded(tmp_path) -> Path:
+    """The plain arm with an elbow whose range excludes 0 (it bends one way only)."""
+    text = (ROBOTS / "plain_arm.urdf").read_text()
+    old = '<limit lower="-2.2" upper="2.2" effort="30" velocity="2.5"/>'
+    assert old in text
+    path = tmp_path / "folded.urdf"
+    path.write_text(text.replace(old, '<limit lower="0.5" upper="2.2" effort="30" velocity="2.5"/>'))
+    return path
+
+
+def test_a_hold_keeps_a_joint_whose_zero_is_outside_its_range_inside_it(tmp_path):
+    """Holding 0 on a joint whose range excludes it had the driver clamp every tick and the
+    check judge the loop at a pose the robot cannot take (a bare Kinova URDF failed it so). The
+    unlisted joint is held just inside its range, and the check and the run use that pose."""
+    from secact.graph import load_graph
+    from secact.host import Host
+    from secact.scheduler import Runner
+    g = write_graph(tmp_path / "g.yaml", _elbow_folded(tmp_path), {"type": "hold", "params": {}},
+                    duration=0.3, npz=tmp_path / "hold.npz")
+    registry = Host().registry
+    graph = load_graph(g, registry)
+    result = Runner(graph, registry, record=str(tmp_path / "g.lcmlog")).run()
+    assert result.counters["driver"].get("clamped_position", 0) == 0
+    data = np.load(tmp_path / "hold.npz")
+    elbow = data["state_q"][:, list(data["state_names"]).index("elbow")]
+    assert np.allclose(elbow, 0.6, atol=0.02)   # 0.5 + a tenth of the range, at most 0.1
+    r = run_cli("check", str(g))
+    assert r.code == 0 and "stability check: PASS" in r.out + r.err
+
+
+def test_a_hold_pose_beyond_the_range_is_refused_at_its_key(tmp_path):
+    g = write_graph(tmp_path / "g.yaml", _elbow_folded(tmp_path),
+                    {"type": "hold", "params": {"pose": {"elbow": 90}}}, duration=0.1)
+    r = run_cli("check", str(g))
+    assert r.code == 2
+    assert "pose.elbow" in r.err and "outside its range [0.5, 2.2]" in r.err
+    assert "as degrees it fits: 1.571 rad" in r.err

@@ -14,6 +14,15 @@ GRAVITY_COMPENSATION = ("none", "measured", "feedforward")
 SAMPLING = ("zoh", "continuous")
 
 
+def _rest_pose(model, n: int) -> np.ndarray:
+    """Zero clipped into ``model``'s joint ranges (when it has them), as one row."""
+    q = np.zeros(n)
+    lower, upper = getattr(model, "lower", None), getattr(model, "upper", None)
+    if lower is not None and upper is not None and np.shape(lower) == (n,) == np.shape(upper):
+        q = np.clip(q, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
+    return q[None, :]
+
+
 @dataclass(frozen=True, eq=False)
 class LoopSpec:
     """One feedback loop a node closes, as the stability check sees it.
@@ -121,7 +130,8 @@ class LoopSpec:
 
     def pose_array(self, n_poses: Optional[int] = None) -> np.ndarray:
         """The loop's poses as a (P x dof) array, evenly subsampled (first and last kept) to at
-        most ``n_poses`` rows."""
+        most ``n_poses`` rows; without poses, the zero pose clipped into the joint ranges (a
+        robot cannot stand at a zero its limits exclude)."""
         p = self.poses
         if callable(p):
             try:
@@ -131,7 +141,7 @@ class LoopSpec:
                 takes_n = False
             p = p(n_poses) if (takes_n and n_poses) else p()
         n = int(self.model.dof)
-        arr = np.zeros((1, n)) if p is None else np.atleast_2d(np.asarray(p, dtype=float))
+        arr = _rest_pose(self.model, n) if p is None else np.atleast_2d(np.asarray(p, dtype=float))
         if arr.ndim != 2 or arr.shape[1] != n or arr.shape[0] == 0:
             raise ValueError(f"loop '{self.name}': poses must be a (P x {n}) array, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):

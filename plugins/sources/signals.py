@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -47,7 +48,10 @@ class SineSource(Node):
 
 
 class HoldSource(Node):
-    """Hold a fixed pose: ``pose`` maps joint names to angles (rad); others hold 0."""
+    """Hold a fixed pose: ``pose`` maps joint names to angles (rad); the others hold 0, or,
+    where 0 is outside a joint's range (an arm whose zero is folded through itself), the pose
+    just inside the nearer end of the range that a motion file's rest would be suggested.
+    A ``pose`` value beyond a joint's range is refused when the graph loads."""
 
     SCHEMA = {
         "type": "object", "additionalProperties": False,
@@ -60,27 +64,73 @@ class HoldSource(Node):
 
     @classmethod
     def validate_params(cls, params, base_dir, defaults):
-        """``pose`` may only name listed joints (checked when ``joints`` is given)."""
+        """``pose`` may only name listed joints (checked when ``joints`` is given), and its
+        values must lie in the joints' ranges (checked when the graph's robot loads)."""
         joints = params.get("joints")
-        if not joints:
-            return []
-        return [(("pose", name), f"joint '{name}' is not in 'joints'")
-                for name in params.get("pose", {}) if name not in joints]
+        errors = [] if not joints else [
+            (("pose", name), f"joint '{name}' is not in 'joints'")
+            for name in params.get("pose", {}) if name not in joints]
+        if errors or not params.get("pose") or not defaults.get("robot"):
+            return errors
+        from secact.robotnames import load_graph_robot
+        model, _ = load_graph_robot(Path(base_dir) / defaults["robot"])
+        if model is None:
+            return errors
+        return [(("pose", name), message) for name, message in
+                _pose_range_errors(params["pose"], model)]
 
     def primary_poses(self, n):
         """The held pose (one row in the robot's joint order), for the stability check."""
         if self.ctx._robot_loader is None:
             return None
-        names = list(self.ctx.robot.joint_names)
-        return np.array([[self.params["pose"].get(j, 0.0) for j in names]])
+        robot = self.ctx.robot
+        return np.array([held_pose(self.params["pose"], robot, robot.joint_names)])
 
     def start(self):
         self.names = _joint_names(self)
         unknown = [j for j in self.params["pose"] if j not in self.names]
         if unknown:
             raise ValueError(f"pose names unknown joint(s) {unknown}")
-        q = np.array([self.params["pose"].get(j, 0.0) for j in self.names])
-        self.msg = motion_sample(self.names, q)
+        robot = self.ctx.robot if self.ctx._robot_loader is not None else None
+        self.msg = motion_sample(self.names, held_pose(self.params["pose"], robot, self.names))
 
     def tick(self, k, inputs):
         return {"motion": self.msg}
+
+
+def held_pose(pose: dict, robot, names) -> np.ndarray:
+    """The hold source's pose over ``names``: ``pose``'s values, else 0 moved inside the
+    joint's range of ``robot`` (when given) as a motion file's rest is suggested."""
+    from .motion import _inside
+    out = []
+    index = {n: i for i, n in enumerate(robot.joint_names)} if robot is not None else {}
+    for name in names:
+        if name in pose:
+            out.append(float(pose[name]))
+            continue
+        i = index.get(name)
+        lo, hi = (float(robot.lower[i]), float(robot.upper[i])) if i is not None else (-1, 1)
+        out.append(0.0 if lo <= 0.0 <= hi else _inside(0.0, lo, hi))
+    return np.array(out)
+
+
+def _pose_range_errors(pose: dict, model) -> list:
+    """``[(joint, message)]`` for ``pose`` values beyond the joints' ranges (by more than a
+    motion file's tolerance), with the pose to use instead."""
+    from .motion import LIMIT_TOLERANCE, _inside
+    index = {n: i for i, n in enumerate(model.joint_names)}
+    errors = []
+    for name, v in pose.items():
+        i = index.get(name)
+        if i is None:
+            continue   # an unknown joint is reported by the joint-name check
+        lo, hi = float(model.lower[i]), float(model.upper[i])
+        if lo - LIMIT_TOLERANCE <= v <= hi + LIMIT_TOLERANCE:
+            continue
+        hint = ""
+        if abs(v) > 2 * math.pi and lo <= math.radians(v) <= hi:
+            hint = f"; as degrees it fits: {math.radians(v):.4g} rad (a pose is in radians)"
+        errors.append((name, f"{name} = {v:g} rad ({math.degrees(v):.4g} deg) is outside its "
+                             f"range [{lo:.4g}, {hi:.4g}] rad: hold it inside, e.g. "
+                             f"{name}: {_inside(v, lo, hi):.4g}{hint}"))
+    return errors
