@@ -94,6 +94,22 @@ class RuntimeFault(RuntimeError):
         self.result: RunResult | None = None
 
 
+def keep_earlier_recording(path: Path) -> str | None:
+    """Move a file at ``path`` aside to ``<stem>.<its modification time>[-n]<suffix>`` beside
+    it, so that a new recording there loses nothing; the name it got, or ``None`` when there
+    was none."""
+    if not path.exists():
+        return None
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(path.stat().st_mtime))
+    for n in range(1000):
+        kept = path.with_name(f"{path.stem}.{stamp}{'-%d' % n if n else ''}{path.suffix}")
+        if not kept.exists():
+            os.replace(path, kept)
+            return str(kept)
+    raise RecordError(f"{path}: 1000 earlier recordings from {stamp} are kept beside it; "
+                      f"move them away")
+
+
 @dataclass
 class RunResult:
     """What a run did: ticks, timing, lateness, decode errors, node counters and faults."""
@@ -108,6 +124,8 @@ class RunResult:
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
     summaries: dict[str, list[str]] = field(default_factory=dict)
     record: str | None = None
+    #: Where an earlier recording at ``record`` was kept (outside lockstep), else ``None``.
+    record_kept: str | None = None
     rate_hz: float = 1000.0
     #: Per node: tick time ``{p50, p99, max, mean}`` in microseconds.
     node_timing: dict[str, dict[str, float]] = field(default_factory=dict)
@@ -184,7 +202,9 @@ class RunResult:
                 lines.append(f"  FAULT {node} ({self.origins.get(node, '?')}): {reason}")
         lines += [f"  {line}" for line in self.trace_lines]
         if self.record:
-            lines.append(f"  recorded: {self.record} (look at it: secact report {self.record})")
+            lines.append(f"  recorded: {self.record} (look at it: secact report {self.record})"
+                         + (f"; the earlier recording there kept as {self.record_kept}"
+                            if self.record_kept else ""))
         return "\n".join(lines)
 
 
@@ -428,8 +448,13 @@ class Runner:
         # (a final hold, a status) before subscribing, so it cannot pass for this run's ticks.
         bus.handle(0.0)
         writer = None
+        self._record_kept = None
         if self.record:
             Path(self.record).parent.mkdir(parents=True, exist_ok=True)
+            if self.mode != "lockstep":
+                # a lockstep log is made again byte for byte by running again; a run on the
+                # clock (a robot's) is not: an earlier one at the path is kept, not overwritten
+                self._record_kept = keep_earlier_recording(Path(self.record))
             writer = LogRecorder(self.record)
             writer.write_event(0, bus.wire_name(GRAPH_CHANNEL), self._graph_info().encode())
             # the tap is the recorder's own method: it stamps events with its ``utime``, which
@@ -534,7 +559,8 @@ class Runner:
                          decode_errors=dict(bus.decode_errors),
                          counters={n: dict(node.ctx.counters) for n, node in nodes.items()},
                          summaries={n: lines for n, lines in summaries.items() if lines},
-                         record=self.record, rate_hz=g.rate_hz,
+                         record=self.record, record_kept=self._record_kept,
+                         rate_hz=g.rate_hz,
                          node_timing={n: t.summary_us() for n, t in self._timing.items() if t.n},
                          lateness=lateness,
                          clock_jitter_us=(self._jitter.summary_us() if self._jitter.n else {}),

@@ -324,6 +324,14 @@ def test_spreadsheet_exports_load_as_the_plain_csv(tmp_path, name, data):
     ("again.csv", b"time,a\n0,0\n# same stamp twice\n1,0.2\n1,0.3\n2,0\n",
      r"again.csv:5: sample times must increase strictly: time 1 after 1"),
     ("latin1.csv", b"time,a\n0,0\n1,0.2 \xb0\n", r"latin1.csv:3: not UTF-8 text \(byte 0xb0\)"),
+    ("twice.csv", b"time,a,b,a\n0,0,0,0\n1,0.2,0,0.1\n2,0,0,0\n",
+     r"twice.csv:1: column 'a' appears twice \(columns 2 and 4\)"),
+    # a logger's epoch nanoseconds in a column read as seconds (it allocated 738 GiB)
+    ("epoch_ns.csv", b"timestamp,a\n1700000000000000000,0\n1700000000010000000,0.1\n"
+     b"1700000000020000000,0\n", r"epoch_ns.csv: the sample times \(timestamp, read as "
+     r"seconds\) step by 1e\+07 s.*name the column time_ms, time_us or time_ns"),
+    # milliseconds at 100 Hz in a column read as seconds (the motion ran 1000x slower)
+    ("ms.csv", b"time,a\n0,0\n10,0.1\n20,0\n", r"step by 10 s"),
 ])
 def test_bad_csv_times_and_encodings_name_their_line(tmp_path, name, data, expected):
     (tmp_path / name).write_bytes(data)
@@ -353,3 +361,21 @@ def test_a_mimic_joint_in_a_recording_is_dropped_with_a_note(tmp_path):
     # without the robot's mimic joints it is an unknown joint, as before
     with pytest.raises(MotionFileError, match="not a joint of the robot"):
         load_motion(path, 100.0, model.joint_names, missing="zero")
+
+
+@pytest.mark.parametrize("header, scale", [
+    ("time_ms", 1e3), ("time_us", 1e6), ("time_ns", 1e9), ("%time", 1e9),
+])
+def test_a_time_column_named_for_its_unit_is_read_in_it(tmp_path, header, scale):
+    """The times of a CSV whose time column says its unit (and ``rostopic echo -p``'s ``%time``
+    in ns, from an epoch) give the same motion as the same samples in seconds."""
+    t = np.arange(0.0, 1.0, 0.01)
+    a = 0.3 * np.sin(2 * np.pi * t)
+    (tmp_path / "s.csv").write_text("time,a\n" + "".join(f"{ti:.17g},{v:.17g}\n" for ti, v in zip(t, a)))
+    epoch = 1_700_000_000 * 10 ** 9 if header == "%time" else 0   # exact, as a logger writes
+    (tmp_path / "u.csv").write_text(f"{header},a\n" + "".join(
+        f"{epoch + int(round(ti * scale))},{v:.17g}\n" for ti, v in zip(t, a)))
+    plain = load_motion(tmp_path / "s.csv", 1000.0)
+    other = load_motion(tmp_path / "u.csv", 1000.0)
+    assert len(other.t) == len(plain.t)
+    assert np.allclose(other.q, plain.q, atol=1e-9)

@@ -65,3 +65,27 @@ def test_a_failed_write_is_a_fault_naming_the_file():
     graph = load_graph(DEMO, reg, sets=["duration=0.3"])
     with pytest.raises(RuntimeFault, match="recording to /dev/full failed"):
         Runner(graph, reg, record="/dev/full").run()
+
+
+def test_a_run_on_the_clock_keeps_an_earlier_recording_a_lockstep_run_remakes_it(tmp_path):
+    """A realtime recording (a robot's run) cannot be made again: a second run to the same
+    path moves the first aside, unchanged and named in the summary; a lockstep log is made
+    again byte for byte, so it is simply written anew."""
+    registry = Host().registry
+    log = tmp_path / "run.lcmlog"
+    graph = load_graph(DEMO, registry, sets=["duration=0.1"])
+    first = Runner(graph, registry, record=str(log)).run()
+    assert first.record_kept is None
+    before = log.read_bytes()
+    again = Runner(graph, registry, record=str(log)).run()
+    assert again.record_kept is None and log.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.lcmlog"]
+    realtime = load_graph(DEMO, registry, sets=["duration=0.1", "clock.mode=realtime"])
+    kept = []
+    for _ in range(2):
+        res = Runner(realtime, registry, record=str(log)).run()
+        kept.append(res.record_kept)
+        assert res.record_kept and f"kept as {res.record_kept}" in res.format()
+    assert Path(kept[0]).read_bytes() == before       # the lockstep log, moved aside whole
+    assert Path(kept[1]).exists() and kept[0] != kept[1] and log.exists()
+    assert len(list(tmp_path.iterdir())) == 3

@@ -321,3 +321,113 @@ def test_a_hold_pose_beyond_the_range_is_refused_at_its_key(tmp_path):
     assert r.code == 2
     assert "pose.elbow" in r.err and "outside its range [0.5, 2.2]" in r.err
     assert "as degrees it fits: 1.571 rad" in r.err
+
+
+def _placeholder_inertia(tmp_path) -> Path:
+    """planar2 with a tensor 50 % past the triangle inequality on a 2 kg link."""
+    text = PLANAR.read_text().replace('izz="0.002"', 'izz="0.008"', 1)
+    path = tmp_path / "placeholder.urdf"
+    path.write_text(text)
+    return path
+
+
+def test_balance_inertia_is_the_robot_files_way_past_a_placeholder_tensor(tmp_path):
+    """A tensor far past the triangle inequality is refused with the way out named; a robot
+    file's ``balance_inertia: true`` takes it (moments set to their mean, as MuJoCo's
+    balanceinertia), and nothing else about the link changes."""
+    urdf = _placeholder_inertia(tmp_path)
+    r = run_cli("check", str(write_graph(tmp_path / "g.yaml", urdf, {"type": "hold", "params": {}})))
+    assert r.code == 2 and "balance_inertia: true" in r.err
+    robot = _robot(tmp_path, f"urdf: {urdf}\nbalance_inertia: true\n")
+    r = run_cli("check", str(write_graph(tmp_path / "g2.yaml", robot, {"type": "hold", "params": {}})))
+    assert r.code == 0, r.err[-800:]
+    m = load_robot(robot)
+    bare = load_robot(PLANAR)
+    changed = [n for n in m.links if not np.allclose(m.links[n].inertia, bare.links[n].inertia)]
+    assert len(changed) == 1
+    assert np.allclose(m.links[changed[0]].inertia, np.eye(3) * (0.002 + 0.002 + 0.008) / 3)
+    assert m.links[changed[0]].mass == bare.links[changed[0]].mass
+    bad = _robot(tmp_path, f"urdf: {urdf}\nbalance_inertia: yes please\n", name="bad.yaml")
+    with pytest.raises(RobotModelError, match="bad.yaml:2.*balance_inertia: expected true or false"):
+        load_robot(bad)
+
+
+def test_a_urdf_range_of_zero_to_zero_is_refused_with_the_fix_a_robot_file_makes(tmp_path):
+    text = PLANAR.read_text()
+    import re
+    first = re.search(r'lower="[^"]*" upper="[^"]*"', text).group(0)
+    path = tmp_path / "unwritten.urdf"
+    path.write_text(text.replace(first, 'lower="0" upper="0"', 1))
+    r = run_cli("check", str(write_graph(tmp_path / "g.yaml", path, {"type": "hold", "params": {}})))
+    assert r.code == 2 and "usually means the range was not written" in r.err
+    name = re.search(r"joint '([^']+)': lower limit 0 must be below", r.err).group(1)
+    robot = _robot(tmp_path, f"urdf: {path}\njoints: {{{name}: {{limits: {{lower: -2, upper: 2}}}}}}\n")
+    r = run_cli("check", str(write_graph(tmp_path / "g2.yaml", robot, {"type": "hold", "params": {}})))
+    assert r.code == 0, r.err[-800:]
+
+
+def test_a_sine_beyond_a_joints_range_is_refused_at_load_naming_the_joints_that_fit(tmp_path):
+    """A sine of 0.2 rad about 0 on a joint whose range starts at 0.5 had the driver refuse
+    every command and hold the robot (exit 1 after the run); it is refused when the graph
+    loads, naming the joint, its range and the joints it would fit."""
+    g = write_graph(tmp_path / "g.yaml", _elbow_folded(tmp_path),
+                    {"type": "sine", "params": {"amplitude": 0.2}}, duration=0.2)
+    r = run_cli("check", str(g))
+    assert r.code == 2 and "nodes.source.params.amplitude" in r.err
+    assert "elbow [0.5, 2.2]" in r.err and "base_yaw" in r.err.split("fit:")[1]
+    ok = write_graph(tmp_path / "g2.yaml", _elbow_folded(tmp_path),
+                     {"type": "sine", "params": {"amplitude": 0.2, "joints": ["base_yaw", "wrist"]}},
+                     duration=0.2)
+    assert run_cli("check", str(ok)).code == 0
+
+
+MASSLESS_TIP = """<robot name="tip">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1.0"/><origin xyz="0 0 0.2"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.001"/></inertial></link>
+  <link name="l2"><visual><geometry><box size="0.1 0.1 0.3"/></geometry></visual></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="50" velocity="3"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.4"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="20" velocity="3"/></joint>
+</robot>
+"""
+
+
+def test_a_joint_that_moves_only_massless_links_is_refused_with_the_fix(tmp_path):
+    """A finger link without <inertial> (Romeo's, a Bravo 7's) made a joint of no inertia:
+    the derived gains were for nothing and the check failed with 'spectral radius 10'. It is
+    refused when the robot loads, naming the joint and the link, and ``fixed:`` takes it."""
+    urdf = tmp_path / "tip.urdf"
+    urdf.write_text(MASSLESS_TIP)
+    r = run_cli("check", str(write_graph(tmp_path / "g.yaml", urdf, {"type": "hold", "params": {}})))
+    assert r.code == 2
+    assert "joint 'j2' moves only massless links (l2:" in r.err and "fixed: [j2]" in r.err
+    assert "j1" not in r.err.split("moves only massless")[0].split("defaults.robot")[-1]
+    robot = _robot(tmp_path, f"urdf: {urdf}\nfixed: [j2]\n")
+    r = run_cli("check", str(write_graph(tmp_path / "g2.yaml", robot, {"type": "hold", "params": {}})))
+    assert r.code == 0, r.err[-800:]
+
+
+def test_a_gram_scale_tensor_on_a_massless_foot_frame_is_dropped_a_larger_one_refused(tmp_path,
+                                                                                   caplog):
+    """A foot point written as a link on a fixed joint, with a tensor and no mass (Bolt's
+    FL_FOOT: principal moments up to 8.4e-7) loads with the tensor dropped; 1e-3 kg m^2 on 0 kg
+    is a forgotten mass and stays refused."""
+    foot = ('<link name="foot"><inertial><mass value="0"/><inertia ixx="{i}" ixy="0" ixz="0" '
+            'iyy="{i}" iyz="0" izz="{i}"/></inertial></link>\n  <joint name="to_foot" '
+            'type="fixed"><parent link="link2"/><child link="foot"/><origin xyz="0 0 -1"/>'
+            '</joint>\n</robot>')
+    caplog.set_level("WARNING", logger="secact.model")
+    for i, ok in (("8.4e-07", True), ("0.001", False)):
+        path = tmp_path / f"foot_{ok}.urdf"
+        path.write_text(PLANAR.read_text().replace("</robot>", foot.format(i=i)))
+        r = run_cli("check", str(write_graph(tmp_path / f"g_{ok}.yaml", path,
+                                             {"type": "hold", "params": {}})))
+        if ok:
+            assert r.code == 0, r.err[-800:]
+            assert any("foot (" in m.getMessage() and "on a body of 0 kg: dropped" in m.getMessage()
+                       for m in caplog.records)
+        else:
+            assert r.code == 2 and "mass 0 kg with a non-zero inertia" in r.err
+            assert "forgotten <mass>" in r.err

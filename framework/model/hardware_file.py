@@ -34,7 +34,7 @@ from .rospath import resolve_package_path
 from .urdf_robot import build_urdf, read_urdf
 
 _TOP = {"name", "urdf", "rename", "fixed", "derive", "defaults", "joints", "joint_order",
-        "hardware_classes", "description", "units"}
+        "hardware_classes", "description", "units", "balance_inertia"}
 #: hardware keys -> JointHardware field (``armature`` is the MuJoCo / Drake word for the
 #: reflected rotor inertia)
 _HW_ALIASES = {"armature": "rotor_inertia"}
@@ -74,7 +74,11 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
         upath = resolve_package_path(str(doc["urdf"]), os.path.dirname(os.path.abspath(path)))
     except FileNotFoundError as e:
         raise ctx.err(f"urdf: {e}", doc, "urdf") from None
-    name, links, raw, lines = read_urdf(upath)
+    balance = doc.get("balance_inertia", False)
+    if not isinstance(balance, bool):
+        raise ctx.err(f"balance_inertia: expected true or false, got {balance!r}", doc,
+                      "balance_inertia")
+    name, links, raw, lines = read_urdf(upath, balance_inertia=balance)
     name = str(doc.get("name", name))
 
     raw = _rename(ctx, doc, raw)

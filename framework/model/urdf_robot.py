@@ -30,6 +30,9 @@ INERTIA_NOISE = 1e-12
 #: A link lighter than this (kg) whose tensor is not physical (a placeholder on a sensor frame
 #: or an antenna) is taken as a point mass: whatever its tensor, it moves nothing measurable.
 NEGLIGIBLE_MASS = 1e-3
+#: A body of no mass with a tensor no larger than :data:`NEGLIGIBLE_MASS` at this radius (m)
+#: gives (1e-5 kg m^2) has the tensor dropped: a frame written as a link (a foot point).
+NEGLIGIBLE_RADIUS = 0.1
 #: A triangle inequality missed by at most this share of the largest moment (rounding of CAD
 #: exports) is mended by lowering the largest moment to the sum of the other two.
 TRIANGLE_MEND = 0.10
@@ -43,14 +46,17 @@ def _f(v, default):
     return default if v is None else float(v)
 
 
-def mend_inertia(m: float, inertia: np.ndarray) -> tuple[np.ndarray, str | None]:
+def mend_inertia(m: float, inertia: np.ndarray,
+                 balance: bool = False) -> tuple[np.ndarray, str | None]:
     """The link-frame ``inertia`` of a body of mass ``m`` as a simulator can take it, and what
     was changed (``None``: nothing): float noise (every principal moment within
-    :data:`INERTIA_NOISE` of zero) and a non-physical tensor on a body under
-    :data:`NEGLIGIBLE_MASS` become a point mass; a principal moment slightly negative (within
-    1e-9 of the largest) becomes 1e-9 of it; a triangle inequality missed by at most
-    :data:`TRIANGLE_MEND` of the largest moment is met by lowering it to the sum of the other
-    two. Anything else is returned as it is, for the validation to refuse."""
+    :data:`INERTIA_NOISE` of zero), a gram-scale tensor on a body of mass 0 and a
+    non-physical tensor on a body under :data:`NEGLIGIBLE_MASS` become a point mass; a principal moment slightly
+    negative (within 1e-9 of the largest) becomes 1e-9 of it; a triangle inequality missed by
+    at most :data:`TRIANGLE_MEND` of the largest moment is met by lowering it to the sum of the
+    other two. With ``balance`` (a robot file's ``balance_inertia: true``), a tensor still not
+    physical gets its principal moments set to their mean, as MuJoCo's compiler option
+    ``balanceinertia`` does. Anything else is returned as it is, for the validation to refuse."""
     sym = 0.5 * (inertia + inertia.T)
     if not np.all(np.isfinite(sym)) or not np.any(sym):
         return inertia, None
@@ -59,6 +65,12 @@ def mend_inertia(m: float, inertia: np.ndarray) -> tuple[np.ndarray, str | None]
     if big <= INERTIA_NOISE:
         return np.zeros((3, 3)), (f"inertia entries at float noise (principal moments up to "
                                   f"{big:.2g}): a point mass")
+    if m == 0.0 and big <= NEGLIGIBLE_MASS * NEGLIGIBLE_RADIUS ** 2:
+        # a frame written as a link (a foot or tool point) with a gram-scale tensor and no
+        # mass: it moves nothing, and no simulator takes inertia without mass (a larger tensor
+        # on 0 kg is a forgotten mass: refused by the validation)
+        return np.zeros((3, 3)), (f"inertia (principal moments up to {big:.2g}) on a body of "
+                                  f"0 kg: dropped")
     fixed = ev.copy()
     what = []
     if fixed[0] <= 0 and fixed[0] >= -1e-9 * big:
@@ -77,6 +89,11 @@ def mend_inertia(m: float, inertia: np.ndarray) -> tuple[np.ndarray, str | None]
             return np.zeros((3, 3)), (f"a non-physical inertia (principal moments "
                                       f"{', '.join(f'{e:.3g}' for e in ev)}) on a body of "
                                       f"{m:g} kg: a point mass")
+        mean = float(np.mean(ev))
+        if balance and mean > 0:
+            return mean * np.eye(3), (f"a non-physical inertia (principal moments "
+                                      f"{', '.join(f'{e:.3g}' for e in ev)}): balanced to "
+                                      f"their mean {mean:.3g} (balance_inertia)")
         return inertia, None
     if not what:
         return inertia, None
@@ -89,10 +106,11 @@ def load_urdf(path: str) -> RobotModel:
     return build_urdf(os.fspath(path), name, links, raw, lines)
 
 
-def read_urdf(path: str) -> tuple:
+def read_urdf(path: str, balance_inertia: bool = False) -> tuple:
     """``(name, links, raw joints, lines)`` of a URDF before fixed joints are merged (for loaders
     that edit the tree first: renames, joints fixed for a run); ``lines`` maps
-    ``(tag, name)`` to the element's line."""
+    ``(tag, name)`` to the element's line. Link inertias are mended by :func:`mend_inertia`
+    (``balance_inertia``: its opt-in rule too)."""
     path = os.fspath(path)
     try:
         from lxml import etree
@@ -157,7 +175,7 @@ def read_urdf(path: str) -> tuple:
         I = np.zeros((3, 3)) if inert.inertia is None else np.asarray(inert.inertia, dtype=float)
         R = T[:3, :3]
         Il = R @ I @ R.T  # inertial frame -> link frame
-        Il, mended_how = mend_inertia(m, Il)
+        Il, mended_how = mend_inertia(m, Il, balance_inertia)
         if mended_how:
             mended.append(f"{l.name} ({where('link', l.name)}): {mended_how}")
         ev = np.linalg.eigvalsh(0.5 * (Il + Il.T))

@@ -31,7 +31,8 @@ def _inertia_problem(m: float, inertia: np.ndarray) -> str | None:
     if not np.any(inertia):
         return None if m >= 0 else "negative mass"
     if m <= 0:
-        return f"mass {m:g} kg with a non-zero inertia (a body with inertia has mass)"
+        return (f"mass {m:g} kg with a non-zero inertia (a body with inertia has mass: a "
+                f"forgotten <mass>?)")
     ev = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
     if ev[0] <= 0:
         return (f"inertia is not positive definite (principal moments "
@@ -41,8 +42,10 @@ def _inertia_problem(m: float, inertia: np.ndarray) -> str | None:
     if c > a + b + tol:
         return (f"principal moments {a:.3g}, {b:.3g}, {c:.3g} violate the triangle inequality "
                 f"(the largest exceeds the sum of the other two, {a + b:.3g}, by "
-                f"{100 * (c - a - b) / c:.0f} %: a placeholder? give the link its real inertia; "
-                f"a miss within 10 % is mended when a URDF loads)")
+                f"{100 * (c - a - b) / c:.0f} %: a placeholder? give the link its real inertia, "
+                f"or set balance_inertia: true in a robot file beside the URDF to take the "
+                f"moments' mean, as MuJoCo's balanceinertia does; a miss within 10 % is mended "
+                f"when a URDF loads)")
     return None
 
 
@@ -60,7 +63,12 @@ def problems(model) -> list[str]:
         if j.type != "continuous" and not (j.lower < j.upper):
             if not (math.isnan(j.lower) or math.isnan(j.upper)):
                 out.append(f"joint {j.name!r}: lower limit {j.lower:g} must be below upper "
-                           f"limit {j.upper:g}")
+                           f"limit {j.upper:g}"
+                           + (" (a URDF's <limit lower=\"0\" upper=\"0\"> usually means the "
+                              "range was not written: give joints: {"
+                              f"{j.name}: {{limits: {{lower: ..., upper: ...}}}}}} in a robot "
+                              "file beside the URDF, or make the joint continuous)"
+                              if j.lower == j.upper == 0.0 else ""))
         for what, v in (("velocity", j.velocity_limit), ("effort", j.effort_limit),
                         ("acceleration", j.acceleration_limit)):
             if math.isnan(v) or v <= 0:
@@ -89,6 +97,39 @@ def problems(model) -> list[str]:
     if model.joints and moving and not any(float(l.mass) > 0 for l in moving):
         out.append("every moving link has zero mass: nothing to simulate (give the links "
                    "their masses)")
+    else:
+        out += _joints_moving_nothing(model)
+    return out
+
+
+def _joints_moving_nothing(model) -> list[str]:
+    """A movable joint all of whose carried links are massless (a URDF link without
+    ``<inertial>`` is): its equation of motion has no inertia, so no simulator integrates it
+    and the derived gains are for a joint of no inertia."""
+    children: dict = {}
+    for j in model.joints:
+        children.setdefault(j.parent, []).append(j.child)
+    parts = getattr(model, "parts", None) or {}
+
+    def bodies(link):
+        return parts.get(link, [model.links[link]] if link in model.links else [])
+
+    def massive(link, seen) -> bool:
+        if link in seen:
+            return False
+        seen.add(link)
+        if any(float(b.mass) > 0 or np.any(b.inertia) for b in bodies(link)):
+            return True
+        return any(massive(c, seen) for c in children.get(link, ()))
+
+    out = []
+    for j in model.joints:
+        if not massive(j.child, set()):
+            names = [b.name for b in bodies(j.child)] or [j.child]
+            out.append(f"joint {j.name!r} moves only massless links ({', '.join(names)}: a URDF "
+                       f"link without <inertial> has no mass): nothing for it to accelerate; "
+                       f"give the link its <inertial>, or hold the joint with fixed: "
+                       f"[{j.name}] in a robot file beside the URDF")
     return out
 
 

@@ -55,7 +55,7 @@ _LIMIT_KEYS = {"lower", "upper", "velocity", "effort", "acceleration"}
 _JOINT_KEYS = {"type", "parent", "child", "origin", "axis", "limits", "hardware", "mimic"}
 _LINK_KEYS = {"mass", "com", "inertia"}
 _TOP_KEYS = {"hardware_classes", "name", "urdf", "base_link", "links", "joints", "defaults", "description", "units",
-             "joint_order", "rename", "fixed", "derive"}
+             "joint_order", "rename", "fixed", "derive", "balance_inertia"}
 
 
 class _Ctx:

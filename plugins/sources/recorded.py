@@ -9,8 +9,10 @@ when the file has them) from:
   ``dof_names`` / ``names``, and the rate as ``fps``, ``dt``, or sample times ``t`` / ``time``
   / ``timestamps``;
 * **column NPZ**: one 1-D array per joint plus an optional time array;
-* **CSV** with a header row: a time column (``time``, ``t``, ``time_s``, ``timestamp``) or a
-  rate given by the caller; an optional floating-base prefix of 7 columns.
+* **CSV** with a header row: a time column (``time``, ``t``, ``time_s``, ``timestamp`` in
+  seconds; ``time_ms``, ``time_us``, ``time_ns``, ``%time`` ... in their units, see
+  :data:`TIME_UNITS`) or a rate given by the caller; an optional floating-base prefix of 7
+  columns.
 
 Every problem is one :class:`MotionFileError` line naming the file and what was expected.
 """
@@ -27,7 +29,19 @@ class MotionFileError(ValueError):
     """A motion file that cannot be used; the message names the file and the column/joint."""
 
 
-TIME_KEYS = ("time", "t", "time_s", "timestamp", "timestamps")
+#: time column / array names and the seconds per unit of each (``%time`` and
+#: ``field.header.stamp``: nanoseconds, as ``rostopic echo -p`` writes them)
+TIME_UNITS = {"time": 1.0, "t": 1.0, "time_s": 1.0, "timestamp": 1.0, "timestamps": 1.0,
+              "time_ms": 1e-3, "t_ms": 1e-3, "time_us": 1e-6, "t_us": 1e-6, "time_ns": 1e-9,
+              "t_ns": 1e-9, "timestamp_ns": 1e-9, "%time": 1e-9, "field.header.stamp": 1e-9}
+TIME_KEYS = tuple(TIME_UNITS)
+#: Sample times read as seconds that step by more than this (median) or span more than
+#: :data:`MAX_SPAN_S` are not a recorded motion's: milli-, micro- or nanoseconds, refused with
+#: the column names that say so (a longer motion would also not fit in memory at 1 kHz).
+MAX_STEP_S = 5.0
+MAX_SPAN_S = 3600.0
+_UNIT_NAMES = {1.0: "seconds", 1e-3: "milliseconds", 1e-6: "microseconds",
+               1e-9: "nanoseconds"}
 NAME_KEYS = ("joint_names", "dof_names", "names")
 POS_KEYS = ("joint_pos", "dof_pos", "qpos")
 VEL_KEYS = ("joint_vel", "dof_vel", "qvel")
@@ -64,7 +78,16 @@ def _times(path, n, t=None, fps=None, dt=None, frame_rate=None, rows=None,
             where = f"{path}:{rows[i]}" if rows is not None else f"{path}: sample {i}"
             raise MotionFileError(f"{where}: sample times must increase strictly: "
                                   f"{key or 'time'} {t[i]:g} after {t[i - 1]:g}")
-        return t - t[0]
+        t = (t - t[0]) * TIME_UNITS.get(key or "time", 1.0)
+        step = float(np.median(np.diff(t)))
+        if step > MAX_STEP_S or t[-1] > MAX_SPAN_S:
+            raise MotionFileError(
+                f"{path}: the sample times ({key or 'time'}, read as "
+                f"{_UNIT_NAMES.get(TIME_UNITS.get(key or 'time', 1.0), 'seconds')}) step by "
+                f"{step:.4g} s and span {t[-1]:.4g} s: not a recorded motion's (at most a "
+                f"{MAX_STEP_S:g} s step and {MAX_SPAN_S:g} s); times in ms, us or ns? name the "
+                f"column time_ms, time_us or time_ns")
+        return t
     rate = None
     if fps is not None:
         rate = float(np.asarray(fps).reshape(-1)[0])
@@ -132,7 +155,8 @@ def _matrix_npz(path, z, frame_rate, floating_base) -> Recording:
         raise MotionFileError(f"{path}: '{vk}' has shape {qd.shape} (expected T x n)")
     q, qd = _strip_base(path, names, q, qd, floating_base, notes)
     tk = next((k for k in TIME_KEYS if k in z.files), None)
-    t = _times(path, len(q), t=z[tk] if tk else None, fps=z["fps"] if "fps" in z.files else None,
+    t = _times(path, len(q), t=z[tk] if tk else None, key=tk,
+               fps=z["fps"] if "fps" in z.files else None,
                dt=z["dt"] if "dt" in z.files else None, frame_rate=frame_rate)
     if qd is not None:
         notes.append(f"velocities from '{vk}'")
@@ -211,6 +235,13 @@ def _csv(path, frame_rate, floating_base) -> Recording:
     if sep == ";":   # a decimal comma goes with the semicolon
         numbered = [(n, [v.replace(",", ".") for v in r]) for n, r in numbered]
     header = [h.strip() for h in numbered[0][1]]
+    seen: dict = {}
+    for i, h in enumerate(header):
+        if h and h in seen:
+            raise MotionFileError(f"{path}:{numbered[0][0]}: column {h!r} appears twice "
+                                  f"(columns {seen[h] + 1} and {i + 1}): which one is the "
+                                  f"joint's?")
+        seen[h] = i
     # a trailing separator on every line (spreadsheet exports) is an empty last column
     while header and not header[-1] and all(len(r) == len(header) and not r[-1].strip()
                                              for _, r in numbered[1:]):
@@ -230,6 +261,17 @@ def _csv(path, frame_rate, floating_base) -> Recording:
                                   f"is not a number (expected a header row of names, then "
                                   f"numbers)") from None
     data = np.array(values, dtype=float)
+    tk = next((c for c in TIME_KEYS if c in header), None)
+    if tk is not None:
+        # integer stamps (epoch nanoseconds: 1.7e18 is a double only to 256 ns) counted from
+        # the first exactly, then made doubles
+        c = header.index(tk)
+        try:
+            stamps = [int(r[c]) for _, r in numbered[1:]]
+        except ValueError:
+            pass
+        else:
+            data[:, c] = [v - stamps[0] for v in stamps]
     return _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
                          floating_base, [line for line, _ in numbered[1:]])
 

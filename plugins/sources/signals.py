@@ -33,6 +33,18 @@ class SineSource(Node):
         },
     }
 
+    @classmethod
+    def validate_params(cls, params, base_dir, defaults):
+        """The sinusoid must stay in the ranges of the joints it moves (checked when the
+        graph's robot loads): the driver would refuse its commands and hold the robot."""
+        if not defaults.get("robot"):
+            return []
+        from secact.robotnames import load_graph_robot
+        model, _ = load_graph_robot(Path(base_dir) / defaults["robot"])
+        if model is None:
+            return []
+        return _sine_range_errors(params, model)
+
     def start(self):
         self.names = _joint_names(self)
         n = len(self.names)
@@ -134,3 +146,30 @@ def _pose_range_errors(pose: dict, model) -> list:
                              f"range [{lo:.4g}, {hi:.4g}] rad: hold it inside, e.g. "
                              f"{name}: {_inside(v, lo, hi):.4g}{hint}"))
     return errors
+
+
+def _sine_range_errors(params: dict, model) -> list:
+    """``[(key path, message)]`` when ``offset +- amplitude`` leaves a moved joint's range by
+    more than a motion file's tolerance, naming the joints and the amplitude that fits."""
+    from .motion import LIMIT_TOLERANCE
+    offset = float(params.get("offset", 0.0))
+    a = abs(float(params.get("amplitude", 0.1)))
+    index = {n: i for i, n in enumerate(model.joint_names)}
+    names = [n for n in (params.get("joints") or model.joint_names) if n in index]
+    bad, fits = [], []
+    for name in names:
+        i = index[name]
+        lo, hi = float(model.lower[i]), float(model.upper[i])
+        if offset - a < lo - LIMIT_TOLERANCE or offset + a > hi + LIMIT_TOLERANCE:
+            bad.append(f"{name} [{lo:.4g}, {hi:.4g}]")
+        else:
+            fits.append(name)
+    if not bad:
+        return []
+    shown = ", ".join(bad[:5]) + (f" and {len(bad) - 5} more" if len(bad) > 5 else "")
+    hint = (f"; list the joints to move under joints: (these {len(fits)} fit: "
+            f"{', '.join(fits[:6])}{', ...' if len(fits) > 6 else ''})" if fits else
+            "; give a smaller amplitude or an offset inside the ranges")
+    return [(("amplitude",), f"offset {offset:g} +- amplitude {a:g} rad leaves the range of "
+                            f"{len(bad)} joint(s): {shown} (the driver would refuse the "
+                            f"commands and hold the robot){hint}")]
