@@ -161,3 +161,22 @@ def test_a_log_cut_mid_event_is_read_up_to_it_and_said(runs, tmp_path):
     assert 0 < n and len(part.first("measured").tick) < len(whole.first("measured").tick)
     r = run_cli("metrics", str(cut))
     assert r.code == 0 and "note: the log ends in the middle of an event" in r.out, r.out
+
+
+def test_logs_of_two_robots_are_refused_naming_both(runs, tmp_path):
+    """Side by side, two robots' runs would set one robot's joints against another's in the
+    tables and Table I: the report refuses them and says how to report them apart."""
+    import sys
+    from pathlib import Path
+    robots = Path(__file__).resolve().parent / "robots"
+    sys.path.insert(0, str(robots))
+    from graphs import write_graph
+    g = write_graph(tmp_path / "arm.yaml", robots / "plain_arm.urdf",
+                    {"type": "hold", "params": {}}, duration=0.1)
+    assert run_cli("run", str(g), "--no-progress").code == 0
+    arm = tmp_path / "arm.lcmlog"
+    d, out = runs
+    r = run_cli("report", str(out["sil"][0]), str(arm), "-o", str(tmp_path / "x.html"))
+    assert r.code == 2 and r.err.count("\n") == 1
+    assert "plain_arm.urdf (4 joints" in r.err and "simon.yaml (16 joints)" in r.err
+    assert f"secact report {arm}" in r.err and not (tmp_path / "x.html").exists()

@@ -48,12 +48,30 @@ def _run(args, registry) -> int:
     for i, log in enumerate(args.logs):
         g = graphs[i if len(graphs) > 1 else 0] if graphs else None
         runs.append(load_log(log, registry, g))
+    _one_robot(args.logs, runs)
     out = args.output or (str(Path(args.logs[0]).with_suffix(".html")) if len(runs) == 1
                           else "report.html")
     split = lambda s: [x.strip() for x in s.split(",") if x.strip()] if s else None
     path = write_report(runs, out, args.title, split(args.dofs), split(args.primary))
     print(f"report: {path} ({len(runs)} log(s), {path.stat().st_size // 1024} KiB)")
     return 0
+
+
+def _one_robot(paths, runs) -> None:
+    """A report compares runs of one robot: logs whose joints differ are refused, naming both
+    (side by side, their tables and Table I would set one robot's joints against another's)."""
+    first = runs[0].joint_names
+    for path, run in zip(paths[1:], runs[1:]):
+        names = run.joint_names
+        if names and first and set(names) != set(first):
+            only = sorted(set(names) - set(first))[:3]
+            robot = Path(run.robot_path).name if run.robot_path else "its robot"
+            robot0 = Path(runs[0].robot_path).name if runs[0].robot_path else "its robot"
+            raise ConfigError(
+                f"a run of {robot} ({len(names)} joints: {', '.join(only)}, ... not in "
+                f"the first log), {paths[0]} of {robot0} ({len(first)} joints): a report compares "
+                f"runs of one robot; report them apart (secact report {paths[0]}; secact report "
+                f"{path})", str(path))
 
 
 @hookimpl
