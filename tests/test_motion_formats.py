@@ -4,6 +4,7 @@ bag (written with rosbags) run through a graph, exported to MCAP and read back w
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -379,3 +380,24 @@ def test_a_time_column_named_for_its_unit_is_read_in_it(tmp_path, header, scale)
     other = load_motion(tmp_path / "u.csv", 1000.0)
     assert len(other.t) == len(plain.t)
     assert np.allclose(other.q, plain.q, atol=1e-9)
+
+
+def test_units_deg_leaves_a_prismatic_joint_in_metres_and_its_messages_say_m(tmp_path):
+    """A recording in degrees of a robot with a gripper: the revolute columns become radians,
+    the finger's (a prismatic joint) stays metres; a finger past its range is refused in m with
+    a prismatic joint's tolerance (1 cm, not 0.05 "rad")."""
+    model = load_robot(ROBOTS / "dual_arm.urdf", derive=True)
+    joints = list(model.joint_names)
+    (tmp_path / "deg.csv").write_text(
+        "time,left_elbow,left_gripper_finger1_joint\n0,0,0.01\n0.5,-30,0.03\n1,0,0.01\n")
+    tr = load_motion(tmp_path / "deg.csv", 100.0, joints, missing="zero", units="deg",
+                     limits=(model.lower, model.upper), prismatic=["left_gripper_finger1_joint"])
+    e, f = joints.index("left_elbow"), joints.index("left_gripper_finger1_joint")
+    assert tr.q[50, e] == pytest.approx(math.radians(-30.0))
+    assert tr.q[50, f] == pytest.approx(0.03)
+    (tmp_path / "far.csv").write_text(
+        "time,left_elbow,left_gripper_finger1_joint\n0,0,0.01\n0.5,-30,0.065\n1,0,0.01\n")
+    with pytest.raises(MotionFileError, match=r"left_gripper_finger1_joint = 0.065 m at t = 0.5 s"
+                       r".* is 0.025 m beyond its range \[0, 0.04\] m;"):
+        load_motion(tmp_path / "far.csv", 100.0, joints, missing="zero", units="deg",
+                    limits=(model.lower, model.upper), prismatic=["left_gripper_finger1_joint"])

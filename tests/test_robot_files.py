@@ -367,16 +367,16 @@ def test_a_urdf_range_of_zero_to_zero_is_refused_with_the_fix_a_robot_file_makes
 
 
 def test_a_sine_beyond_a_joints_range_is_refused_at_load_naming_the_joints_that_fit(tmp_path):
-    """A sine of 0.2 rad about 0 on a joint whose range starts at 0.5 had the driver refuse
-    every command and hold the robot (exit 1 after the run); it is refused when the graph
-    loads, naming the joint, its range and the joints it would fit."""
+    """A sine of 0.8 rad about 0 on a joint whose range starts at 0.5 had the driver refuse
+    every command past its reject margin and hold the robot (exit 1 after the run); it is
+    refused when the graph loads, naming the joint, its range and the joints it would fit."""
     g = write_graph(tmp_path / "g.yaml", _elbow_folded(tmp_path),
-                    {"type": "sine", "params": {"amplitude": 0.2}}, duration=0.2)
+                    {"type": "sine", "params": {"amplitude": 0.8}}, duration=0.2)
     r = run_cli("check", str(g))
     assert r.code == 2 and "nodes.source.params.amplitude" in r.err
     assert "elbow [0.5, 2.2]" in r.err and "base_yaw" in r.err.split("fit:")[1]
     ok = write_graph(tmp_path / "g2.yaml", _elbow_folded(tmp_path),
-                     {"type": "sine", "params": {"amplitude": 0.2, "joints": ["base_yaw", "wrist"]}},
+                     {"type": "sine", "params": {"amplitude": 0.8, "joints": ["base_yaw", "wrist"]}},
                      duration=0.2)
     assert run_cli("check", str(ok)).code == 0
 

@@ -14,7 +14,7 @@ import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -62,9 +62,9 @@ _KEYFRAMES_MAX = 16
 
 
 def _read_keyframes(path: Path):
-    """(names, times, values T x n, bc, the line of each frame) from a keyframes YAML file
-    (parsed once per file version and process; the arrays returned are the caller's own
-    copies)."""
+    """(names, times, values T x n in the file's units, bc, the line of each frame, the units)
+    from a keyframes YAML file (parsed once per file version and process; the arrays returned
+    are the caller's own copies)."""
     st = path.stat()
     key = (str(path.resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
     hit = _KEYFRAMES.get(key)
@@ -73,8 +73,8 @@ def _read_keyframes(path: Path):
         if len(_KEYFRAMES) >= _KEYFRAMES_MAX:
             _KEYFRAMES.pop(next(iter(_KEYFRAMES)))
         _KEYFRAMES[key] = hit
-    names, times, vals, bc, rows = hit
-    return list(names), times.copy(), vals.copy(), bc, list(rows)
+    names, times, vals, bc, rows, unit = hit
+    return list(names), times.copy(), vals.copy(), bc, list(rows), unit
 
 
 def _parse_keyframes(path: Path):
@@ -124,11 +124,11 @@ def _parse_keyframes(path: Path):
                 raise bad(("frames", i, j), f"{names[j]}: {v!r} is not a finite number")
     unit = data.get("units", "rad")
     vals = np.asarray(frames, dtype=float)
-    if unit == "deg":
-        vals = np.radians(vals)
-    elif unit != "rad":
+    if unit not in ("rad", "deg"):
         raise bad(("units",), f"must be 'rad' or 'deg', got {unit!r}")
-    return names, times, vals, "clamped", [lines.line(("frames", i)) for i in range(len(frames))]
+    # (degrees become radians once the columns are the robot's: a prismatic joint's are m)
+    return (names, times, vals, "clamped", [lines.line(("frames", i)) for i in range(len(frames))],
+            unit)
 
 
 def _quintic(t, T, a, b):
@@ -198,6 +198,8 @@ def _map_names(path, names, name_map, robot_joints, extra, followers=None, notes
 #: limit) or clamp it for the whole stretch. Less than this (a recording on the robot itself
 #: reads a little past its URDF limits) is noted; the driver clamps it into the range.
 LIMIT_TOLERANCE = 0.05
+#: The same for a prismatic joint (m).
+LIMIT_TOLERANCE_M = 0.01
 
 
 def _inside(value: float, lo: float, hi: float) -> float:
@@ -208,62 +210,78 @@ def _inside(value: float, lo: float, hi: float) -> float:
 
 
 def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, units: str,
-                 keyframes: bool, notes: list) -> None:
+                 keyframes: bool, notes: list, prismatic: Iterable[str] = ()) -> None:
     """Refuse a motion whose file samples (``vals``, T x len(``fnames``), file rows ``rows``)
-    lie more than :data:`LIMIT_TOLERANCE` outside the joint ranges ``limits = (lower, upper)``
-    (per joint of ``robot_joints``), naming the file line, the joint, the time and the value,
-    with a hint when the values fit the ranges as degrees; refuse a joint the file lacks whose
-    rest value is outside its range. Smaller overshoots go to ``notes``."""
+    lie more than :data:`LIMIT_TOLERANCE` (:data:`LIMIT_TOLERANCE_M` for a ``prismatic`` joint)
+    outside the joint ranges ``limits = (lower, upper)`` (per joint of ``robot_joints``), naming
+    the file line, the joint, the time and the value, with a hint when the values fit the
+    ranges as degrees; refuse a joint the file lacks whose rest value is outside its range.
+    Smaller overshoots go to ``notes``."""
     lower, upper = (np.asarray(a, dtype=float).reshape(-1) for a in limits)
     index = {n: i for i, n in enumerate(robot_joints)}
+    prismatic = set(prismatic)
+    tol_of = {n: LIMIT_TOLERANCE_M if n in prismatic else LIMIT_TOLERANCE for n in robot_joints}
+
+    def unit(name):
+        return "m" if name in prismatic else "rad"
+
+    def value(name, v):
+        return (f"{v:.4g} m" if name in prismatic else
+                f"{v:.4g} rad ({math.degrees(v):.4g} deg)")
+
+    def span(name, lo, hi):
+        return (f"[{lo:.4g}, {hi:.4g}] m" if name in prismatic else
+                f"[{lo:.4g}, {hi:.4g}] rad ([{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg)")
+
     rest = dict(rest or {})
     for j, name in enumerate(robot_joints):
         r = float(rest.get(name, 0.0))
         if name in fnames and name not in rest:
             continue   # the file moves it; rest is only the ramps' pose, 0 unless given
-        if not lower[j] - LIMIT_TOLERANCE <= r <= upper[j] + LIMIT_TOLERANCE:
+        if not lower[j] - tol_of[name] <= r <= upper[j] + tol_of[name]:
             held = ("is not in the file and is held at its rest value" if name not in fnames
                     else "has a rest value (the ramps' pose)")
             raise MotionFileError(
-                f"{path}: robot joint {name} {held} {r:g} rad, outside its range "
-                f"[{lower[j]:.4g}, {upper[j]:.4g}] rad: give it a rest value inside the range "
-                f"(rest: {{{name}: {_inside(0.0, lower[j], upper[j]):.4g}}})"
+                f"{path}: robot joint {name} {held} {r:g} {unit(name)}, outside its range "
+                f"[{lower[j]:.4g}, {upper[j]:.4g}] {unit(name)}: give it a rest value inside the "
+                f"range (rest: {{{name}: {_inside(0.0, lower[j], upper[j]):.4g}}})"
                 + (", or add it to the file" if name not in fnames else ""))
     if not len(fnames):
         return
     cols = [index[n] for n in fnames]
     lo, hi = lower[cols], upper[cols]
+    tol = np.array([tol_of[n] for n in fnames])
     with np.errstate(invalid="ignore"):   # (infinite limits: continuous joints)
         beyond = np.fmax(lo - vals, vals - hi)
     worst = np.nanmax(np.where(np.isfinite(beyond), beyond, -np.inf), axis=0)
-    bad = np.flatnonzero(worst > LIMIT_TOLERANCE)
+    bad = np.flatnonzero(worst > tol)
     if not bad.size:
         over = [(fnames[c], worst[c]) for c in np.flatnonzero(worst > 1e-9)]
         if over:
             notes.append("beyond the joint range by less than "
-                         f"{LIMIT_TOLERANCE:g} rad (the driver clamps it): "
-                         + ", ".join(f"{n} {w:.3g} rad" for n, w in over))
+                         f"{LIMIT_TOLERANCE:g} rad ({LIMIT_TOLERANCE_M:g} m prismatic; the driver "
+                         "clamps it): " + ", ".join(f"{n} {w:.3g} {unit(n)}" for n, w in over))
         return
-    c = int(bad[np.argmax(worst[bad])])
+    c = int(bad[np.argmax(worst[bad] / tol[bad])])
     i = int(np.argmax(beyond[:, c]))
     line = rows[i] if rows is not None and i < len(rows) else None
     where = f"{path}:{line}" if line else str(path)
-    outside = int((beyond[:, bad] > LIMIT_TOLERANCE).any(axis=1).sum())
+    outside = int((beyond[:, bad] > tol[bad]).any(axis=1).sum())
     others = [fnames[b] for b in bad if b != c]
     v = float(vals[i, c])
-    message = (f"{where}: {fnames[c]} = {v:.4g} rad ({math.degrees(v):.4g} deg) at t = "
+    name = fnames[c]
+    message = (f"{where}: {name} = {value(name, v)} at t = "
                f"{times[i]:g} s ({'frames[%d]' % i if keyframes else 'sample %d' % i}) is "
-               f"{worst[c]:.3g} rad "
-               f"beyond its range [{lo[c]:.4g}, {hi[c]:.4g}] rad "
-               f"([{math.degrees(lo[c]):.1f}, {math.degrees(hi[c]):.1f}] deg); {outside} of "
-               f"{len(times)} samples are outside a joint's range"
+               f"{worst[c]:.3g} {unit(name)} beyond its range {span(name, lo[c], hi[c])}; "
+               f"{outside} of {len(times)} samples are outside a joint's range"
                + (f" (also {', '.join(others[:5])}{', ...' if len(others) > 5 else ''})"
                   if others else ""))
     # degrees read as radians: values past a full turn that fit the ranges once converted
-    as_deg = np.radians(vals)
+    turn = np.array([n not in prismatic for n in fnames], dtype=bool)
+    as_deg = np.where(turn, np.radians(vals), vals)
     with np.errstate(invalid="ignore"):
-        fits_deg = (np.all(~(np.fmax(lo - as_deg, as_deg - hi) > LIMIT_TOLERANCE))
-                    and np.nanmax(np.abs(vals)) > 2 * math.pi)
+        fits_deg = (turn.any() and np.all(~(np.fmax(lo - as_deg, as_deg - hi) > tol))
+                    and np.nanmax(np.abs(vals[:, turn])) > 2 * math.pi)
     if fits_deg and keyframes:
         message += "; the values fit the ranges as degrees: add units: deg to the file"
     elif fits_deg and units == "rad":
@@ -278,7 +296,8 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
                 floating_base: bool | None = None, ramp_in_s: float = 0.0,
                 ramp_out_s: float = 0.0, rest: dict | None = None,
                 notes: list | None = None, topic: str | None = None, units: str = "rad",
-                limits: tuple | None = None, followers: dict | None = None) -> Trajectory:
+                limits: tuple | None = None, followers: dict | None = None,
+                prismatic: Iterable[str] = ()) -> Trajectory:
     """Load a motion file and sample it at ``rate_hz``.
 
     ``.yaml``/``.yml``: keyframes (``joints``, ``times``, ``frames`` rows, optional
@@ -296,6 +315,7 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
     per robot joint, with ``robot_joints``): the file's samples and the rest of the joints it
     lacks are checked against the joint ranges (:func:`check_limits`). ``followers`` (mimic
     joint -> the joint it follows): the robot's mimic joints, dropped from the file with a note.
+    ``prismatic``: the robot's prismatic joints, in metres whatever ``units`` says.
     """
     path = Path(path)
     notes = [] if notes is None else notes
@@ -310,7 +330,7 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
         if units != "rad":
             raise MotionFileError(f"{path}: a keyframes file gives its units itself (units: "
                                   f"deg in the file), not through the node's params")
-        fnames, times, vals, bc, rows = _read_keyframes(path)
+        fnames, times, vals, bc, rows, units = _read_keyframes(path)
     elif suffix in (".csv", ".npz"):
         rec = read_recorded(path, frame_rate, floating_base)
         fnames, times, vals, vel, bc = rec.names, rec.t, rec.q, rec.qd, "natural"
@@ -325,9 +345,6 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
         raise MotionFileError(f"{path}: unknown motion file type (expected .yaml keyframes, "
                               f".csv, .npz, or a ROS 2 bag: .db3 / .mcap / bag folder)")
     times = np.asarray(times, dtype=float) * float(time_scale)
-    if units == "deg" and suffix not in (".yaml", ".yml"):
-        vals = np.radians(vals)
-        vel = np.radians(vel) if vel is not None else None
     if vel is not None:
         vel = vel / float(time_scale)
     if len(times) < 2 or np.any(np.diff(times) <= 0):
@@ -347,6 +364,10 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
         fnames = [n for n, k in zip(fnames, keep) if k]
         vals = vals[:, keep]
         vel = vel[:, keep] if vel is not None else None
+    if units == "deg":   # every column but a prismatic joint's (metres whatever the units)
+        turn = np.array([0.0 if n in prismatic else 1.0 for n in fnames], dtype=bool)
+        vals = np.where(turn, np.radians(vals), vals)
+        vel = np.where(turn, np.radians(vel), vel) if vel is not None else None
     if robot_joints is not None:
         absent = [j for j in robot_joints if j not in fnames]
         if absent and missing == "error":
@@ -354,7 +375,7 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
                                   f"file (set missing: zero to hold them at rest)")
         if limits is not None:
             check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, units,
-                         suffix in (".yaml", ".yml"), notes)
+                         suffix in (".yaml", ".yml"), notes, prismatic)
     spline = _interpolant(times, vals, vel, bc)
     n_ticks = int(round(times[-1] * rate_hz)) + 1
     ts = np.arange(n_ticks) / float(rate_hz)
@@ -431,25 +452,36 @@ def mimic_followers(model) -> dict:
     return {j.name: j.mimic[0] for j in getattr(model, "mimic_joints", ()) if j.mimic}
 
 
+def robot_motion_kwargs(model) -> dict:
+    """What :func:`load_motion` takes from the robot ``model`` (``None``: nothing): its joint
+    order, ranges, mimic joints and prismatic joints."""
+    if model is None:
+        return {}
+    return {"robot_joints": list(model.joint_names), "limits": (model.lower, model.upper),
+            "followers": mimic_followers(model),
+            "prismatic": [j.name for j in model.joints if j.is_prismatic]}
+
+
+def _param_kwargs(p) -> dict:
+    """What :func:`load_motion` takes from a motion source's params."""
+    return dict(missing=p.get("missing", "error"), frame_rate=p.get("frame_rate"),
+                time_scale=p.get("time_scale", 1.0), names=p.get("names"),
+                extra=p.get("extra", "error"), floating_base=p.get("floating_base"),
+                rest=p.get("rest"), topic=p.get("topic"), units=p.get("units", "rad"))
+
+
 def motion_file_errors(params, base_dir, defaults, path_key: str = "path") -> list:
     """``[(key path, message)]`` when the motion file of a node's params cannot be loaded (for
     ``validate_params``); robot joints from the graph's robot when it loads."""
     if not params.get(path_key):
         return []
-    joints = limits = model = None
+    model = None
     if defaults.get("robot"):
         from secact.robotnames import load_graph_robot
         model, _ = load_graph_robot(Path(base_dir) / defaults["robot"])
-        joints = model.joint_names if model is not None else None
-        limits = (model.lower, model.upper) if model is not None else None
-    p = params
     try:
-        load_motion(Path(base_dir) / Path(p[path_key]).expanduser(), 100.0, joints,
-                    missing=p.get("missing", "error"), frame_rate=p.get("frame_rate"),
-                    time_scale=p.get("time_scale", 1.0), names=p.get("names"),
-                    extra=p.get("extra", "error"), floating_base=p.get("floating_base"),
-                    rest=p.get("rest"), topic=p.get("topic"), units=p.get("units", "rad"),
-                    limits=limits, followers=mimic_followers(model))
+        load_motion(Path(base_dir) / Path(params[path_key]).expanduser(), 100.0,
+                    **_param_kwargs(params), **robot_motion_kwargs(model))
     except MotionFileError as exc:
         return [((path_key,), str(exc))]
     return []
@@ -459,16 +491,10 @@ def load_for_node(node, path_key: str = "path") -> Trajectory:
     """:func:`load_motion` with a node's params (path relative to the graph file) and robot."""
     p = node.params
     robot = node.ctx.robot if node.ctx._robot_loader is not None else None
-    joints = robot.joint_names if robot is not None else None
     notes: list = []
-    traj = load_motion(node.ctx.resolve(p[path_key]), node.ctx.rate_hz, joints,
-                       missing=p.get("missing", "error"), frame_rate=p.get("frame_rate"),
-                       time_scale=p.get("time_scale", 1.0), names=p.get("names"),
-                       extra=p.get("extra", "error"), floating_base=p.get("floating_base"),
+    traj = load_motion(node.ctx.resolve(p[path_key]), node.ctx.rate_hz, **_param_kwargs(p),
                        ramp_in_s=p.get("ramp_in_s", 0.0), ramp_out_s=p.get("ramp_out_s", 0.0),
-                       rest=p.get("rest"), notes=notes, topic=p.get("topic"),
-                       units=p.get("units", "rad"), followers=mimic_followers(robot),
-                       limits=(robot.lower, robot.upper) if robot is not None else None)
+                       notes=notes, **robot_motion_kwargs(robot))
     key = (str(traj.source), tuple(notes))
     if notes and key not in _NOTED:   # once per file per process (validation loads it too)
         _NOTED.add(key)

@@ -140,6 +140,10 @@ def _pose_range_errors(pose: dict, model) -> list:
         if lo - LIMIT_TOLERANCE <= v <= hi + LIMIT_TOLERANCE:
             continue
         hint = ""
+        if model.joints[i].is_prismatic:
+            errors.append((name, f"{name} = {v:g} m is outside its range [{lo:.4g}, {hi:.4g}] "
+                                 f"m: hold it inside, e.g. {name}: {_inside(v, lo, hi):.4g}"))
+            continue
         if abs(v) > 2 * math.pi and lo <= math.radians(v) <= hi:
             hint = f"; as degrees it fits: {math.radians(v):.4g} rad (a pose is in radians)"
         errors.append((name, f"{name} = {v:g} rad ({math.degrees(v):.4g} deg) is outside its "
@@ -148,10 +152,14 @@ def _pose_range_errors(pose: dict, model) -> list:
     return errors
 
 
+#: A test signal beyond a joint's range by more than this (rad: the robot driver's default
+#: reject margin) would have every such command refused and the robot held; less is clamped.
+SINE_REJECT = 0.2
+
+
 def _sine_range_errors(params: dict, model) -> list:
     """``[(key path, message)]`` when ``offset +- amplitude`` leaves a moved joint's range by
-    more than a motion file's tolerance, naming the joints and the amplitude that fits."""
-    from .motion import LIMIT_TOLERANCE
+    more than :data:`SINE_REJECT`, naming the joints and those it fits."""
     offset = float(params.get("offset", 0.0))
     a = abs(float(params.get("amplitude", 0.1)))
     index = {n: i for i, n in enumerate(model.joint_names)}
@@ -160,7 +168,7 @@ def _sine_range_errors(params: dict, model) -> list:
     for name in names:
         i = index[name]
         lo, hi = float(model.lower[i]), float(model.upper[i])
-        if offset - a < lo - LIMIT_TOLERANCE or offset + a > hi + LIMIT_TOLERANCE:
+        if offset - a < lo - SINE_REJECT or offset + a > hi + SINE_REJECT:
             bad.append(f"{name} [{lo:.4g}, {hi:.4g}]")
         else:
             fits.append(name)
@@ -171,5 +179,5 @@ def _sine_range_errors(params: dict, model) -> list:
             f"{', '.join(fits[:6])}{', ...' if len(fits) > 6 else ''})" if fits else
             "; give a smaller amplitude or an offset inside the ranges")
     return [(("amplitude",), f"offset {offset:g} +- amplitude {a:g} rad leaves the range of "
-                            f"{len(bad)} joint(s): {shown} (the driver would refuse the "
-                            f"commands and hold the robot){hint}")]
+                            f"{len(bad)} joint(s) by more than {SINE_REJECT:g} rad: {shown} (the "
+                            f"driver would refuse the commands and hold the robot){hint}")]
