@@ -401,3 +401,35 @@ def test_units_deg_leaves_a_prismatic_joint_in_metres_and_its_messages_say_m(tmp
                        r".* is 0.025 m beyond its range \[0, 0.04\] m;"):
         load_motion(tmp_path / "far.csv", 100.0, joints, missing="zero", units="deg",
                     limits=(model.lower, model.upper), prismatic=["left_gripper_finger1_joint"])
+
+
+def _echo_csv(path, t, a, names=("a", "b"), change_at=None):
+    """A ``rostopic echo -p /joint_states`` export: names in value columns, ns stamps."""
+    hdr = ("%time,field.header.seq,field.header.stamp,field.header.frame_id,field.name0,"
+           "field.name1,field.position0,field.position1,field.velocity0,field.velocity1,"
+           "field.effort0,field.effort1")
+    rows = []
+    for i, (ti, v) in enumerate(zip(t, a)):
+        ns = 1_700_000_000 * 10 ** 9 + int(round(ti * 1e9))
+        n0 = "c" if change_at is not None and i >= change_at else names[0]
+        rows.append(f"{ns + 777},{i},{ns},base,{n0},{names[1]},{v:.17g},{-v:.17g},"
+                    f"{2 * v:.17g},{-2 * v:.17g},0,0")
+    path.write_text(hdr + "\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def test_a_rostopic_echo_of_joint_states_reads_as_its_joints(tmp_path):
+    """What a ROS 1 lab gets from ``rostopic echo -p``: joint names in the value columns,
+    positions and velocities numbered, stamps in ns from the epoch. It reads as the same
+    samples in seconds from 0, the velocities taken; names that change are refused at the
+    line."""
+    t = np.arange(0.0, 1.0, 0.01)
+    a = 0.3 * np.sin(2 * np.pi * t)
+    notes = []
+    tr = load_motion(_echo_csv(tmp_path / "echo.csv", t, a), 100.0, notes=notes)
+    assert tr.names == ["a", "b"] and len(tr.t) == 100
+    assert np.allclose(tr.q[:, 0], a, atol=1e-12) and np.allclose(tr.q[:, 1], -a, atol=1e-12)
+    assert np.allclose(tr.qd[:, 0], 2 * a, atol=1e-9)     # the file's velocities, not a spline's
+    assert any("rostopic echo" in n for n in notes) and any("field.velocity" in n for n in notes)
+    with pytest.raises(MotionFileError, match=r"echo2.csv:42: the joint names differ from line 2"):
+        load_motion(_echo_csv(tmp_path / "echo2.csv", t, a, change_at=40), 100.0)

@@ -9,6 +9,8 @@ when the file has them) from:
   ``dof_names`` / ``names``, and the rate as ``fps``, ``dt``, or sample times ``t`` / ``time``
   / ``timestamps``;
 * **column NPZ**: one 1-D array per joint plus an optional time array;
+* **CSV** from ``rostopic echo -p`` of a ``sensor_msgs/JointState`` topic (names in
+  ``field.name0..``, positions in ``field.position0..``, stamps in nanoseconds);
 * **CSV** with a header row: a time column (``time``, ``t``, ``time_s``, ``timestamp`` in
   seconds; ``time_ms``, ``time_us``, ``time_ns``, ``%time`` ... in their units, see
   :data:`TIME_UNITS`) or a rate given by the caller; an optional floating-base prefix of 7
@@ -242,6 +244,8 @@ def _csv(path, frame_rate, floating_base) -> Recording:
                                   f"(columns {seen[h] + 1} and {i + 1}): which one is the "
                                   f"joint's?")
         seen[h] = i
+    if "field.position0" in header:
+        return _joint_state_echo(path, header, numbered)
     # a trailing separator on every line (spreadsheet exports) is an empty last column
     while header and not header[-1] and all(len(r) == len(header) and not r[-1].strip()
                                              for _, r in numbered[1:]):
@@ -274,6 +278,51 @@ def _csv(path, frame_rate, floating_base) -> Recording:
             data[:, c] = [v - stamps[0] for v in stamps]
     return _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
                          floating_base, [line for line, _ in numbered[1:]])
+
+
+def _joint_state_echo(path, header: list, numbered: list) -> Recording:
+    """``rostopic echo -p`` of a ``sensor_msgs/JointState`` topic (what a ROS 1 lab exports a
+    bag to): the joint names in the value columns ``field.name0..``, positions in
+    ``field.position0..``, velocities (when every row has them) in ``field.velocity0..``, the
+    stamp in ``field.header.stamp`` (else ``%time``), in nanoseconds."""
+    col = {h: i for i, h in enumerate(header)}
+    n = sum(1 for h in header if h.startswith("field.position"))
+    missing = [f"field.name{i}" for i in range(n) if f"field.name{i}" not in col]
+    if missing:
+        raise MotionFileError(f"{path}:{numbered[0][0]}: {n} position columns but no "
+                              f"{missing[0]} column: which joint is each?")
+    stamp = "field.header.stamp" if "field.header.stamp" in col else "%time"
+    if stamp not in col:
+        raise MotionFileError(f"{path}:{numbered[0][0]}: no field.header.stamp or %time column")
+    first_line, first = numbered[1]
+    names = [first[col[f"field.name{i}"]].strip() for i in range(n)]
+    stamps, q, qd, rows = [], [], [], []
+    has_vel = all(f"field.velocity{i}" in col for i in range(n))
+    for line, r in numbered[1:]:
+        if len(r) != len(header):
+            raise MotionFileError(f"{path}:{line}: {len(r)} value(s) for the {len(header)} "
+                                  f"columns of the header")
+        now = [r[col[f"field.name{i}"]].strip() for i in range(n)]
+        if now != names:
+            raise MotionFileError(f"{path}:{line}: the joint names differ from line "
+                                  f"{first_line}'s ({', '.join(names[:4])}, ...): one joint set "
+                                  f"per file (export one topic of one robot)")
+        try:
+            stamps.append(int(r[col[stamp]]))
+            q.append([float(r[col[f"field.position{i}"]]) for i in range(n)])
+            vel = [r[col[f"field.velocity{i}"]].strip() for i in range(n)] if has_vel else []
+            has_vel = has_vel and all(vel)
+            qd.append([float(v) for v in vel] if has_vel else [])
+        except ValueError as exc:
+            raise MotionFileError(f"{path}:{line}: not a number ({exc})") from None
+        rows.append(line)
+    t = _times(path, len(q), t=np.array([v - stamps[0] for v in stamps], dtype=float),
+               rows=rows, key="time_ns")
+    notes = [f"read as rostopic echo -p of a JointState topic ({n} joints, stamps from {stamp})"]
+    vel = np.array(qd, dtype=float) if has_vel else None
+    if vel is not None:
+        notes.append("velocities from field.velocity")
+    return Recording(names, t, np.array(q, dtype=float), vel, notes, rows)
 
 
 def read_recorded(path: Path, frame_rate: float | None = None,
