@@ -597,6 +597,7 @@ def test_the_weight_rule_raises_a_low_gain_joint_until_it_does_not_sag():
                         low_mask=np.array([True, False, True, True]),
                         hw_kp=np.array([5000.0, 5000.0, 5000.0, 500.0]))
     d.sag = lambda kp, amp: Designer.sag(d, kp, amp)
+    d.scaled_kp = lambda kp, mult: Designer.scaled_kp(d, kp, mult)
     kp = np.array([1.0, 5000.0, 1.0, 1.0])
     mult = Designer.unsagged(d, kp, 6.0, np.ones(4))
     kp_s = np.minimum(kp * mult, d.hw_kp)
@@ -623,3 +624,98 @@ def test_design_names_a_joint_the_motion_loads_past_its_effort_limit(tmp_path):
     assert res.code == 1, (res.out + res.err)[-2000:]
     assert "at a2 (its inverse dynamics on the model, gravity included)" in res.out
     assert "of its effort limit (3)" in res.out and "Traceback" not in res.err
+
+
+YAWPITCH = """<robot name="yawpitch">
+  <link name="base"/>
+  <link name="turret"><inertial><mass value="0.5"/>
+    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.002"/></inertial></link>
+  <link name="boom"><inertial><origin xyz="0.5 0 0"/><mass value="2.0"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="turret"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-2.5" upper="2.5" effort="80" velocity="3"/></joint>
+  <joint name="pitch" type="revolute"><parent link="turret"/><child link="boom"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 1 0"/><limit lower="-1.7" upper="0.5" effort="80" velocity="3"/></joint>
+</robot>
+"""
+RAISE = "joints: [pitch]\ntimes: [0, 0.2, 1.2, 1.6, 2.6, 2.8]\nframes: [[0], [0], [-1.5], [-1.5], [0], [0]]\n"
+
+
+def test_derived_gains_that_fail_along_the_motion_are_lowered_into_a_robot_file(tmp_path):
+    """A bare URDF's gains are derived at the reference pose (here the boom out: the yaw moves
+    0.5 kg m^2); raising the boom leaves the yaw a twentieth of that, and its derived kd then
+    fails the robot's own loop (a cycle of delay) along the motion, so nothing could be
+    designed. The design lowers the failing joint's derived gains by the stated rule into
+    PREFIX_robot.yaml and the graphs use it: they pass their check."""
+    urdf, motion = tmp_path / "yawpitch.urdf", tmp_path / "raise.yaml"
+    urdf.write_text(YAWPITCH)
+    motion.write_text(RAISE)
+    out = tmp_path / "out"
+    res = run_cli("design", str(urdf), str(motion), "--technique", "ff", "--amplification", "1",
+                  "-o", str(out))
+    assert res.code == 0, (res.out + res.err)[-2000:]
+    assert "hardware gains: derived from the URDF, lowered" in res.out and "yaw x0.1" in res.out
+    robot = yaml.safe_load((out / "raise_robot.yaml").read_text())
+    assert set(robot["joints"]) == {"yaw"}            # only the joint the check named
+    assert (out / robot["urdf"]).resolve() == urdf.resolve()
+    from secact.model import load_robot
+    bare = load_robot(urdf, derive=True).joints[0].hardware
+    kp, kd = robot["joints"]["yaw"]["hardware"]["kp"], robot["joints"]["yaw"]["hardware"]["kd"]
+    f = kd / bare.kd
+    assert 0.05 < f < 0.5 and kp == pytest.approx(bare.kp * f * f, rel=1e-3)   # zeta kept
+    for name in ("raise_baseline.yaml", "raise_ff.yaml"):
+        g = yaml.safe_load((out / name).read_text())
+        assert g["defaults"]["robot"] == "raise_robot.yaml"
+        assert run_cli("check", str(out / name)).code == 0
+    # the same baseline on the bare URDF is what the check refused
+    g = yaml.safe_load((out / "raise_baseline.yaml").read_text())
+    g["defaults"]["robot"] = str(urdf)
+    (out / "bare.yaml").write_text(yaml.safe_dump(g))
+    assert run_cli("check", str(out / "bare.yaml")).code == 3
+
+
+TRI = """<robot name="tri">
+  <link name="base"/>
+  <link name="torso"><inertial><origin xyz="0 0 0.3"/><mass value="5.0"/>
+    <inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.02"/></inertial></link>
+  <link name="boom"><inertial><origin xyz="0.3 0 0"/><mass value="2.0"/>
+    <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="bent"><inertial><origin xyz="0 0.2 -0.3"/><mass value="1.0"/>
+    <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.002"/></inertial></link>
+  <link name="straight"><inertial><origin xyz="0 0 -0.3"/><mass value="1.0"/>
+    <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="waist" type="revolute"><parent link="base"/><child link="torso"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="200" velocity="3"/></joint>
+  <joint name="lift" type="revolute"><parent link="torso"/><child link="boom"/><origin xyz="0 -0.2 0.5"/>
+    <axis xyz="0 1 0"/><limit lower="-1.7" upper="1.7" effort="80" velocity="3"/></joint>
+  <joint name="bent_swing" type="revolute"><parent link="torso"/><child link="bent"/>
+    <origin xyz="0 0.2 0.5"/><axis xyz="1 0 0"/><limit lower="-1.5" upper="1.5" effort="40" velocity="4"/></joint>
+  <joint name="straight_swing" type="revolute"><parent link="torso"/><child link="straight"/>
+    <origin xyz="0.1 0.2 0.5"/><axis xyz="1 0 0"/><limit lower="-1.5" upper="1.5" effort="40" velocity="4"/></joint>
+</robot>
+"""
+
+
+def test_sil_keeps_actuated_a_free_joint_the_motion_starts_off_its_rest(registry, tmp_path):
+    """Two free pendulums on a torso: one hangs straight at the motion's first pose, one has
+    its mass 34 deg off hanging (a 19-DOF humanoid's wrist roll at its zero pose). Passive, the
+    second falls to its rest, a 55 deg droop the robot would follow: SIL keeps it actuated and
+    says why; the one at rest stays passive. A rule replaced by "every free joint" fails here."""
+    from secact.model import load_robot
+    from secact.plugins.design.analysis import analyse_motion
+    from secact.plugins.design.search import Designer
+    urdf, motion = tmp_path / "tri.urdf", tmp_path / "lift.yaml"
+    urdf.write_text(TRI)
+    motion.write_text("joints: [lift]\ntimes: [0, 0.3, 1.3, 2.3, 3.3, 4.5]\n"
+                      "frames: [[0], [0], [-1.2], [0.6], [0], [0]]\n")
+    model = load_robot(urdf, derive=True)
+    an = analyse_motion(model, motion, registry.simulator_backend("exudyn").create)
+    names = list(model.joint_names)
+    assert set(an.select(an.passive_set)) == {"bent_swing", "straight_swing"}
+    off = an.rest_offset[names.index("bent_swing")]
+    assert off == pytest.approx(math.sin(math.atan2(0.2, 0.3)), rel=1e-3)
+    assert an.rest_offset[names.index("straight_swing")] < 1e-9
+    d = Designer(registry, model, urdf, motion, an, tmp_path, "t", zeta=0.7,
+                 log=lambda *a: None, work_dir=tmp_path / "work")
+    assert d.an.select(d.sil_passive) == ["straight_swing"]
+    assert any("bent_swing (34 deg)" in n and "falls to its rest" in n for n in d.sil_notes)

@@ -74,6 +74,10 @@ class MotionAnalysis:
     actuation: np.ndarray        # per joint, torque variance share of the largest
     #: per joint the largest gravity torque along the motion on the nominal robot [N m]
     gravity_peak: np.ndarray = None
+    #: per joint the gravity torque at the motion's first pose over the largest the joint can
+    #: carry (its load, :func:`secact.model.derive.carried_inertia_and_load`): the sine of how
+    #: far its carried mass is off hanging at rest there (0 for a joint gravity does not load)
+    rest_offset: np.ndarray = None
 
     @property
     def secondary(self) -> np.ndarray:
@@ -138,19 +142,28 @@ class MotionAnalysis:
         return out
 
 
+def load_on_robot(model, motion_path, rate_hz: float, limits: bool = True, **params):
+    """The motion file sampled at ``rate_hz`` in ``model``'s joint order, its mimic joints
+    dropped and (``limits``) its samples checked against the joint ranges, as a graph's source
+    loads it; ``params`` are the source's motion-file params."""
+    from secact.plugins.sources.motion import load_motion, mimic_followers
+    return load_motion(Path(motion_path), rate_hz, list(model.joint_names),
+                       limits=(model.lower, model.upper) if limits else None,
+                       followers=mimic_followers(model), **params)
+
+
 def primary_ramps(model, motion_path, motion_params: dict | None = None,
                   rate_hz: float = 1000.0) -> tuple:
     """``(params, note)``: the motion-file params (``ramp_in_s``, ``ramp_out_s``, ``rest``) that
     the ramp rule (module doc) adds to ``motion_params``, and the printed note; ``({}, note)``
     when the motion starts and ends at rest or the params already give ramps."""
-    from secact.plugins.sources.motion import MotionFileError, load_motion, mimic_followers
+    from secact.plugins.sources.motion import MotionFileError
     mp = {"missing": "zero", **(motion_params or {})}
     if mp.get("ramp_in_s") or mp.get("ramp_out_s"):
         return {}, "ramps: given by the motion params"
     names = list(model.joint_names)
     try:
-        traj = load_motion(Path(motion_path), rate_hz, names, **mp,
-                           limits=(model.lower, model.upper), followers=mimic_followers(model))
+        traj = load_on_robot(model, motion_path, rate_hz, **mp)
     except (MotionFileError, TypeError) as exc:
         raise located(str(exc), motion_path) from None
     ends = np.abs(np.stack([traj.qd[0], traj.qd[-1]]))
@@ -168,8 +181,7 @@ def primary_ramps(model, motion_path, motion_params: dict | None = None,
     a_own = np.abs(traj.qdd).max(axis=0) / alim
     for T in RAMP_LADDER:
         p = {"ramp_in_s": T, "ramp_out_s": T}
-        tr = load_motion(Path(motion_path), rate_hz, names, **mp, **p,
-                         followers=mimic_followers(model))
+        tr = load_on_robot(model, motion_path, rate_hz, limits=False, **mp, **p)
         k = int(round(T * rate_hz))
         ramp = np.r_[0:k, k + n_body:len(tr.t)]
         v = np.abs(tr.qd[ramp]).max(axis=0) / vlim
@@ -237,19 +249,18 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     """:class:`MotionAnalysis` of ``motion_path`` on ``model`` (``make_simulator(model,
     overrides)`` gives the nominal robot's inverse dynamics); ``motion_params`` are the
     sources' motion-file params (``names``, ``floating_base``, ...)."""
-    from secact.plugins.sources.motion import MotionFileError, load_motion, mimic_followers
+    from secact.plugins.sources.motion import MotionFileError
     names = list(model.joint_names)
     kw = {"missing": "zero", **(motion_params or {})}
     try:
-        traj = load_motion(Path(motion_path), rate_hz, names, **kw,
-                           limits=(model.lower, model.upper), followers=mimic_followers(model))
+        traj = load_on_robot(model, motion_path, rate_hz, **kw)
     except (MotionFileError, TypeError) as exc:
         raise located(str(exc), motion_path) from None
     body = traj
     if kw.get("ramp_in_s") or kw.get("ramp_out_s"):
         # what the motion moves is judged on the motion itself, not on the ramps to rest
-        body = load_motion(Path(motion_path), rate_hz, names, followers=mimic_followers(model),
-                           **{k: v for k, v in kw.items() if k not in ("ramp_in_s", "ramp_out_s")})
+        body = load_on_robot(model, motion_path, rate_hz, limits=False,
+                             **{k: v for k, v in kw.items() if k not in ("ramp_in_s", "ramp_out_s")})
     rng = body.q.max(axis=0) - body.q.min(axis=0)
     if primary_patterns:
         primary = np.zeros(len(names), dtype=bool)
@@ -275,6 +286,11 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     tau = np.array([sim.inverse_dynamics(q, qd, qdd)
                     for q, qd, qdd in zip(traj.q[sel], traj.qd[sel], traj.qdd[sel])])
     grav = np.abs([sim.gravity_torques(q) for q in traj.q[sel]]).max(axis=0)
+    from secact.model.derive import carried_inertia_and_load
+    _, load = carried_inertia_and_load(model, traj.q[0])
+    load = np.asarray(load, float)
+    g0 = np.abs(np.asarray(sim.gravity_torques(traj.q[0]), float))
+    rest = np.where(load > 1e-9, g0 / np.maximum(load, 1e-9), 0.0)
     d = tau - tau.mean(axis=0)
     cov = d.T @ d / max(len(tau), 1)
     u, s, _ = np.linalg.svd(cov)          # symmetric PSD: the SVD is the eigendecomposition
@@ -285,4 +301,4 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     poses = traj.q[np.linspace(0, len(traj.t) - 1, 5).round().astype(int)]
     reached = reached_joints(sim, poses, primary)
     return MotionAnalysis(names, traj, rng, primary, rule, sup, car, reached, tau, s, u, keep, act,
-                          grav)
+                          grav, rest)

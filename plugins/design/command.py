@@ -114,6 +114,50 @@ def _refused(log, robot: Path, baseline: Path, why: str, joints) -> int:
     return EXIT_REFUSED
 
 
+def _lower_derived(d, registry, urdf: Path, motion: Path, out: Path, prefix: str, bfig,
+                   log) -> tuple | None:
+    """A bare URDF's derived gains failed the robot's own loop along the motion: lower them by
+    :mod:`.hardware_gains`'s rule into ``PREFIX_robot.yaml``; ``(its path, the rule and the
+    factors in one line)``, or ``None`` (said) when no lowering passes."""
+    from secact import precheck
+    from secact.graph import load_graph
+    from .hardware_gains import MAX_STEPS, STEP, lower_derived_gains
+    scratch = out / f".{prefix}_hardware_check.yaml"
+
+    def check(robot_file: Path) -> tuple:
+        d.robot = robot_file
+        write_graph(scratch, d.graph(f"{prefix}_hardware_check", None), [])
+        res = precheck.stability_check(load_graph(scratch, registry), registry)
+        verdict = res.report.verdict() if res.report is not None else "no loops"
+        joints = [] if res.ok else list(dict.fromkeys(f.joint for f in res.report.failures
+                                                      if f.joint))
+        return res.ok, joints, verdict
+
+    rule = (f"kp x f^2, kd x f (the damping ratio kept, the bandwidth x f) with f = {STEP:g}^n "
+            f"on each joint the check names, n the fewest steps that pass (at most {MAX_STEPS})")
+    header = (f"{prefix}_robot: written by `secact design {urdf.name} {motion.name}` (regenerate, "
+              f"do not edit by hand).\n\nThe URDF's hardware gains are derived from its model "
+              f"(it gives none); along this motion the robot's own loop failed the stability "
+              f"check with them\n({bfig.check_line}), so the joints it named are lowered: {rule}.\n"
+              f"Give your robot's real gains in a robot file of your own to replace these.")
+    try:
+        path, factors, verdict = lower_derived_gains(urdf, d.model, out / f"{prefix}_robot.yaml",
+                                                     bfig.check_joints, check, header)
+    finally:
+        d.robot = urdf
+        if scratch.exists():
+            scratch.unlink()
+    said = ", ".join(f"{j} x{f:.3g}" for j, f in factors.items())
+    if path is None:
+        log(f"  hardware gains: derived from the URDF; lowering them ({rule}) did not pass the "
+            f"check ({said}: {verdict})")
+        return None
+    # (said with the rules, which every graph's header repeats)
+    return path, (f"derived from the URDF, lowered where the robot's own loop failed the check "
+                  f"along the motion ({rule}): {said}; written to {path.name}, which the graphs "
+                  f"use")
+
+
 def _infeasible(log, baseline: Path, fails: list, model, an, bound: float) -> int:
     """The robot's own servo cannot follow the primary motion within the requirements: no
     technique can (each runs the hardware at these gains behind a softer simulation). Say what
@@ -221,6 +265,23 @@ def _design(args, registry, loaded: dict) -> int:
         "", "  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
         + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None else []))
     bfig = run_graph(base_path, registry, an.primary, d.work / "baseline.npz")
+    lowered = None
+    if not bfig.ran and robot.suffix.lower() == ".urdf" and bfig.check_joints:
+        lowered = _lower_derived(d, registry, robot, motion, out, prefix, bfig, log)
+        if lowered is not None:
+            robot, model = lowered[0], load_graph_robot(lowered[0])[0]
+            d = Designer(registry, model, robot, motion, an, out, prefix, primary_bound=args.bound,
+                         zeta=args.zeta, amplification=ladder, max_raises=args.max_raises,
+                         log=log, motion_params=mparams, scenario=scenario,
+                         work_dir=loaded["work"])
+            base_graph = d.graph(f"{prefix}_baseline", None)
+            base_path = write_graph(out / f"{prefix}_baseline.yaml", base_graph, [
+                f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}{how}` -- no "
+                f"technique: the stiff hardware servo tracks the primary motion.", "",
+                f"  robot: {robot.name} ({lowered[1]})", "",
+                "  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
+                + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None else []))
+            bfig = run_graph(base_path, registry, an.primary, d.work / "baseline.npz")
     if not bfig.ran:
         return _refused(log, robot, base_path,
                         f"the robot's own gains fail the stability check along this motion "
@@ -249,7 +310,8 @@ def _design(args, registry, loaded: dict) -> int:
         f"chain (each joint's own-mode damping scaled by the smallest factor that gives it); "
         f"SIL passive = the free secondary "
         f"joints (reached through the body, neither carrying nor riding on a primary joint), else "
-        f"the reached ones it carries;",
+        f"the reached ones it carries, that hang at rest at the motion's first pose (their "
+        f"carried mass within {args.bound:g} rad of hanging straight; under a push: any);",
         f"amplification = the {'push scale (external_scale: the estimated push the technique applies)' if pushed else 'mass/inertia factor'} of {'/'.join(f'{a:g}' for a in d.amp_ladder)} "
         f"(the geometric ladder up to its safety ceiling, climbed up to the first factor that "
         f"cannot be designed: loops failing the check, or primary, limits or clamps out of their "
@@ -263,6 +325,8 @@ def _design(args, registry, loaded: dict) -> int:
                      + (f"; pushes {scenario.pushes_file.name}" if scenario.pushes else "")
                      + (f"; the technique reads {scenario.estimator['type']}'s estimate one tick "
                         f"late" if scenario.estimator else ""))
+    if lowered is not None:
+        rules.append(f"hardware gains: {lowered[1]}")
     for r in rules:
         log("  " + r)
     log(f"  baseline: {bfig.check_line.split(';')[0]}; primary RMS {bfig.primary_rms:.4f} rad, "

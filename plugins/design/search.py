@@ -222,9 +222,23 @@ class Designer:
         self.judged = judged if judged.any() else (analysis.secondary & analysis.reached)
         if pushed:   # the push moves the whole body: its response is judged on every joint
             self.judged = np.ones(model.dof, dtype=bool)
-        #: SIL's passive joints (the analysis' passive set less those the check refuses)
+        #: SIL's passive joints (the analysis' passive set less those off their rest at the
+        #: motion's start and those the check refuses)
         self.sil_passive = ps.copy()
         self.sil_notes = []
+        # (under a push the secondary motion is the push response, judged from the push on:
+        # the settling before it is not counted, and the push scenarios hold a load the
+        # passive joints settle under by design)
+        off = self._off_rest(ps) if not pushed else np.zeros(len(ps), dtype=bool)
+        if off.any():
+            self.sil_passive &= ~off
+            shown = ", ".join(f"{n} ({math.degrees(math.asin(min(float(r), 1.0))):.0f} deg)"
+                              for n, r, o in zip(self.names, analysis.rest_offset, off) if o)
+            self.sil_notes.append(
+                f"SIL passive set: kept actuated (hardware gains), off their rest at the "
+                f"motion's first pose by more than the primary bound ({primary_bound:g} rad): "
+                f"{shown}; passive, a joint falls to its rest (a droop the robot would follow, "
+                f"not secondary action); start the motion where they hang at rest to free them")
         #: SIL's simulated joint stops (:meth:`stop_params`), once a passive joint ran past a limit
         self.sil_stops: dict | None = None
         self.zeta_rule = "given"
@@ -365,14 +379,26 @@ class Designer:
         self._stability_cache[key] = out
         return out
 
+    def _off_rest(self, passive) -> np.ndarray:
+        """Mask of the ``passive`` joints whose carried mass is off hanging at rest at the
+        motion's first pose by more than the primary bound (the rest rule)."""
+        r = getattr(self.an, "rest_offset", None)
+        if r is None:
+            return np.zeros(len(self.names), dtype=bool)
+        return np.asarray(passive, bool) & (np.asarray(r, float) > math.sin(self.bound))
+
     def scaled(self, kp, lin, mult):
         """Secondary Kp x ``mult`` (per joint; at most the hardware's), Kd re-derived by the
         damping rule."""
         from secact.stability import mode_damping
-        sec = self.low_mask
-        kp_s = np.where(sec, np.minimum(kp * mult, self.hw_kp), self.hw_kp)
-        kd_s = np.where(sec, mode_damping(lin, kp_s, self.zeta), self.hw_kd)
+        kp_s = self.scaled_kp(kp, mult)
+        kd_s = np.where(self.low_mask, mode_damping(lin, kp_s, self.zeta), self.hw_kd)
         return kp_s, kd_s
+
+    def scaled_kp(self, kp, mult) -> np.ndarray:
+        """Secondary Kp x ``mult`` (per joint; at most the hardware's), the others the
+        hardware's."""
+        return np.where(self.low_mask, np.minimum(kp * mult, self.hw_kp), self.hw_kp)
 
     def _escalate(self, make, start=None, uniform=None, scope=None):
         """Run ``make(mult)`` candidates: from ``start`` (ones), doubling the multiplier of the
@@ -443,7 +469,7 @@ class Designer:
         motion before anything moves)."""
         mult = np.array(mult, dtype=float)
         for _ in range(32):
-            kp_s = np.where(self.low_mask, np.minimum(kp * mult, self.hw_kp), self.hw_kp)
+            kp_s = self.scaled_kp(kp, mult)
             over = self.low_mask & (self.sag(kp_s, amp) > self.bound) & (kp_s < self.hw_kp)
             if not over.any():
                 break
