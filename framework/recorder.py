@@ -21,6 +21,7 @@ from collections import deque
 import struct
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 #: ``LCM_SYNC_WORD`` of lcm/eventlog.c; then event number, timestamp, channel and data lengths
@@ -173,3 +174,21 @@ class LogRecorder:
         if self._proc.wait() != 0:
             raise RecordError(self._failure())
         self._proc.stderr.close()
+
+
+def keep_earlier_recording(path: Path) -> str | None:
+    """Move a regular file at ``path`` aside to ``<stem>.<its modification time>[-n]<suffix>``
+    beside it, so that a new recording there loses nothing; the name it got, or ``None`` when
+    there was none. Anything else at the path (``/dev/null``, a FIFO a reader drains) is
+    written to as it is."""
+    path = Path(path)
+    if path.is_symlink() or not path.is_file():
+        return None
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(path.stat().st_mtime))
+    for n in range(1000):
+        kept = path.with_name(f"{path.stem}.{stamp}{'-%d' % n if n else ''}{path.suffix}")
+        if not kept.exists():
+            os.replace(path, kept)
+            return str(kept)
+    raise RecordError(f"{path}: 1000 earlier recordings from {stamp} are kept beside it; "
+                      f"move them away")

@@ -44,7 +44,7 @@ from .host import Registry
 from .msgs import graph_info_t, node_status_t
 from .node import Node, NodeContext
 from .ticktrace import EXTRA_GC, EXTRA_PRUNE, EXTRA_STATUS, TickTrace, explain, format_explanation
-from .recorder import LogRecorder, RecordError
+from .recorder import LogRecorder, RecordError, keep_earlier_recording
 from .timing import DurationStats, Lateness
 
 log = logging.getLogger("secact.scheduler")
@@ -92,22 +92,6 @@ class RuntimeFault(RuntimeError):
         super().__init__(message)
         self.node = node
         self.result: RunResult | None = None
-
-
-def keep_earlier_recording(path: Path) -> str | None:
-    """Move a file at ``path`` aside to ``<stem>.<its modification time>[-n]<suffix>`` beside
-    it, so that a new recording there loses nothing; the name it got, or ``None`` when there
-    was none."""
-    if not path.exists():
-        return None
-    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(path.stat().st_mtime))
-    for n in range(1000):
-        kept = path.with_name(f"{path.stem}.{stamp}{'-%d' % n if n else ''}{path.suffix}")
-        if not kept.exists():
-            os.replace(path, kept)
-            return str(kept)
-    raise RecordError(f"{path}: 1000 earlier recordings from {stamp} are kept beside it; "
-                      f"move them away")
 
 
 @dataclass

@@ -69,18 +69,21 @@ def test_a_failed_write_is_a_fault_naming_the_file():
 
 def test_a_run_on_the_clock_keeps_an_earlier_recording_a_lockstep_run_remakes_it(tmp_path):
     """A realtime recording (a robot's run) cannot be made again: a second run to the same
-    path moves the first aside, unchanged and named in the summary; a lockstep log is made
-    again byte for byte, so it is simply written anew."""
+    path moves the first aside, unchanged and named in the summary (the LCM log and the npz
+    sink's file); a lockstep log is made again byte for byte, so it is simply written anew."""
     registry = Host().registry
     log = tmp_path / "run.lcmlog"
-    graph = load_graph(DEMO, registry, sets=["duration=0.1"])
+    npz = tmp_path / "sink" / "run.npz"
+    sets = ["duration=0.1", f"nodes.sink.params.path={npz}"]
+    graph = load_graph(DEMO, registry, sets=sets)
     first = Runner(graph, registry, record=str(log)).run()
     assert first.record_kept is None
     before = log.read_bytes()
     again = Runner(graph, registry, record=str(log)).run()
     assert again.record_kept is None and log.read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.lcmlog"]
-    realtime = load_graph(DEMO, registry, sets=["duration=0.1", "clock.mode=realtime"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.lcmlog", "sink"]
+    assert [p.name for p in npz.parent.iterdir()] == ["run.npz"]
+    realtime = load_graph(DEMO, registry, sets=[*sets, "clock.mode=realtime"])
     kept = []
     for _ in range(2):
         res = Runner(realtime, registry, record=str(log)).run()
@@ -88,4 +91,30 @@ def test_a_run_on_the_clock_keeps_an_earlier_recording_a_lockstep_run_remakes_it
         assert res.record_kept and f"kept as {res.record_kept}" in res.format()
     assert Path(kept[0]).read_bytes() == before       # the lockstep log, moved aside whole
     assert Path(kept[1]).exists() and kept[0] != kept[1] and log.exists()
-    assert len(list(tmp_path.iterdir())) == 3
+    assert len(list(tmp_path.iterdir())) == 4              # the log, two kept, the sink folder
+    kept_npz = sorted(p.name for p in npz.parent.iterdir())   # the npz sink's file likewise
+    assert len(kept_npz) == 3 and "run.npz" in kept_npz
+    assert "the earlier file there kept as" in res.format()
+
+
+def test_a_run_on_the_clock_writes_to_a_device_or_fifo_as_it_is(tmp_path):
+    """Only a regular file is kept aside: recording to /dev/null (or a FIFO a reader drains)
+    in realtime must not move the device (it did: /dev/null became /dev/null.<time>)."""
+    import os
+    import stat
+    from secact.recorder import keep_earlier_recording
+    assert keep_earlier_recording(Path("/dev/null")) is None
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    assert keep_earlier_recording(fifo) is None and stat.S_ISFIFO(os.stat(fifo).st_mode)
+    target = tmp_path / "real.lcmlog"
+    target.write_bytes(b"x")
+    link = tmp_path / "link.lcmlog"
+    link.symlink_to(target)
+    assert keep_earlier_recording(link) is None and target.read_bytes() == b"x"
+    registry = Host().registry
+    graph = load_graph(DEMO, registry, sets=["duration=0.05", "clock.mode=realtime",
+                                             "nodes.sink.params.path=/dev/null"])
+    res = Runner(graph, registry, record="/dev/null").run()
+    assert res.record_kept is None and stat.S_ISCHR(os.stat("/dev/null").st_mode)

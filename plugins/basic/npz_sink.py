@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from secact.node import Node
+from secact.recorder import keep_earlier_recording
 
 _FIELDS = {"motion": ("q", "qd", "qdd"), "state": ("q", "qd", "tau"),
            "command": ("q", "qd", "tau_ff"), "external": ("tau_ext",)}
@@ -62,7 +63,9 @@ class NpzSink(Node):
     ``<port>_<field>`` (ticks x joints), with ``<port>_tick`` and ``<port>_names``.
 
     A port's first message fixes its joints; a later message with other joint names or a field
-    of another length is not recorded and is counted (``<port>_mismatched``)."""
+    of another length is not recorded and is counted (``<port>_mismatched``). Outside lockstep
+    an earlier file at ``path`` is kept beside it (``<stem>.<its time>.npz``), as the run's LCM
+    log is."""
 
     SCHEMA = {
         "type": "object", "additionalProperties": False, "required": ["path"],
@@ -70,6 +73,7 @@ class NpzSink(Node):
     }
 
     def start(self):
+        self.kept = None   # where stop() moved an earlier file at the path
         self.rows: dict[str, _PortRows] = {}
 
     def tick(self, k, inputs):
@@ -116,10 +120,17 @@ class NpzSink(Node):
             out[f"{port}_names"] = np.array(r.names)
         path = Path(self.params["path"])
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, **out)
+        # a run on the clock (a robot's) cannot be made again, unlike a lockstep one: an
+        # earlier file at the path is kept beside it, not overwritten
+        self.kept = keep_earlier_recording(path) if self.ctx.mode != "lockstep" else None
+        # to the path as given: np.savez would add ".npz" to a name without it (/dev/null
+        # became a file /dev/null.npz)
+        with open(path, "wb") as fh:
+            np.savez(fh, **out)
 
     def summary(self):
-        lines = [f"wrote {self.params['path']}"]
+        lines = [f"wrote {self.params['path']}"
+                 + (f" (the earlier file there kept as {self.kept})" if self.kept else "")]
         bad = {k: v for k, v in self.ctx.counters.items() if k.endswith("_mismatched")}
         if bad:
             lines.append("not recorded (joints differ from the port's first message): "
