@@ -37,13 +37,8 @@ class SineSource(Node):
     def validate_params(cls, params, base_dir, defaults):
         """The sinusoid must stay in the ranges of the joints it moves (checked when the
         graph's robot loads): the driver would refuse its commands and hold the robot."""
-        if not defaults.get("robot"):
-            return []
-        from secact.robotnames import load_graph_robot
-        model, _ = load_graph_robot(Path(base_dir) / defaults["robot"])
-        if model is None:
-            return []
-        return _sine_range_errors(params, model)
+        model = _graph_robot(base_dir, defaults)
+        return [] if model is None else _sine_range_errors(params, model)
 
     def start(self):
         self.names = _joint_names(self)
@@ -61,9 +56,9 @@ class SineSource(Node):
 
 class HoldSource(Node):
     """Hold a fixed pose: ``pose`` maps joint names to angles (rad); the others hold 0, or,
-    where 0 is outside a joint's range (an arm whose zero is folded through itself), the pose
-    just inside the nearer end of the range that a motion file's rest would be suggested.
-    A ``pose`` value beyond a joint's range is refused when the graph loads."""
+    where 0 is outside a joint's range (an arm whose zero is folded through itself), a pose
+    just inside the nearer end of the range (the rest a motion file's refusal suggests). A
+    ``pose`` value beyond a joint's range is refused when the graph loads."""
 
     SCHEMA = {
         "type": "object", "additionalProperties": False,
@@ -82,10 +77,7 @@ class HoldSource(Node):
         errors = [] if not joints else [
             (("pose", name), f"joint '{name}' is not in 'joints'")
             for name in params.get("pose", {}) if name not in joints]
-        if errors or not params.get("pose") or not defaults.get("robot"):
-            return errors
-        from secact.robotnames import load_graph_robot
-        model, _ = load_graph_robot(Path(base_dir) / defaults["robot"])
+        model = None if errors or not params.get("pose") else _graph_robot(base_dir, defaults)
         if model is None:
             return errors
         return [(("pose", name), message) for name, message in
@@ -121,15 +113,26 @@ def held_pose(pose: dict, robot, names) -> np.ndarray:
             out.append(float(pose[name]))
             continue
         i = index.get(name)
-        lo, hi = (float(robot.lower[i]), float(robot.upper[i])) if i is not None else (-1, 1)
-        out.append(0.0 if lo <= 0.0 <= hi else _inside(0.0, lo, hi))
+        if i is None or robot.lower[i] <= 0.0 <= robot.upper[i]:
+            out.append(0.0)
+        else:
+            out.append(_inside(0.0, float(robot.lower[i]), float(robot.upper[i])))
     return np.array(out)
+
+
+def _graph_robot(base_dir, defaults):
+    """The graph's robot model (``defaults.robot``), or ``None`` when it names none or it does
+    not load (the graph loader reports that once, at ``defaults.robot``)."""
+    if not defaults.get("robot"):
+        return None
+    from secact.robotnames import load_graph_robot
+    return load_graph_robot(Path(base_dir) / defaults["robot"])[0]
 
 
 def _pose_range_errors(pose: dict, model) -> list:
     """``[(joint, message)]`` for ``pose`` values beyond the joints' ranges (by more than a
     motion file's tolerance), with the pose to use instead."""
-    from .motion import LIMIT_TOLERANCE, _inside
+    from .motion import LIMIT_TOLERANCE, LIMIT_TOLERANCE_M, _inside
     index = {n: i for i, n in enumerate(model.joint_names)}
     errors = []
     for name, v in pose.items():
@@ -137,13 +140,15 @@ def _pose_range_errors(pose: dict, model) -> list:
         if i is None:
             continue   # an unknown joint is reported by the joint-name check
         lo, hi = float(model.lower[i]), float(model.upper[i])
-        if lo - LIMIT_TOLERANCE <= v <= hi + LIMIT_TOLERANCE:
+        prismatic = model.joints[i].is_prismatic
+        tol = LIMIT_TOLERANCE_M if prismatic else LIMIT_TOLERANCE
+        if lo - tol <= v <= hi + tol:
             continue
-        hint = ""
-        if model.joints[i].is_prismatic:
+        if prismatic:
             errors.append((name, f"{name} = {v:g} m is outside its range [{lo:.4g}, {hi:.4g}] "
                                  f"m: hold it inside, e.g. {name}: {_inside(v, lo, hi):.4g}"))
             continue
+        hint = ""
         if abs(v) > 2 * math.pi and lo <= math.radians(v) <= hi:
             hint = f"; as degrees it fits: {math.radians(v):.4g} rad (a pose is in radians)"
         errors.append((name, f"{name} = {v:g} rad ({math.degrees(v):.4g} deg) is outside its "
