@@ -114,17 +114,27 @@ def _joints_moving_nothing(model) -> list[str]:
     def bodies(link):
         return parts.get(link, [model.links[link]] if link in model.links else [])
 
-    def massive(link, seen) -> bool:
+    # links in depth-first order from the tree's roots, each once (a parent before its
+    # children); walked backwards, every link's children are judged before it (one pass, no
+    # recursion however deep the tree)
+    carried = {j.child for j in model.joints}
+    order, seen = [], set()
+    stack = [j.parent for j in model.joints if j.parent not in carried]
+    while stack:
+        link = stack.pop()
         if link in seen:
-            return False
+            continue
         seen.add(link)
-        if any(float(b.mass) > 0 or np.any(b.inertia) for b in bodies(link)):
-            return True
-        return any(massive(c, seen) for c in children.get(link, ()))
+        order.append(link)
+        stack.extend(children.get(link, ()))
+    massive: dict = {}
+    for link in reversed(order):
+        massive[link] = (any(float(b.mass) > 0 or np.any(b.inertia) for b in bodies(link))
+                         or any(massive.get(c, False) for c in children.get(link, ())))
 
     out = []
     for j in model.joints:
-        if not massive(j.child, set()):
+        if not massive.get(j.child, False):
             names = [b.name for b in bodies(j.child)] or [j.child]
             out.append(f"joint {j.name!r} moves only massless links ({', '.join(names)}: a URDF "
                        f"link without <inertial> has no mass): nothing for it to accelerate; "

@@ -470,15 +470,22 @@ def _param_kwargs(p) -> dict:
                 rest=p.get("rest"), topic=p.get("topic"), units=p.get("units", "rad"))
 
 
+def graph_robot(base_dir, defaults):
+    """The graph's robot model (``defaults.robot``, for a node's ``validate_params``), or
+    ``None`` when it names none or it does not load (the graph loader reports that once, at
+    ``defaults.robot``)."""
+    if not defaults.get("robot"):
+        return None
+    from secact.robotnames import load_graph_robot
+    return load_graph_robot(Path(base_dir) / defaults["robot"])[0]
+
+
 def motion_file_errors(params, base_dir, defaults, path_key: str = "path") -> list:
     """``[(key path, message)]`` when the motion file of a node's params cannot be loaded (for
     ``validate_params``); robot joints from the graph's robot when it loads."""
     if not params.get(path_key):
         return []
-    model = None
-    if defaults.get("robot"):
-        from secact.robotnames import load_graph_robot
-        model, _ = load_graph_robot(Path(base_dir) / defaults["robot"])
+    model = graph_robot(base_dir, defaults)
     try:
         load_motion(Path(base_dir) / Path(params[path_key]).expanduser(), 100.0,
                     **_param_kwargs(params), **robot_motion_kwargs(model))

@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
 from secact.msgtools import motion_sample
 from secact.node import Node
+
+from .motion import graph_robot
 
 _JOINTS = {"type": "array", "items": {"type": "string"}, "minItems": 1, "x-joints": "items",
            "description": "joint names (default: every joint of the graph's robot)"}
@@ -37,7 +38,7 @@ class SineSource(Node):
     def validate_params(cls, params, base_dir, defaults):
         """The sinusoid must stay in the ranges of the joints it moves (checked when the
         graph's robot loads): the driver would refuse its commands and hold the robot."""
-        model = _graph_robot(base_dir, defaults)
+        model = graph_robot(base_dir, defaults)
         return [] if model is None else _sine_range_errors(params, model)
 
     def start(self):
@@ -77,7 +78,7 @@ class HoldSource(Node):
         errors = [] if not joints else [
             (("pose", name), f"joint '{name}' is not in 'joints'")
             for name in params.get("pose", {}) if name not in joints]
-        model = None if errors or not params.get("pose") else _graph_robot(base_dir, defaults)
+        model = None if errors or not params.get("pose") else graph_robot(base_dir, defaults)
         if model is None:
             return errors
         return [(("pose", name), message) for name, message in
@@ -118,15 +119,6 @@ def held_pose(pose: dict, robot, names) -> np.ndarray:
         else:
             out.append(_inside(0.0, float(robot.lower[i]), float(robot.upper[i])))
     return np.array(out)
-
-
-def _graph_robot(base_dir, defaults):
-    """The graph's robot model (``defaults.robot``), or ``None`` when it names none or it does
-    not load (the graph loader reports that once, at ``defaults.robot``)."""
-    if not defaults.get("robot"):
-        return None
-    from secact.robotnames import load_graph_robot
-    return load_graph_robot(Path(base_dir) / defaults["robot"])[0]
 
 
 def _pose_range_errors(pose: dict, model) -> list:
