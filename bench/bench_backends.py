@@ -108,4 +108,6 @@ def main():
 
 
 if __name__ == "__main__":
+    from secact.blas import limit_blas_threads
+    limit_blas_threads()  # as every secact command does
     main()

@@ -247,4 +247,6 @@ def _bench(args) -> int:
 
 
 if __name__ == "__main__":
+    from secact.blas import limit_blas_threads
+    limit_blas_threads()  # as every secact command does
     sys.exit(main())

@@ -169,4 +169,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    from secact.blas import limit_blas_threads
+    limit_blas_threads()  # as every secact command does
     sys.exit(main())

@@ -13,7 +13,7 @@ import sys
 import traceback
 from typing import Sequence
 
-from . import __version__, describe, precheck
+from . import __version__, blas, describe, precheck
 from .errors import ConfigError, PluginError
 from .graph import (GRAPH_SCHEMA, Graph, bus_problem, duration_problem, load_graph,
                     record_problem, trace_problem)
@@ -297,6 +297,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     known, _ = pre.parse_known_args(argv)
     logging.basicConfig(level=logging.WARNING - 10 * known.verbose,
                         format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger(__name__).info(blas.limit_blas_threads())
     try:
         host = Host(disable=known.disable)
     except PluginError as exc:

@@ -173,3 +173,32 @@ def test_a_closed_pipe_on_stdout_ends_the_command_quietly():
     finally:
         os.close(w)
     assert done.returncode == 141 and "Traceback" not in done.stderr, done.stderr
+
+
+_BLAS_PROBE = """
+import os, sys
+import numpy, scipy.linalg, threadpoolctl
+from secact.cli import main
+code = main(["plugins", "--json"])
+pools = [i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"]
+print("POOLS", pools, os.environ.get("OPENBLAS_NUM_THREADS"), file=sys.stderr)
+"""
+
+
+@pytest.mark.parametrize("env, expected", [({}, 1), ({"OPENBLAS_NUM_THREADS": "2"}, 2)])
+def test_a_command_runs_blas_on_one_thread_unless_the_user_set_a_count(env, expected):
+    """BLAS loaded before the command (numpy's and scipy's own OpenBLAS) is limited to one
+    thread, and the children inherit the variable; a count the user set is kept."""
+    import ast
+    import os
+    import subprocess
+    import sys
+    base = {k: v for k, v in os.environ.items()
+            if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    done = subprocess.run([sys.executable, "-c", _BLAS_PROBE], env={**base, **env},
+                          capture_output=True, text=True, timeout=120)
+    line = [ln for ln in done.stderr.splitlines() if ln.startswith("POOLS")]
+    assert done.returncode == 0 and line, done.stderr
+    pools, var = ast.literal_eval(line[0][6:].rsplit(" ", 1)[0]), line[0].rsplit(" ", 1)[1]
+    assert pools and all(n == expected for n in pools), line
+    assert var == str(expected)
