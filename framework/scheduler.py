@@ -695,6 +695,13 @@ class Runner:
         clock = g.data.get("clock", {}) or {}
         self._ticks_run = 0
         self._status_every = max(1, int(round(g.rate_hz / g.status_hz)))
+        # Outside lockstep each node's status goes out in a tick of its own, one after the
+        # other (the same rate per node): all of them in one tick cost 0.2-0.3 ms, which made
+        # every 100th tick late in realtime. Lockstep keeps them in one tick (its logs stay as
+        # they were; it has no deadline).
+        names = list(nodes)
+        slots = 1 if self.mode == "lockstep" else min(len(names), self._status_every) or 1
+        self._status_groups = [{n: nodes[n] for n in names[i::slots]} for i in range(slots)]
         self._progress = _Progress(self.ticks, self.progress, realtime=self.mode != "lockstep")
         self._boxes = list(self.mailboxes.values())
         # One process: outputs reach their readers as objects, no LCM in between (the
@@ -834,10 +841,11 @@ class Runner:
                 extra |= EXTRA_PRUNE
         self._last_tick = k
         self._ticks_run += 1
-        if (self._ticks_run % self._status_every) == 0:
-            self._publish_status(bus, nodes, k, node_status_t.RUNNING)
+        phase = self._ticks_run % self._status_every
+        if phase < len(self._status_groups):
+            self._publish_status(bus, self._status_groups[phase], k, node_status_t.RUNNING)
             extra |= EXTRA_STATUS
-            if self._raw_times:
+            if phase == 0 and self._raw_times:
                 self._flush_times(TIME_BATCH)
         if self._end_tick is not None:
             try:

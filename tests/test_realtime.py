@@ -411,3 +411,37 @@ def test_first_use_work_is_done_before_tick_0(tmp_path, monkeypatch):
     assert published and published <= set(made[:ticking[0]])   # all made before tick 0
     assert len(made) == ticking[0]   # and none generated while the ticks run
     assert prepared_late == []
+
+
+def _running_status_ticks(log):
+    """{tick: [node, ...]} of the RUNNING status messages in a log."""
+    by_tick: dict[int, list[str]] = {}
+    for _, ch, data in _events(log):
+        if ch.endswith("SECACT_STATUS"):
+            m = node_status_t.decode(data)
+            if m.state == node_status_t.RUNNING:
+                by_tick.setdefault(m.tick, []).append(m.node)
+    return by_tick
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_node_status_is_spread_over_ticks_outside_lockstep(tmp_path, mode):
+    """Realtime: each node's status has a tick of its own, one node after the other, every node
+    at the graph's status rate (all in one tick made every 100th tick late); lockstep keeps them
+    in one tick, as its earlier logs have them."""
+    log = tmp_path / "run.lcmlog"
+    res = run_cli("run", str(DEMO), "--mode", mode, "--duration", "0.6", "--no-progress",
+                  "--record", str(log), "--set", f"nodes.sink.params.path={tmp_path}/s.npz")
+    assert res.code == 0, res.err
+    by_tick = _running_status_ticks(log)
+    nodes = load_graph(DEMO, Host().registry).nodes
+    per_node = {n: sum(v.count(n) for v in by_tick.values()) for n in nodes}
+    assert len(set(per_node.values())) == 1 and min(per_node.values()) >= 5, per_node
+    sizes = {len(v) for v in by_tick.values()}
+    assert sizes == ({1} if mode == "realtime" else {len(nodes)}), by_tick
+    if mode == "realtime":  # one node a tick, in graph order, in consecutive ticks
+        names = list(nodes)
+        last = max(by_tick)
+        starts = [t for t, v in by_tick.items() if v == names[:1] and t + len(names) <= last]
+        assert starts and all(by_tick.get(t + i) == [n] for t in starts
+                              for i, n in enumerate(names)), by_tick

@@ -261,10 +261,17 @@ class RobotEmulator(Node):
         self._push_span = ((min(e.start for e in self.pushes), max(e.end for e in self.pushes))
                            if self.pushes else None)
         # Encoder jitter and sensor noise are drawn from the seeded generator in blocks of
-        # NOISE_BLOCK ticks (one draw of each kind per block, in a fixed order: deterministic),
-        # as rows matching the sample's (counts, qd, tau).
+        # NOISE_BLOCK ticks, as rows matching the sample's (counts, qd, tau): every count of the
+        # block, then every velocity noise, then every torque noise (deterministic). The first
+        # block is drawn now; each next one a piece per tick while the current one is read
+        # (a whole block at once cost 0.25-0.4 ms in one tick in realtime: a late tick in
+        # every 256). Drawn in pieces, the generator gives the very numbers of one draw.
         self._noise = np.zeros((self.NOISE_BLOCK, 3, n))
-        self._noise_row = self.NOISE_BLOCK
+        self._noise_next = np.zeros_like(self._noise)
+        self._noise_pieces = self._pieces()
+        for piece in self._noise_pieces:
+            self._draw_noise(self._noise, *piece)
+        self._noise_row = 0
         # A backend built on secact.simulator_base is read through its own arrays (never
         # written in place, so a reference is as good as the copy the interface returns) and
         # its saturation flag; any other backend through the interface.
@@ -291,22 +298,42 @@ class RobotEmulator(Node):
                 self._c_state = (self.sim._c_ptr, 4, 5)
             else:
                 self._c_state = (self._c_ptr, 2, 3)
-            self._c_sense_args = (fb("double[]", self._resolution_n),
-                                  fb("double[]", self._noise), fb("double[]", self.stop_lo),
-                                  fb("double[]", self.stop_hi), fb("double[]", self._raw),
-                                  fb("double[]", self._meas))
+            rest = (fb("double[]", self.stop_lo), fb("double[]", self.stop_hi),
+                    fb("double[]", self._raw), fb("double[]", self._meas))
+            res_p = fb("double[]", self._resolution_n)
+            # the sample's arguments for either noise block (the blocks swap, not copy)
+            self._c_sense_by_block = {id(b): (res_p, fb("double[]", b)) + rest
+                                      for b in (self._noise, self._noise_next)}
+            self._c_sense_args = self._c_sense_by_block[id(self._noise)]
         else:
             self._c_sense = None
 
-    #: Ticks of sensor noise drawn at once (a refill costs ~0.1 ms: well inside one tick).
+    #: Ticks of sensor noise in one block.
     NOISE_BLOCK = 256
+    #: Rows of one kind drawn in one tick for the next block (~10 us).
+    NOISE_PIECE = 32
 
-    def _refill_noise(self) -> None:
-        b, n, rng, block = self.NOISE_BLOCK, self.n, self.rng, self._noise
-        if self.jitter:
-            block[:, 0] = rng.integers(-self.jitter, self.jitter + 1, (b, n))
-        block[:, 1] = rng.normal(0.0, self.params["velocity_noise"], (b, n))
-        block[:, 2] = rng.normal(0.0, self.params["torque_noise"], (b, n))
+    def _pieces(self) -> list[tuple[int, int, int]]:
+        """The draws that make a block, in order: (kind, first row, end row), kind 0 the
+        encoder counts (none without jitter), 1 velocity, 2 torque noise."""
+        b, step = self.NOISE_BLOCK, self.NOISE_PIECE
+        kinds = ([0] if self.jitter else []) + [1, 2]
+        return [(kind, r, min(r + step, b)) for kind in kinds for r in range(0, b, step)]
+
+    def _draw_noise(self, block: np.ndarray, kind: int, r0: int, r1: int) -> None:
+        """Rows ``r0:r1`` of one kind of ``block`` from the generator."""
+        size = (r1 - r0, self.n)
+        if kind == 0:
+            block[r0:r1, 0] = self.rng.integers(-self.jitter, self.jitter + 1, size)
+        else:
+            sd = self.params["velocity_noise" if kind == 1 else "torque_noise"]
+            block[r0:r1, kind] = self.rng.normal(0.0, sd, size)
+
+    def _next_noise_block(self) -> None:
+        """The drawn next block becomes the current one."""
+        self._noise, self._noise_next = self._noise_next, self._noise
+        if self._c_sense is not None:
+            self._c_sense_args = self._c_sense_by_block[id(self._noise)]
         self._noise_row = 0
 
     # ------------------------------------------------------------------ commands
@@ -526,9 +553,11 @@ class RobotEmulator(Node):
         base = self._sim_base
         q, qd = (sim._q, sim._qd) if base else (sim.q, sim.qd)
         if self._noise_row == self.NOISE_BLOCK:
-            self._refill_noise()
+            self._next_noise_block()
         row = self._noise_row
         self._noise_row = row + 1
+        if row < len(self._noise_pieces):  # a piece of the next block
+            self._draw_noise(self._noise_next, *self._noise_pieces[row])
         # Sensors: absolute encoders (quantised, zero = model zero, jitter in counts), velocity
         # with white noise, torque sensors at the joint output (motor + friction minus the
         # rotor's own inertia torque, i.e. what the link side feels) with white noise.
