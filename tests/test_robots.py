@@ -11,6 +11,7 @@ Each runs a baseline and one technique; no joint passes its limits in the measur
 """
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -81,8 +82,14 @@ def test_dual_arm_baseline_and_ff(tmp_path):
     robot = load_robot(DUAL)
     src = {"type": "keyframes", "params": {"path": str(WAVE), "missing": "zero"}}
     base = write_graph(tmp_path / "base.yaml", DUAL, src, duration=3.4, npz=tmp_path / "b.npz")
-    _run(base)
+    done = _run(base)
     zb = _measured_inside_limits(tmp_path / "b.npz", robot)
+    # the driver's tracking error per joint kind: the grippers' (prismatic) in mm, not in "deg"
+    line = next(ln for ln in done.out.splitlines() if "largest |q_cmd - q_meas|" in ln)
+    _, rad, _, m = re.search(r"\| ([0-9.]+) deg \((\w+)\), ([0-9.]+) mm \((\w+)\)",
+                             line).group(1, 2, 3, 4)
+    assert robot.joints[robot.joint_index(m)].is_prismatic, line
+    assert not robot.joints[robot.joint_index(rad)].is_prismatic, line
     ff = write_graph(tmp_path / "ff.yaml", DUAL, src, {"type": "ff", "params": {
         "motion": str(WAVE), "missing": "zero", "gain_fraction": 0.05, "mass_scale": 2.0,
         "inertia_scale": 2.0, "gain_overrides": {"right_shoulder_*": 0.3, "right_elbow": 0.3}}},

@@ -140,6 +140,8 @@ class RobotDriver(Node):
         p = self.params
         self.names = list(robot.joint_names)
         self.n = n = robot.dof
+        #: the prismatic joints' indices (their tracking error is in m, the others' in rad)
+        self.prismatic = [i for i, j in enumerate(robot.joints) if j.is_prismatic]
         self.lower, self.upper = robot.lower.copy(), robot.upper.copy()
         self.vmax = robot.velocity_limit * p["velocity_scale"]
         self.amax = robot.acceleration_limit * p["acceleration_scale"]
@@ -218,6 +220,8 @@ class RobotDriver(Node):
         self.fresh = False
         self.max_speed_ratio = 0.0
         self.max_track_error = 0.0
+        #: the largest |q_cmd - q_meas| per joint kind: {"rad" | "m": (error, joint index)}
+        self.track_error_by_kind: dict[str, tuple[float, int]] = {}
 
     def _now(self, k: int) -> float:
         # Graph time in lockstep keeps runs deterministic; wall time in realtime is what the
@@ -543,9 +547,13 @@ class RobotDriver(Node):
             if ratio > self.max_speed_ratio:
                 self.max_speed_ratio = ratio
         self.ticks_by_mode[self.mode] += 1
-        err = float(max(map(abs, map(sub, self.q_meas, q_out))))
-        if err > self.max_track_error:
-            self.max_track_error = err
+        if self.prismatic:  # m and rad apart, every tick
+            self._note_track_error(q_out)
+        else:
+            err = float(max(map(abs, map(sub, self.q_meas, q_out))))
+            if err > self.max_track_error:
+                self.max_track_error = err
+                self._note_track_error(q_out)
         if not lim.inside:
             # The limiter checked its output against its (narrower) range as it made it; only
             # a pose it did not make (the robot's own, after reset) needs the final check.
@@ -647,6 +655,28 @@ class RobotDriver(Node):
                                   f"'motion' (motion_sample_t); {what} is bound")]
         return []
 
+    def _note_track_error(self, q_out) -> None:
+        """Keep the largest |q_cmd - q_meas| of each joint kind and its joint (without a
+        prismatic joint run only when the largest grew: rarely, after the first ticks)."""
+        err = np.abs(np.subtract(self.q_meas, q_out))
+        kinds = {"rad": np.ones(self.n, bool)}
+        if self.prismatic:
+            kinds["rad"][self.prismatic] = False
+            kinds["m"] = ~kinds["rad"]
+        for kind, mask in kinds.items():
+            if mask.any():
+                j = int(np.flatnonzero(mask)[np.argmax(err[mask])])
+                if err[j] > self.track_error_by_kind.get(kind, (0.0, 0))[0]:
+                    self.track_error_by_kind[kind] = (float(err[j]), j)
+
+    def _track_error_line(self) -> str:
+        """The largest tracking error of each joint kind, in deg and mm, with its joint."""
+        parts = []
+        for kind, (err, j) in sorted(self.track_error_by_kind.items(), reverse=True):
+            value = f"{np.degrees(err):.2f} deg" if kind == "rad" else f"{1e3 * err:.2f} mm"
+            parts.append(f"{value} ({self.names[j]})")
+        return "largest |q_cmd - q_meas| " + (", ".join(parts) or "0")
+
     def summary(self) -> list[str]:
         """Ticks per mode and the largest speed used, for the run summary."""
         if not hasattr(self, "ticks_by_mode"):
@@ -655,7 +685,7 @@ class RobotDriver(Node):
         lines = [f"ticks: {t[TRACK]} tracking, {t[HOLD]} holding, {t[WAIT]} waiting for a "
                  f"command, {t[INIT]} before the robot's pose was known",
                  f"largest commanded speed {100 * self.max_speed_ratio:.0f} % of the velocity "
-                 f"limit; largest |q_cmd - q_meas| {np.degrees(self.max_track_error):.2f} deg"]
+                 f"limit; {self._track_error_line()}"]
         for lat in self.watchdog_latency:
             lines.append(f"watchdog held the robot {1e3 * lat:.1f} ms after the last valid "
                          f"command (watchdog {1e3 * self.params['watchdog_s']:.0f} ms)")
