@@ -21,26 +21,46 @@ _PLAN = tuple((port, *fields, *(None,) * (3 - len(fields))) for port, fields in 
 #: ports' at once ~0.7 ms in one tick, one of 128 rows ~2.5 us (one buffer for a whole 60 s run
 #: took ~25 ms on its first tick).
 _CHUNK_ROWS = 128
+#: Bytes of a chunk made before the loop (:meth:`NpzSink.start`), and the most made so.
+#: Made mid-run, a new chunk of each port every 128 ticks at once still cost 0.4-0.6 ms in
+#: one tick now and then in realtime (page faults of the heap growing, memory locked).
+_POOL_CHUNK_BYTES = 64 * 1024
+_POOL_MAX_BYTES = 128 << 20
+#: Ports of the robot's size the pool is made for (motion, state, command).
+_POOL_PORTS = 3
 
 
 class _PortRows:
     """The rows of one port in fixed-size buffer chunks: per row the tick (int64) and every
     field's values (doubles), written in place by one ``struct.pack_into`` (no per-tick Python
-    objects for the garbage collector to walk, no numpy call per tick, no copy when full)."""
+    objects for the garbage collector to walk, no numpy call per tick, no copy when full).
+    Chunks come from ``pool`` (buffers of ``_POOL_CHUNK_BYTES`` made before the run) while it
+    has any and a row fits, else they are made when needed."""
 
-    def __init__(self, names: list, nfields: int, chunk_rows: int | None = None):
+    def __init__(self, names: list, nfields: int, chunk_rows: int | None = None,
+                 pool: list | None = None):
         self.names = names
         self.n = len(names)
         self.nfields = nfields
         self.row = struct.Struct(f"=q{nfields * self.n}d")
         self.size = self.row.size
-        self.chunk_rows = chunk_rows or _CHUNK_ROWS
-        self.chunks: list[bytearray] = []
+        self.pool = pool if pool is not None and self.size <= _POOL_CHUNK_BYTES else []
+        self.chunk_rows = chunk_rows or (_POOL_CHUNK_BYTES // self.size if self.pool
+                                         else _CHUNK_ROWS)
+        self.chunks: list = []
+        #: chunks made during the run (not taken from the pool)
+        self.made = 0
         self.new_chunk()
 
     def new_chunk(self) -> None:
         """Start a new chunk (the rows so far stay where they are)."""
-        self.buf = bytearray(self.chunk_rows * self.size)
+        nbytes = self.chunk_rows * self.size
+        if self.pool and nbytes <= _POOL_CHUNK_BYTES:
+            # the chunk's own length of a pooled buffer: the chunks join into the rows
+            self.buf = memoryview(self.pool.pop())[:nbytes]
+        else:
+            self.buf = bytearray(nbytes)
+            self.made += 1
         self.chunks.append(self.buf)
         self.i = 0   # rows used in the current chunk
 
@@ -75,6 +95,27 @@ class NpzSink(Node):
     def start(self):
         self.kept = None   # where stop() moved an earlier file at the path
         self.rows: dict[str, _PortRows] = {}
+        self.pool = self._chunk_pool()
+
+    def _chunk_pool(self) -> list[bytearray]:
+        """Buffers for the run's rows, made now rather than in a tick: enough for
+        ``_POOL_PORTS`` ports of the robot's joints over the run's ticks, at most
+        ``_POOL_MAX_BYTES`` (a longer run makes its later chunks as it goes). None without a
+        known length or robot."""
+        ticks = self.ctx.ticks
+        try:
+            dof = self.ctx.robot.dof if ticks else 0
+        except RuntimeError:   # no robot in the graph: nothing to size the pool by
+            dof = 0
+        if not dof:
+            return []
+        row = 8 + 3 * 8 * dof
+        if row > _POOL_CHUNK_BYTES:
+            return []
+        per_chunk = _POOL_CHUNK_BYTES // row
+        chunks = _POOL_PORTS * (-(-(ticks + 1) // per_chunk))
+        return [bytearray(_POOL_CHUNK_BYTES)
+                for _ in range(min(chunks, _POOL_MAX_BYTES // _POOL_CHUNK_BYTES))]
 
     def tick(self, k, inputs):
         rows = self.rows
@@ -84,7 +125,8 @@ class NpzSink(Node):
                 continue
             r = rows.get(port)
             if r is None:
-                r = rows[port] = _PortRows(list(msg.names), 1 if f1 is None else 3)
+                r = rows[port] = _PortRows(list(msg.names), 1 if f1 is None else 3,
+                                           pool=self.pool)
             n = r.n
             a = getattr(msg, f0)
             # explicit lengths (the row would not notice one field short and another long)
