@@ -251,37 +251,34 @@ def _design(args, registry, loaded: dict) -> int:
     for ln in an.lines():
         log("  " + ln)
     loaded["work"] = out / ".design"  # the Designer's (made by it, removed by run)
-    d = Designer(registry, model, robot, motion, an, out, prefix, primary_bound=args.bound,
-                 zeta=args.zeta, amplification=ladder,
-                 max_raises=args.max_raises, log=log, motion_params=mparams, scenario=scenario,
-                 work_dir=loaded["work"])
+
+    def baseline(robot: Path, model, lowered_note: str | None):
+        """The Designer on ``robot`` and its baseline graph, written and run: the hardware
+        path alone at the robot's own gains, checked before anything is designed on top of
+        it (every designed graph runs the hardware at these gains)."""
+        d = Designer(registry, model, robot, motion, an, out, prefix, primary_bound=args.bound,
+                     zeta=args.zeta, amplification=ladder, max_raises=args.max_raises, log=log,
+                     motion_params=mparams, scenario=scenario, work_dir=loaded["work"])
+        graph = d.graph(f"{prefix}_baseline", None)
+        path = write_graph(out / f"{prefix}_baseline.yaml", graph, [
+            f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}{how}` -- no "
+            f"technique: the stiff hardware servo tracks the primary motion.", ""]
+            + ([f"  robot: {robot.name} ({lowered_note})", ""] if lowered_note else [])
+            + ["  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
+            + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None
+               else []))
+        return d, path, run_graph(path, registry, an.primary, d.work / "baseline.npz")
+
     how = f" --scenario {scenario.path.name}" if scenario is not None else ""
-    # baseline: the hardware path alone, at the robot's own gains -- checked before anything is
-    # designed on top of it (every designed graph runs the hardware at these gains)
-    base_graph = d.graph(f"{prefix}_baseline", None)
-    base_path = write_graph(out / f"{prefix}_baseline.yaml", base_graph, [
-        f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}{how}` -- no technique: "
-        f"the stiff hardware servo tracks the primary motion.",
-        "", "  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
-        + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None else []))
-    bfig = run_graph(base_path, registry, an.primary, d.work / "baseline.npz")
+    d, base_path, bfig = baseline(robot, model, None)
     lowered = None
     if not bfig.ran and robot.suffix.lower() == ".urdf" and bfig.check_joints:
+        # a bare URDF's derived gains that fail along the motion: lowered into a robot file
+        # beside the graphs, and the baseline made again on it
         lowered = _lower_derived(d, registry, robot, motion, out, prefix, bfig, log)
         if lowered is not None:
             robot, model = lowered[0], load_graph_robot(lowered[0])[0]
-            d = Designer(registry, model, robot, motion, an, out, prefix, primary_bound=args.bound,
-                         zeta=args.zeta, amplification=ladder, max_raises=args.max_raises,
-                         log=log, motion_params=mparams, scenario=scenario,
-                         work_dir=loaded["work"])
-            base_graph = d.graph(f"{prefix}_baseline", None)
-            base_path = write_graph(out / f"{prefix}_baseline.yaml", base_graph, [
-                f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}{how}` -- no "
-                f"technique: the stiff hardware servo tracks the primary motion.", "",
-                f"  robot: {robot.name} ({lowered[1]})", "",
-                "  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
-                + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None else []))
-            bfig = run_graph(base_path, registry, an.primary, d.work / "baseline.npz")
+            d, base_path, bfig = baseline(robot, model, lowered[1])
     if not bfig.ran:
         return _refused(log, robot, base_path,
                         f"the robot's own gains fail the stability check along this motion "
