@@ -154,6 +154,28 @@ def test_sensor_noise_is_seeded_and_as_configured():
     assert 0.4 < np.std(dtau) / math.sqrt(2) < 0.6
 
 
+def test_sensor_noise_drawn_a_piece_per_tick_is_the_block_drawn_at_once():
+    """The next block of sensor noise is drawn a piece per tick while the current one is read
+    (no tick draws a whole block): the numbers are those of drawing each block at once, every
+    count, then every velocity and every torque noise, in that order."""
+    emu, model = _emulator(seed=7, encoder_jitter=2, velocity_noise=0.01, torque_noise=0.5)
+    b, n = emu.NOISE_BLOCK, model.dof
+    assert len(emu._noise_pieces) < b and all(r1 - r0 <= emu.NOISE_PIECE
+                                               for _, r0, r1 in emu._noise_pieces)
+    rng = np.random.default_rng(7)
+    blocks = []
+    for _ in range(3):
+        blk = np.zeros((b, 3, n))
+        blk[:, 0] = rng.integers(-2, 3, (b, n))
+        blk[:, 1] = rng.normal(0.0, 0.01, (b, n))
+        blk[:, 2] = rng.normal(0.0, 0.5, (b, n))
+        blocks.append(blk)
+    for k in range(2 * b + 1):   # into the third block, the second one read whole
+        emu.tick(k, {"command": None})
+        if k % b == 0:   # the tick that reads a block's first row
+            assert np.array_equal(emu._noise, blocks[k // b]), k
+
+
 def test_the_compiled_checks_and_sensor_give_the_numpy_results_bit_for_bit():
     """Commands inside, at and beyond every bound (the step window's included, signed zeros,
     non-finite values, ints), a tick gap, a joint beyond its stop: the emulator with the
