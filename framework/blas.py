@@ -27,9 +27,17 @@ def user_thread_count() -> str | None:
     return None
 
 
+#: What :func:`limit_blas_threads` did in this process (the variables it set are then its own,
+#: not the user's), or ``None`` before it ran.
+_done: str | None = None
+
+
 def limit_blas_threads(threads: int = 1) -> str:
     """Limit BLAS to ``threads`` threads in this process and the ones it starts; returns what
     was done, in words (for ``-v`` logs and the realtime start report)."""
+    global _done
+    if _done is not None and os.environ.get(THREAD_VARIABLES[0]) == str(threads):
+        return _done
     user = user_thread_count()
     if user is not None:
         return f"BLAS threads as the environment says ({user})"
@@ -38,6 +46,8 @@ def limit_blas_threads(threads: int = 1) -> str:
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # the variables still reach libraries loaded later and child processes
-        return f"BLAS threads {threads} for libraries loaded from now on (no threadpoolctl)"
+        _done = f"BLAS threads {threads} for libraries loaded from now on (no threadpoolctl)"
+        return _done
     threadpool_limits(limits=threads, user_api="blas")
-    return f"BLAS threads {threads}"
+    _done = f"BLAS threads {threads}"
+    return _done

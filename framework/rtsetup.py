@@ -12,6 +12,8 @@ Each request is optional and never required: a run goes on without it and says s
   swapped out or faulted in mid-loop. Needs ``CAP_IPC_LOCK`` or a large ``RLIMIT_MEMLOCK``.
 - **Timer slack** of 1 ns (``prctl``, always; granted to everyone): the kernel would otherwise
   coalesce a sleep's wake-up by up to 50 us.
+- **One BLAS thread** (always, unless the environment sets a count; :mod:`secact.blas`): idle
+  OpenBLAS workers busy-wait on the CPUs the loop needs.
 - **Garbage collection**: objects alive at start are frozen out of the collector
   (``gc.freeze``) and automatic collection is off while the loop runs (the hot paths allocate
   little; what they do allocate is freed by reference counting). :func:`gc_paused` restores it.
@@ -25,6 +27,8 @@ import gc
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from .blas import limit_blas_threads
 
 _PR_SET_TIMERSLACK = 29
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
@@ -82,6 +86,8 @@ def apply(request: RealtimeRequest, companions: dict[str, int] | None = None) ->
     libc = _libc()
     if libc is not None and libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) == 0:
         report.granted.append("timer slack 1 ns")
+    # (a library caller's process too, not only a `secact` command's: idle BLAS workers spin)
+    report.granted.append(limit_blas_threads())
     if request.cpus:
         try:
             allowed = os.sched_getaffinity(0)
