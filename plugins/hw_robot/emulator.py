@@ -310,8 +310,9 @@ class RobotEmulator(Node):
 
     #: Ticks of sensor noise in one block.
     NOISE_BLOCK = 256
-    #: Rows of one kind drawn in one tick for the next block (~10 us).
-    NOISE_PIECE = 32
+    #: Rows of one kind drawn in one tick for the next block (in realtime 32 rows of counts
+    #: took 50-100 us, of velocity or torque noise 25-30 us; 8 rows a fraction of that).
+    NOISE_PIECE = 8
 
     def _pieces(self) -> list[tuple[int, int, int]]:
         """The draws that make a block, in order: (kind, first row, end row), kind 0 the
