@@ -18,6 +18,28 @@ _BINS = int(math.log(100.0 / _MIN_S) / _STEP) + 2
 _FINE_BINS = 20_000
 
 
+#: Bins summed at once while looking for a percentile's bin (a realtime status message reads
+#: two percentiles per node: bin by bin they cost ~30 us each).
+_WALK_BLOCK = 64
+
+
+def _first_reaching(bins: list, want: float, seen: int) -> tuple[int | None, int]:
+    """``(i, count)``: the first non-empty bin ``i`` at which the running count (from
+    ``seen``) reaches ``want``, and the count there; ``(None, count of all)`` if none does.
+    Whole blocks are summed in C until the one the count reaches ``want`` in."""
+    n = len(bins)
+    for b in range(0, n, _WALK_BLOCK):
+        block = bins[b:b + _WALK_BLOCK]
+        total = sum(block)
+        if total and seen + total >= want:
+            for i, c in enumerate(block, b):
+                seen += c
+                if c and seen >= want:
+                    return i, seen
+        seen += total
+    return None, seen
+
+
 class DurationStats:
     """Count, max, mean and percentiles of durations in seconds.
 
@@ -76,15 +98,12 @@ class DurationStats:
         if self.n == 0:
             return 0.0
         want = p / 100.0 * self.n
-        seen = 0
-        for i, c in enumerate(self.fine):
-            seen += c
-            if c and seen >= want:
-                return min((i + 1) * 1e-6, self.max)
-        for i, c in enumerate(self.coarse):
-            seen += c
-            if c and seen >= want:
-                return min(_MIN_S * math.exp(i * _STEP), self.max)
+        i, seen = _first_reaching(self.fine, want, 0)
+        if i is not None:
+            return min((i + 1) * 1e-6, self.max)
+        i, seen = _first_reaching(self.coarse, want, seen)
+        if i is not None:
+            return min(_MIN_S * math.exp(i * _STEP), self.max)
         return self.max
 
     @property

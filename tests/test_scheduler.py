@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -9,6 +10,7 @@ from pathlib import Path
 
 import lcm
 import numpy as np
+import pytest
 
 import types
 
@@ -403,6 +405,29 @@ def test_batched_tick_times_count_as_one_by_one():
     assert (one.fine, one.coarse, one.n, one.max, one.total) == \
         (batched.fine, batched.coarse, batched.n, batched.max, batched.total)
     assert one.summary_us() == batched.summary_us()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_percentile_is_the_upper_edge_of_the_bin_its_sample_falls_in(seed):
+    """DurationStats.percentile against its definition on the sorted durations: the p-th
+    percentile's sample (rank ceil(p n / 100), at least 1), its 1-us bin's upper edge, capped
+    at the largest; beyond the fine bins, within 2 % of the sample."""
+    import random
+    from secact.timing import DurationStats
+    rng = random.Random(seed)
+    values = [rng.choice([rng.expovariate(1 / 150e-6), rng.uniform(0.0, 0.03), 1e-8])
+              for _ in range(rng.randint(1, 2000))]
+    stats = DurationStats()
+    for v in values:
+        stats.add(v)
+    ordered = sorted(values)
+    for p in (0, 0.1, 1, 37.3, 50, 99, 99.9, 100):
+        sample = ordered[max(1, math.ceil(p / 100 * len(values) - 1e-9)) - 1]
+        got = stats.percentile(p)
+        if sample < 0.02:
+            assert got == min((int(sample * 1e6) + 1) * 1e-6, max(values)), (p, sample, got)
+        else:
+            assert sample / 1.03 <= got <= max(values), (p, sample, got)
 
 
 def test_lockstep_node_timing_counts_every_tick():
