@@ -14,7 +14,7 @@ import traceback
 from typing import Sequence
 
 from . import __version__, blas, describe, precheck
-from .errors import ConfigError, PluginError
+from .errors import ConfigError, InputError, PluginError
 from .graph import (GRAPH_SCHEMA, Graph, bus_problem, duration_problem, load_graph,
                     record_problem, trace_problem)
 from .host import Host
@@ -254,6 +254,11 @@ def _cmd_run(host: Host, args) -> int:
                                                    registry=host.registry):
         print("\n".join(lines))
     _write_summary(args.summary_json, result)
+    return _exit_of(result)
+
+
+def _exit_of(result) -> int:
+    """Exit 1 naming each node's fault when a node reported one, else 0."""
     if not result.ok:
         for node, reasons in result.faults.items():
             print(f"secact: node '{node}' ({result.origins.get(node, '?')}) reported a fault: "
@@ -284,7 +289,7 @@ def _cmd_replay(host: Host, args) -> int:
                     progress=not args.no_progress and sys.stderr.isatty())
     result = runner.run()
     print(result.format())
-    return EXIT_OK
+    return _exit_of(result)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -316,6 +321,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, PluginError) as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_CONFIG
+    except InputError as exc:  # a file read after validation (a technique's own motion file)
+        print(f"secact: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
     except RuntimeFault as exc:
         if known.verbose and exc.__cause__ is not None:
             traceback.print_exception(exc.__cause__, file=sys.stderr)
@@ -332,6 +340,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 128 + 13
+    except OSError as exc:  # an output path the OS refuses (a directory, a missing folder)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"secact: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_CONFIG
 
 
 if __name__ == "__main__":

@@ -27,6 +27,12 @@ def format_path(path: Sequence) -> str:
     return out or "<top>"
 
 
+class InputError(ValueError):
+    """A robot, motion or push file (or a value taken from one) that cannot be used, found
+    where it is read rather than by the graph's validation: the message names the file and
+    the joint, link or column; the CLI prints it on one line and exits with code 2."""
+
+
 class ConfigError(Exception):
     """A bad configuration: the CLI prints it on one line and exits with code 2."""
 

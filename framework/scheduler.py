@@ -40,6 +40,7 @@ import yaml
 from . import rtsetup
 from .bus import Bus
 from .graph import Graph
+from .errors import ConfigError
 from .host import Registry
 from .msgs import graph_info_t, node_status_t
 from .node import Node, NodeContext
@@ -600,8 +601,8 @@ class Runner:
         self._proposal = 0.0
         self._epoch_wall = None
         self._running_epoch = None
-        self._replay = self._load_replay() if self.replay_path else {}
         self._last_tick = -1
+        self._replay = self._load_replay() if self.replay_path else {}
         self._last_sync = 0.0
         self._last_seen: dict[tuple[str, str], Any] = {}
         self._written_here = {ch for ch, w in g.writers.items() if w in self.local}
@@ -618,22 +619,36 @@ class Runner:
         by_tick: dict[int, list[tuple[str, bytes]]] = defaultdict(list)
         first = None
         seen = set()
-        for ev in lcm.EventLog(self.replay_path, "r"):
-            ch = wanted.get(ev.channel)
-            if ch is None:
-                continue
-            try:
-                msg = g.channel_types[ch].decode(ev.data)
-            except ValueError:
-                continue
-            first = msg.tick if first is None else first
-            by_tick[msg.tick - first].append((ch, ev.data))
-            seen.add(ch)
+        try:
+            for ev in lcm.EventLog(self.replay_path, "r"):
+                ch = wanted.get(ev.channel)
+                if ch is None:
+                    continue
+                try:
+                    msg = g.channel_types[ch].decode(ev.data)
+                except ValueError:
+                    continue
+                first = msg.tick if first is None else first
+                by_tick[msg.tick - first].append((ch, ev.data))
+                seen.add(ch)
+        except (OSError, ValueError) as exc:  # not an LCM log, or one that ends mid-event
+            if not seen:
+                raise ConfigError(f"not an LCM log ({exc}): give the .lcmlog a run recorded",
+                                  str(self.replay_path)) from None
+            log.warning("replay log %s ends in a broken event (%s): replaying what came "
+                        "before it", self.replay_path, exc)
         missing = sorted(set(wanted.values()) - seen)
         if missing:
             raise RuntimeFault(f"replay log {self.replay_path} has no messages on channel(s) "
                                f"{', '.join(missing)} needed to replace node(s) "
                                f"{', '.join(sorted(self.replaced))}")
+        last = max(by_tick)
+        if last + 1 < self.ticks:
+            # a cut log (a run stopped early): the graph runs as long as the log has messages,
+            # instead of waiting for a tick that never comes
+            log.warning("replay log %s holds %d tick(s), the graph %d: the run is cut to the log's",
+                        self.replay_path, last + 1, self.ticks)
+            self.ticks = last + 1
         return by_tick
 
     # ------------------------------------------------------------------ sync between processes

@@ -408,7 +408,7 @@ def test_a_log_too_large_for_the_free_memory_is_not_read_after_the_run(tmp_path,
     r = run_cli("run", str(CONFIGS / "tennis_ff.yaml"), "--duration", "0.3", "--record", str(log),
                 "--no-progress", "--set", f"nodes.log.params.path={tmp_path / 'ff.npz'}")
     assert r.code == 0, r.err
-    result = types.SimpleNamespace(record=str(log))
+    result = types.SimpleNamespace(record=str(log), ok=True)
     size = log.stat().st_size
     monkeypatch.setattr(metrics, "_memory_available", lambda: 4 * metrics.MEMORY_PER_LOG_BYTE * size * 0.9)
     line, = metrics.secact_run_finished(result, registry)

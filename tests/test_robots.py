@@ -197,3 +197,19 @@ def test_derived_gains_pass_the_check_with_the_arm_stretched_out(tmp_path):
     path = write_design_graph(tmp_path / "base.yaml", g, [])
     r = run_cli("check", str(path))
     assert r.code == 0, r.out[-1500:] + r.err[-500:]
+
+
+@pytest.mark.parametrize("joints", [["elbow"], "reversed"])
+def test_a_driver_fed_commands_it_cannot_follow_ends_the_run_as_a_fault(tmp_path, joints):
+    """A source that gives the driver some of the robot's joints, or all in another order: every
+    command is ignored and the robot never moves. The run ends with exit 1, the fault saying
+    what the driver needs, and no motion-quality claim for the robot that stood still."""
+    robot = load_robot(PLAIN, derive=True)
+    names = list(reversed(robot.joint_names)) if joints == "reversed" else joints
+    graph = write_graph(tmp_path / "g.yaml", PLAIN, {"type": "sine", "params": {
+        "joints": names, "amplitude": 0.05}}, duration=0.3)
+    r = run_cli("run", str(graph))
+    assert r.code == 1, r.out + r.err
+    assert "the driver followed no command: all 300 it got were ignored" in r.err
+    assert f"in the robot's order ({', '.join(robot.joint_names[:4])}" in r.err
+    assert "motion quality: not measured (the run faulted" in r.out

@@ -185,6 +185,25 @@ def test_replay_feeds_a_log_back(tmp_path):
     np.testing.assert_array_equal(a["motion_q"], np.load(tmp_path / "r2.npz")["motion_q"])
 
 
+def test_replay_of_a_cut_log_runs_the_log_s_length_and_of_a_non_log_is_refused(tmp_path):
+    """A log cut short (a run stopped early) replays the ticks it holds, not waiting for one
+    that never comes; a file that is not a log is refused with its name, exit 2."""
+    log = tmp_path / "rec.lcmlog"
+    assert run_cli("run", str(DEMO), "--record", str(log), "--set",
+                   f"nodes.sink.params.path={tmp_path}/o.npz", "--no-progress").code == 0
+    data = log.read_bytes()
+    (tmp_path / "cut.lcmlog").write_bytes(data[:len(data) // 3])
+    res = run_cli("replay", str(tmp_path / "cut.lcmlog"), str(DEMO), "--set",
+                  f"nodes.sink.params.path={tmp_path}/c.npz", "--no-progress")
+    assert res.code == 0, res.err
+    ticks = np.load(tmp_path / "c.npz")["motion_tick"]
+    full = len(np.load(tmp_path / "o.npz")["motion_tick"])
+    assert 0 < len(ticks) < full / 2 and list(ticks) == list(range(len(ticks)))
+    (tmp_path / "junk.lcmlog").write_bytes(b"\xed\xa1\xda\x01" + b"\x00" * 7 + b"garbage" * 50)
+    res = run_cli("replay", str(tmp_path / "junk.lcmlog"), str(DEMO), "--no-progress")
+    assert res.code in (1, 2) and "Traceback" not in res.err and "junk.lcmlog" in res.err
+
+
 class _Fails(Node):
     """Raises at tick 5."""
 

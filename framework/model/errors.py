@@ -1,8 +1,10 @@
 """Errors raised while loading or querying a robot model."""
 from __future__ import annotations
 
+from ..errors import InputError
 
-class RobotModelError(ValueError):
+
+class RobotModelError(InputError):
     """A robot file or a model query is invalid.
 
     The message always names the file (when there is one) and the joint or link concerned, and,

@@ -52,6 +52,9 @@ def _inertia_problem(m: float, inertia: np.ndarray) -> str | None:
 def problems(model) -> list[str]:
     """Everything non-physical about ``model`` (a :class:`~secact.model.RobotModel`)."""
     out: list[str] = []
+    if not model.joints:
+        out.append("no joint moves: every joint is fixed (in the file, or listed under "
+                   "'fixed:' in the robot file); there is nothing to drive or simulate")
     for j in model.joints + list(getattr(model, "mimic_joints", [])):
         kind = "m" if j.type == "prismatic" else "rad"
         for what, v in (("lower", j.lower), ("upper", j.upper)):

@@ -220,6 +220,8 @@ class RobotDriver(Node):
         self.fresh = False
         self.max_speed_ratio = 0.0
         self.max_track_error = 0.0
+        #: the first message of each warning counter (a run-end fault quotes it)
+        self.first_warning: dict[str, str] = {}
         #: the largest |q_cmd - q_meas| per joint kind: {"rad" | "m": (error, joint index)}
         self.track_error_by_kind: dict[str, tuple[float, int]] = {}
 
@@ -236,6 +238,8 @@ class RobotDriver(Node):
     def _warn(self, counter: str, fmt: str, *args) -> None:
         c = self.ctx.counters
         c[counter] += 1
+        if c[counter] == 1:
+            self.first_warning[counter] = fmt % args
         if c[counter] <= 3:
             self.ctx.log.warning(fmt, *args)
 
@@ -628,11 +632,20 @@ class RobotDriver(Node):
         are" command, on which the robot side makes its own controlled stop). The robot's own
         watchdog holds it too, should this message be lost. A run that ends holding because
         the driver rejected its input is reported as a fault (``secact run`` exits 1)."""
+        c = self.ctx.counters
         if getattr(self, "mode", None) == HOLD and self.reject_hold:
-            c = self.ctx.counters
             self.ctx.report_fault(
                 f"driver ended holding: {self.hold_reason}; {c['nan_rejected']} NaN/inf and "
                 f"{c['out_of_range']} out-of-range command(s) rejected")
+        if c["malformed"] and not getattr(self, "ticks_by_mode", {}).get(TRACK):
+            # a few ignored commands are a glitch the watchdog covers; none ever followed is
+            # a graph whose commands cannot drive this robot
+            names = ", ".join(self.names[:4]) + (", ..." if self.n > 4 else "")
+            self.ctx.report_fault(
+                f"the driver followed no command: all {c['malformed']} it got were ignored "
+                f"({self.first_warning.get('malformed', 'malformed')}); what feeds it must give "
+                f"every joint of robot '{self.ctx.robot.name}' in the robot's order ({names}): "
+                f"a source's 'joints:' left out, or listing them all")
         if getattr(self, "q_meas", None) is None:
             return {"robot_command": hold_command()}
         if self.limiter.moving:

@@ -122,6 +122,9 @@ def secact_run_finished(result, registry):
     import os
     if not result.record or not os.path.isfile(result.record):
         return ["motion quality: not measured (the run was not recorded)"]
+    if not result.ok:  # a robot held or never driven: its "secondary motion" would be a lie
+        return [f"motion quality: not measured (the run faulted; `secact metrics "
+                f"{result.record}` measures it anyway)"]
     need, free = _memory_needed(result.record), _memory_available()
     if free is not None and need > free / 4:
         return [f"motion quality: not measured after the run (reading the {os.path.getsize(result.record) / 1e6:.0f} "

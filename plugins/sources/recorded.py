@@ -26,8 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from secact.errors import InputError
 
-class MotionFileError(ValueError):
+
+class MotionFileError(InputError):
     """A motion file that cannot be used; the message names the file and the column/joint."""
 
 

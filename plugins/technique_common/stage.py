@@ -32,8 +32,8 @@ _COMMAND_SLOTS = ("utime", "tick", "n", "names", "q", "qd", "tau_ff", "n_gains",
 _new = object.__new__
 
 _SCALE = {"oneOf": [{"type": "number", "exclusiveMinimum": 0},
-                    {"type": "object", "additionalProperties": {"type": "number",
-                                                                "exclusiveMinimum": 0}}],
+                    {"type": "object", "x-links": "keys",
+                     "additionalProperties": {"type": "number", "exclusiveMinimum": 0}}],
           "default": 1.0}
 
 #: Params every technique accepts (merged into each technique's JSON schema).
