@@ -8,6 +8,7 @@ checked against the schema its plugin declares.
 from __future__ import annotations
 
 import copy
+import inspect
 import ipaddress
 import math
 import os
@@ -587,7 +588,7 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
             errors += [lines.error(path + sp, m) for sp, m in node_robot_errors(nt, params, robot_file)]
         if not bad_ports:
             bound_in = {p: b.channel for p, b in inputs.items()}
-            for subpath, message in nt.cls.validate_wiring(bound_in, dict(outputs)) or []:
+            for subpath, message in _validate_wiring(nt.cls, bound_in, dict(outputs), params):
                 errors.append(lines.error(path + tuple(subpath), message))
         nodes[name] = NodeSpec(name, tname, nt, params, inputs, outputs)
 
@@ -639,6 +640,16 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
         order=_topological_order(names, edges),
         channel_types=channel_types, writers=writers, lines=lines, data=data,
     )
+
+
+
+def _validate_wiring(cls, inputs: dict, outputs: dict, params: dict) -> list:
+    """A node type's ``validate_wiring``, given its params where it takes them (a wiring
+    check that depends on a mode, e.g. an input a param makes needed)."""
+    check = cls.validate_wiring
+    if "params" in inspect.signature(check).parameters:
+        return check(inputs, outputs, params=params) or []
+    return check(inputs, outputs) or []
 
 
 def load_graph(path: str | Path, registry: Registry, sets: Sequence[str] = ()) -> Graph:

@@ -145,10 +145,12 @@ class Node:
         return []
 
     @classmethod
-    def validate_wiring(cls, inputs: Mapping[str, str], outputs: Mapping[str, str]) -> list:
+    def validate_wiring(cls, inputs: Mapping[str, str], outputs: Mapping[str, str],
+                        params: Mapping[str, Any] | None = None) -> list:
         """Checks of how the node is bound, run when the graph loads: ``inputs`` and ``outputs``
-        map bound ports to channels. Return ``[(key_path, message)]`` (key path relative to
-        the node, e.g. ``("inputs",)``); default: nothing to check."""
+        map bound ports to channels, ``params`` are the node's (given to an override that
+        takes them: an input a param makes needed). Return ``[(key_path, message)]`` (key path
+        relative to the node, e.g. ``("inputs",)``); default: nothing to check."""
         return []
 
     def summary(self) -> list[str]:

@@ -9,6 +9,7 @@ import pytest
 from conftest import run_cli, run_cli_process
 
 BAD = Path(__file__).parent / "graphs" / "bad"
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 # file -> (line, key path or None, words the message must contain)
 EXPECTED = {
@@ -118,3 +119,14 @@ def test_a_very_deeply_nested_file_is_refused_not_a_crash(tmp_path):
     assert res.returncode == 0, (res.returncode, res.stderr[-2000:])
     assert "REFUSED" in res.stdout and "deep.yaml" in res.stdout
     assert "nesting deeper than" in res.stdout
+
+
+def test_a_feedforward_read_from_a_channel_needs_its_input_bound():
+    """F&F with feedforward: channel and no torque input would run every tick without its
+    feedforward (exit 0): refused when the graph loads, at the node's inputs, saying what to
+    bind; the node type's wiring check gets the params."""
+    r = run_cli("check", str(CONFIGS / "tennis_ff.yaml"), "--set",
+                "nodes.technique.params.feedforward=channel")
+    assert r.code == 2, r.out + r.err
+    assert "nodes.technique.inputs: feedforward: channel takes its torques from the 'torque' " \
+           "input, which is not bound" in r.err

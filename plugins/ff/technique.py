@@ -71,6 +71,18 @@ class FfTechnique(SimulatedRobotStage):
             return [(("primary_joints",), "feedforward 'reduced' needs primary_joints")]
         return []
 
+    @classmethod
+    def validate_wiring(cls, inputs, outputs, params=None):
+        """``feedforward: channel`` reads the ``torque`` input: it must be bound (else every
+        tick would run without feedforward)."""
+        errors = super().validate_wiring(inputs, outputs)
+        if (params or {}).get("feedforward") == "channel" and "torque" not in inputs:
+            errors = list(errors or []) + [(("inputs",), (
+                "feedforward: channel takes its torques from the 'torque' input, which is not "
+                "bound: bind it (inputs: {torque: CHANNEL}, a joint_state_t whose tau are the "
+                "torques) or choose another feedforward (nominal_id, gravity)"))]
+        return errors
+
     def configure(self):
         p = self.params
         self.kp, self.kd = gains_from_params(self.model, p, default_fraction=0.005)
