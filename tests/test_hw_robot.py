@@ -523,3 +523,28 @@ def test_simon_names_are_the_robot_agnostic_nodes(registry):
         assert simon.cls is robot.cls
         assert simon.params_schema == robot.params_schema
         assert set(simon.inputs) == set(robot.inputs) and set(simon.outputs) == set(robot.outputs)
+
+
+@pytest.mark.parametrize("key, text", [("force", ".nan"), ("start", ".nan"), ("duration", ".inf")])
+def test_a_push_file_with_nan_or_infinity_is_refused_at_its_key(tmp_path, key, text):
+    """A schema bound never rejects NaN (every comparison with it is false): a push file's NaN
+    diverged the simulation, or left the push silently unapplied, with exit 0."""
+    from secact.plugins.hw_robot.pushes import load_push_file
+    entry = {"link": "torso", "force": 10, "direction": [1, 0, 0], "start": 0.1, "duration": 0.1}
+    entry[key] = "@"
+    (tmp_path / "p.yaml").write_text("pushes:\n  - " + yaml.safe_dump(entry, default_flow_style=True)
+                                     .replace("'@'", text))
+    with pytest.raises(ValueError, match=rf"p.yaml: pushes\.0\.{key}: NaN or infinity is not a "
+                                         r"valid value"):
+        load_push_file(tmp_path / "p.yaml")
+
+
+def test_a_push_after_the_run_s_end_is_said_never_applied(tmp_path):
+    pushes = [{"link": "torso", "force": 50, "direction": [1, 0, 0], "start": 0.05,
+               "duration": 0.02}, {"link": "torso", "force": 50, "direction": [1, 0, 0],
+                                   "start": 5.0, "duration": 0.1}]
+    result, _ = run(tmp_path, simon_graph({}, emulator_params={"pushes": pushes}, duration=0.1))
+    lines = [ln for ln in result.format().splitlines() if "scripted" in ln or "t = " in ln]
+    assert any("t = 5 .. 5.1 s -- never applied: it starts after the run's end (0.1 s)" in ln
+               for ln in lines), lines
+    assert not any("t = 0.05 .. 0.07 s --" in ln for ln in lines), lines

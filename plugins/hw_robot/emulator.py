@@ -631,10 +631,13 @@ class RobotEmulator(Node):
         if not hasattr(self, "pushes"):
             return []
         lines = [f"{len(self.pushes)} scripted push(es), peak force {self.peak_force:.0f} N"]
+        ends = self.ctx.ticks * self.ctx.dt if self.ctx.ticks else None
         for p in self.pushes:
+            late = (f" -- never applied: it starts after the run's end ({ends:g} s)"
+                    if ends is not None and p.start >= ends else "")
             lines.append(f"  {p.name}: {p.force:g} N {p.profile} on {p.link} at "
                          f"{list(p.point)} along {[round(v, 3) for v in p.direction]}, "
-                         f"t = {p.start:g} .. {p.end:g} s")
+                         f"t = {p.start:g} .. {p.end:g} s{late}")
         for what, ticks in (("torque saturated", self.sat_ticks),
                             ("against a joint stop", self.stop_ticks)):
             hit = [(self.names[j], int(ticks[j])) for j in np.flatnonzero(ticks)]
