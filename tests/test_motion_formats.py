@@ -433,3 +433,26 @@ def test_a_rostopic_echo_of_joint_states_reads_as_its_joints(tmp_path):
     assert any("rostopic echo" in n for n in notes) and any("field.velocity" in n for n in notes)
     with pytest.raises(MotionFileError, match=r"echo2.csv:42: the joint names differ from line 2"):
         load_motion(_echo_csv(tmp_path / "echo2.csv", t, a, change_at=40), 100.0)
+
+
+def test_an_npz_of_python_objects_or_of_velocities_in_another_unit_is_refused(tmp_path):
+    """Names saved as an object array (pandas' .values) would need unpickling: refused naming
+    the array and how to save it. Velocities in deg/s beside positions in rad drove the robot
+    off its motion until the driver held it: refused, saying they fit as deg/s; consistent
+    velocities load."""
+    t = np.linspace(0, 2, 41)
+    q = np.stack([0.5 * np.sin(np.pi * t / 2)] * 2, 1)
+    qd = np.stack([0.5 * np.pi / 2 * np.cos(np.pi * t / 2)] * 2, 1)
+    np.savez(tmp_path / "obj.npz", joint_pos=q, joint_names=np.array(["a", "b"], dtype=object),
+             fps=20.0)
+    with pytest.raises(MotionFileError, match=r"obj.npz: array 'joint_names' holds Python objects"):
+        load_motion(tmp_path / "obj.npz", 100.0)
+    np.savez(tmp_path / "deg.npz", joint_pos=q, joint_vel=np.degrees(qd),
+             joint_names=np.array(["a", "b"]), fps=20.0)
+    with pytest.raises(MotionFileError, match=r"deg.npz: 'joint_vel' are not the positions' "
+                                              r"velocities: .* 5[0-9.]+x .*degrees per second"):
+        load_motion(tmp_path / "deg.npz", 100.0)
+    np.savez(tmp_path / "ok.npz", joint_pos=q, joint_vel=qd, joint_names=np.array(["a", "b"]),
+             fps=20.0)
+    assert np.allclose(load_motion(tmp_path / "ok.npz", 100.0).qd[::5][:8],
+                       np.interp(np.arange(0, 0.4, 0.05), t, qd[:, 0])[:, None], atol=0.02)

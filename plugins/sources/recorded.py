@@ -163,8 +163,34 @@ def _matrix_npz(path, z, frame_rate, floating_base) -> Recording:
                fps=z["fps"] if "fps" in z.files else None,
                dt=z["dt"] if "dt" in z.files else None, frame_rate=frame_rate)
     if qd is not None:
+        _check_velocities(path, vk, t, q, qd)
         notes.append(f"velocities from '{vk}'")
     return Recording(names, t, q, qd, notes)
+
+
+#: Recorded velocities whose size differs from the positions' own rate of change by more than
+#: this factor (either way) are not these positions' velocities (deg/s beside rad is 57x).
+VELOCITY_MISMATCH = 3.0
+
+
+def _check_velocities(path, key: str, t, q, qd) -> None:
+    """Refuse velocities that cannot be the positions' (another unit, another clip): their RMS
+    against that of the positions' numerical derivative, over the samples that move."""
+    if qd.shape != q.shape or len(t) < 3:
+        return  # (a shape error is the resampler's to name)
+    fd = np.gradient(q, t, axis=0)
+    ref, got = float(np.sqrt(np.mean(fd ** 2))), float(np.sqrt(np.mean(qd ** 2)))
+    if ref < 1e-6 and got < 1e-6:
+        return
+    ratio = got / max(ref, 1e-12)
+    if 1 / VELOCITY_MISMATCH <= ratio <= VELOCITY_MISMATCH:
+        return
+    hint = ("; they fit as degrees per second (drop the array, or convert it to rad/s)"
+            if abs(ratio / (180 / np.pi) - 1) < 0.2 else
+            "; drop the array to have them taken from the positions")
+    raise MotionFileError(f"{path}: '{key}' are not the positions' velocities: their RMS "
+                          f"{got:.3g} is {ratio:.3g}x that of the positions' rate of change "
+                          f"({ref:.3g} rad/s){hint}")
 
 
 def _column_npz(path, z, frame_rate) -> Recording:
@@ -340,6 +366,14 @@ def read_recorded(path: Path, frame_rate: float | None = None,
             raise MotionFileError(f"{path}: cannot read as NPZ ({type(exc).__name__}: {exc})") \
                 from None
         with z:
+            for key in z.files:
+                try:
+                    z[key]
+                except ValueError:  # an object array: it could only be read by unpickling
+                    raise MotionFileError(
+                        f"{path}: array '{key}' holds Python objects (pickled), which a motion "
+                        f"file may not: save it as numbers or strings, e.g. "
+                        f"np.array(names, dtype=str)") from None
             if any(k in z.files for k in POS_KEYS):
                 return _matrix_npz(path, z, frame_rate, floating_base)
             return _column_npz(path, z, frame_rate)
