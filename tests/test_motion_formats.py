@@ -456,3 +456,20 @@ def test_an_npz_of_python_objects_or_of_velocities_in_another_unit_is_refused(tm
              fps=20.0)
     assert np.allclose(load_motion(tmp_path / "ok.npz", 100.0).qd[::5][:8],
                        np.interp(np.arange(0, 0.4, 0.05), t, qd[:, 0])[:, None], atol=0.02)
+
+
+@pytest.mark.parametrize("times, duration, note", [
+    ([5.0, 6.0], 1.0, "it starts moving at 5.0"),
+    ([0.0, 4.0], 1.0, "the run ends at 1 s: 25 % of the motion ran"),
+    ([0.0, 0.5], 1.0, None)])
+def test_the_summary_says_what_of_the_motion_the_run_covered(tmp_path, times, duration, note):
+    """Keyframes that start after the graph's end (the robot only held), or a motion longer
+    than the graph (cut): said beside the source's line; a motion inside the run: nothing."""
+    (tmp_path / "m.yaml").write_text(
+        f"joints: [elbow]\ntimes: {times}\nframes:\n  - [0.0]\n  - [0.3]\n")
+    g = write_graph(tmp_path / "g.yaml", ROBOTS / "plain_arm.urdf", {"type": "keyframes", "params": {
+        "path": str(tmp_path / "m.yaml"), "missing": "zero"}}, duration=duration)
+    r = run_cli("run", str(g), "--no-record")
+    assert r.code == 0, r.err
+    line = next(ln for ln in r.out.splitlines() if "m.yaml: " in ln and " joints, " in ln)
+    assert (note in line) if note else (" -- " not in line), line

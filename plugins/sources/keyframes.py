@@ -38,7 +38,26 @@ class FileMotionSource(Node):
 
     def summary(self):
         return [f"{self.traj.source}: {len(self.traj.names)} joints, "
-                f"{self.traj.t[-1]:.3f} s at {self.traj.rate_hz:g} Hz"]
+                f"{self.traj.t[-1]:.3f} s at {self.traj.rate_hz:g} Hz" + self._span_note()]
+
+    def _span_note(self) -> str:
+        """What of the motion the run covers, where that is not all of it: a motion that
+        starts moving after the run's end (the robot only held its first pose), or one cut
+        short by the graph's duration."""
+        ticks = self.ctx.ticks
+        t, q = self.traj.t, self.traj.q
+        if not ticks or len(t) < 2:
+            return ""
+        ends = ticks * self.ctx.dt
+        moving = np.flatnonzero(np.any(np.abs(q - q[0]) > 1e-9, axis=1))
+        if len(moving) and t[moving[0]] >= ends:
+            return (f" -- it starts moving at {t[moving[0]]:.3f} s, after the run's end "
+                    f"({ends:g} s): the robot only held its first pose (the graph's duration, "
+                    f"or the file's times?)")
+        if len(moving) and t[moving[-1]] > ends * 1.01 + self.ctx.dt:
+            return (f" -- the run ends at {ends:g} s: {100 * ends / t[-1]:.0f} % of the motion "
+                    f"ran (raise the graph's duration to {t[-1]:.3f} s for all of it)")
+        return ""
 
 
     def primary_poses(self, n):
