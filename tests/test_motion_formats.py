@@ -213,6 +213,8 @@ def test_keyframes_parsed_once_per_file_version(tmp_path):
      r"rows.yaml:3: frames: 3 rows expected \(one per time\), got 2"),
     ("twice.yaml", "joints: [a, a]\ntimes: [0, 1]\nframes: [[0, 0], [1, 1]]\n",
      r"twice.yaml:1: joints: joint\(s\) named twice: a"),
+    ("typo.yaml", "joints: [a]\ntimes: [0, 1]\nframes: [[0], [30]]\nunit: deg\n",
+     r"typo.yaml:4: unit: unknown key; did you mean 'units'\?"),
 ])
 def test_malformed_motion_names_the_line_and_the_value(tmp_path, name, text, expected):
     """A malformed motion file is refused on one line naming the file, the line (or sample)

@@ -77,6 +77,10 @@ def _read_keyframes(path: Path):
     return list(names), times.copy(), vals.copy(), bc, list(rows), unit
 
 
+#: The keys of a keyframes file (``description`` for the reader, not read).
+KEYFRAME_KEYS = ("joints", "times", "frames", "units", "time_scale", "description")
+
+
 def _parse_keyframes(path: Path):
     """:func:`_read_keyframes` without the cache; a malformed file is refused naming its line
     and key (``frames[3]: 1 value for 2 joints``)."""
@@ -94,6 +98,10 @@ def _parse_keyframes(path: Path):
 
     if not isinstance(data, dict) or "joints" not in data or "times" not in data:
         raise bad((), "a keyframes file needs 'joints', 'times' and 'frames'")
+    for key in data:  # a misspelt key ('unit: deg') would be ignored, and the file misread
+        if key not in KEYFRAME_KEYS:
+            raise bad((key,), f"unknown key{did_you_mean(str(key), KEYFRAME_KEYS)}; a keyframes "
+                              f"file has {', '.join(KEYFRAME_KEYS)}")
     joints, times_in = data["joints"], data["times"]
     if not isinstance(joints, list) or not joints:
         raise bad(("joints",), "a list of joint names")
