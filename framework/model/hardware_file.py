@@ -66,8 +66,9 @@ def _lim_fields(ctx, d, what) -> dict:
 def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
     """Build the model of robot file ``path`` whose parsed document ``doc`` has ``urdf:``
     (``ctx`` is the YAML loader's error context, for file:line messages)."""
-    from .yaml_robot import _check_keys
+    from .yaml_robot import _check_keys, check_units
     _check_keys(ctx, doc, _TOP, "robot file")
+    check_units(ctx, doc)
     if "links" in doc:
         raise ctx.err("a file with 'urdf:' cannot also define links (edit the URDF)", doc, "links")
     try:

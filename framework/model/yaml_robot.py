@@ -187,6 +187,7 @@ def load_yaml_robot(path: str) -> RobotModel:
     if not isinstance(doc, dict):
         raise RobotModelError(f"{path}: expected a mapping at the top level")
     _check_keys(ctx, doc, _TOP_KEYS, "robot file")
+    check_units(ctx, doc)
     if "urdf" not in doc:
         for k in ("rename", "fixed", "derive"):
             if k in doc:
@@ -263,7 +264,24 @@ def load_yaml_robot(path: str) -> RobotModel:
             raise ctx.err(str(e), jd) from None
         raw.append(RawJoint(j, j.name, j.parent, j.child, rpy_to_matrix(rpy), xyz))
     try:
-        return build_model(name, links, raw, path, joint_order=order)
+        model = build_model(name, links, raw, path, joint_order=order)
     except RobotModelError as e:
         msg = str(e)
         raise RobotModelError(msg if msg.startswith(path) else f"{path}: {msg}") from None
+    if "base_link" in doc and str(doc["base_link"]) != model.base_link:
+        # the base is the tree's root, the one link no joint moves: a base_link that says
+        # otherwise was read by nothing
+        raise ctx.err(f"base_link: {doc['base_link']!r} is not the root of the joint tree "
+                      f"({model.base_link!r}, the one link no joint moves); name that link, or "
+                      f"leave base_link out", doc, "base_link")
+    return model
+
+
+def check_units(ctx, doc: dict) -> None:
+    """``units:`` of a robot file may only say ``rad``: its angles are radians, a degree value
+    written as ``"30 deg"``. (``units: deg`` belongs to a motion file; here it was accepted and
+    read by nothing, so limits meant in degrees ran as radians.)"""
+    if "units" in doc and str(doc["units"]).strip().lower() not in ("rad", "radians"):
+        raise ctx.err(f"units: {doc['units']!r}: a robot file's angles are radians; write one in "
+                      f"degrees with its unit, e.g. lower: \"-30 deg\" (units: deg is a motion "
+                      f"file's key)", doc, "units")

@@ -1188,6 +1188,18 @@
   args: []
   code: 2
   fragment: type 'ball'
+- id: robot_units_deg
+  file: robot_units_deg.yaml
+  cmd: check
+  args: []
+  code: 2
+  fragment: 'units: ''deg'': a robot file''s angles are radians'
+- id: robot_base_link_not_root
+  file: robot_base_link_not_root.yaml
+  cmd: check
+  args: []
+  code: 2
+  fragment: 'base_link: ''upper'' is not the root of the joint tree (''base'''
 - id: robot_utf16
   file: robot_utf16.yaml
   cmd: check

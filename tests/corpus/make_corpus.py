@@ -413,6 +413,10 @@ def build() -> None:
           "already has parent")
     robot("robot_zero_axis", "axis: [0, 1, 0]", "axis: [0, 0, 0]", "axis")
     robot("robot_type", "type: revolute", "type: ball", "type 'ball'")
+    robot("robot_units_deg", "name: two\n", "name: two\nunits: deg\n",
+          "units: 'deg': a robot file's angles are radians")
+    robot("robot_base_link_not_root", "name: two\n", "name: two\nbase_link: upper\n",
+          "base_link: 'upper' is not the root of the joint tree ('base'")
     robot("robot_utf16", None, ROBOT.encode("utf-16"), "UTF-16 text")
     robot("robot_yaml_syntax", None, "links: [unclosed\n", "YAML syntax error")
     robot("robot_top_list", None, "- a\n", "expected a mapping")
