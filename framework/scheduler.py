@@ -1072,7 +1072,12 @@ class Runner:
 
     def _wait_input(self, bus: Bus, name: str, box: "_Mailbox", channel: str, want: int):
         """Lockstep: wait for the message of tick ``want`` on ``channel`` (another process
-        writes it, or it is late), asking its writer again if it seems lost."""
+        writes it, or it is late), asking its writer again if it seems lost. A writer in this
+        process has run that tick already (graph order) and published nothing on the channel
+        (a filter whose only input is delayed, at tick 0): ``None``, as for a delayed input
+        before tick 0, not a wait for a message that cannot come."""
+        if channel in self._written_here:
+            return None
         self._wait(bus, lambda: want in box.by_tick, lost=(channel, want), what=
                    f"channel '{channel}' tick {want} for node '{name}'"
                    + self._remote_hint(channel))

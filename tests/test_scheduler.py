@@ -509,3 +509,20 @@ def test_finite_check_finds_nan_and_infinity_in_every_float_field():
         assert not fcheck(f)
     f.confidence, f.tau_ext = 1.0, [math.inf, -math.inf]  # inf - inf: nan, found too
     assert not fcheck(f)
+
+
+def test_a_node_whose_only_input_is_delayed_publishes_from_tick_1_and_its_reader_goes_on(
+        tmp_path):
+    """The lowpass reads its motion one tick late: at tick 0 it has none and publishes none.
+    Its reader takes None for tick 0 (the writer, in this process, ran that tick) instead of
+    waiting 10 s for a message that cannot come; every later tick is there, deterministic."""
+    (tmp_path / "g.yaml").write_text(
+        "name: lp\nduration: 0.2\nnodes:\n"
+        "  source: {type: sine, params: {joints: [a, b]}, outputs: {motion: PRIMARY}}\n"
+        "  filter: {type: lowpass, inputs: {motion: {channel: PRIMARY, delay: 1}},\n"
+        "           outputs: {motion: FILTERED}}\n"
+        f"  sink: {{type: npz_sink, params: {{path: {tmp_path}/o.npz}}, "
+        "inputs: {motion: FILTERED}}\n")
+    res = run_cli("run", str(tmp_path / "g.yaml"), "--no-record", "--no-progress")
+    assert res.code == 0, res.err
+    assert np.load(tmp_path / "o.npz")["motion_tick"].tolist() == list(range(1, 200))

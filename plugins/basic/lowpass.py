@@ -23,6 +23,10 @@ class LowPass(Node):
         self.yd = None
 
     def tick(self, k, inputs):
+        """The filtered sample of tick ``k``; nothing while the input has none yet (a delayed
+        input is ``None`` at tick 0)."""
+        if inputs.get("motion") is None:
+            return None
         (q,) = arrays(inputs["motion"], "q")
         if self.y is None:
             self.y, self.yd = q.copy(), np.zeros_like(q)
