@@ -222,6 +222,14 @@ def _cmd_run(host: Host, args) -> int:
                    if any(lr.spec.kind == "simulation" for lr in failing) else
                    "passing hardware gains (hardware.kp / hardware.kd) in the robot file: "
                    "the failing loop runs the robot's own gains")
+            robot = str(graph.robot_path or "")
+            if (robot.lower().endswith(".urdf") and not fix.startswith("`")
+                    and abs(graph.rate_hz - 1000.0) > 1e-9):
+                # a bare URDF's gains are derived for a 1 kHz servo (one cycle of delay)
+                fix += (f"; a bare URDF's gains are derived for a 1000 Hz servo and this graph "
+                        f"runs at {graph.rate_hz:g} Hz: a robot file beside the URDF with "
+                        f"'urdf: {os.path.basename(robot)}' and 'derive: {{rate_hz: "
+                        f"{graph.rate_hz:g}}}' derives them for it")
             print(f"secact: refusing to run {graph.file}; see `secact check {graph.file}` for the "
                   f"table, {fix}, or pass --skip-checks", file=sys.stderr)
             return EXIT_REFUSED

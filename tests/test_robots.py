@@ -213,3 +213,23 @@ def test_a_driver_fed_commands_it_cannot_follow_ends_the_run_as_a_fault(tmp_path
     assert "the driver followed no command: all 300 it got were ignored" in r.err
     assert f"in the robot's order ({', '.join(robot.joint_names[:4])}" in r.err
     assert "motion quality: not measured (the run faulted" in r.out
+
+
+def test_a_bare_urdf_at_another_servo_rate_is_pointed_to_its_derive_rate(tmp_path):
+    """A bare URDF's gains are derived for a 1 kHz servo: at 500 Hz the hardware loop fails
+    the check, and the refusal says how to derive them for the graph's rate; a robot file
+    that does so passes and runs."""
+    import yaml as _yaml
+    g = write_graph(tmp_path / "g.yaml", PLAIN, {"type": "hold", "params": {}}, duration=0.2)
+    doc = _yaml.safe_load(g.read_text())
+    doc["clock"]["rate_hz"] = 500
+    g.write_text(_yaml.safe_dump(doc, sort_keys=False))
+    r = run_cli("run", str(g), "--no-record")
+    assert r.code == 3, r.out + r.err
+    assert ("a bare URDF's gains are derived for a 1000 Hz servo and this graph runs at 500 Hz"
+            in r.err and "'derive: {rate_hz: 500}'" in r.err), r.err
+    (tmp_path / "pa500.yaml").write_text(f"urdf: {PLAIN}\nderive: {{rate_hz: 500}}\n")
+    doc["defaults"]["robot"] = str(tmp_path / "pa500.yaml")
+    g.write_text(_yaml.safe_dump(doc, sort_keys=False))
+    r = run_cli("run", str(g), "--no-record")
+    assert r.code == 0, r.out + r.err
