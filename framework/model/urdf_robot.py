@@ -106,6 +106,43 @@ def load_urdf(path: str) -> RobotModel:
     return build_urdf(os.fspath(path), name, links, raw, lines)
 
 
+#: The numeric attributes of the URDF elements secact reads: (element, attributes, how many
+#: numbers each holds).
+_NUMERIC = {"origin": (("xyz", 3), ("rpy", 3)), "axis": (("xyz", 3),), "mass": (("value", 1),),
+            "inertia": tuple((a, 1) for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")),
+            "limit": (("lower", 1), ("upper", 1), ("effort", 1), ("velocity", 1)),
+            "dynamics": (("damping", 1), ("friction", 1)),
+            "mimic": (("multiplier", 1), ("offset", 1))}
+
+
+def _check_numbers(path: str, root) -> None:
+    """Refuse a numeric attribute of a link or joint that is not its count of finite numbers
+    (``xyz="0, 0, -0.2"``, ``xyz=""``, ``nan``), at its line with its link or joint (the URDF
+    reader said "could not convert string to float" without either, and NaN surfaced as a
+    missing effort limit or a zero-length axis)."""
+    for owner in root:
+        if owner.tag not in ("link", "joint"):
+            continue
+        for el in owner.iter():
+            for attr, count in _NUMERIC.get(el.tag, ()):
+                text = el.get(attr)
+                if text is None:
+                    continue
+                parts = text.split()
+                try:
+                    vals = [float(v) for v in parts]
+                except ValueError:
+                    vals = None
+                finite = el.tag == "limit" or all(map(math.isfinite, vals or ()))
+                if vals is None or len(vals) != count or not finite:
+                    # (a limit may be infinite: the range checks judge it)
+                    what = (f"{count} finite numbers separated by spaces" if count > 1
+                            else "a finite number")
+                    raise RobotModelError(
+                        f"{path}:{el.sourceline}: {owner.tag} {owner.get('name')!r}: "
+                        f"<{el.tag} {attr}=\"{text}\"> is not {what}")
+
+
 def read_urdf(path: str, balance_inertia: bool = False) -> tuple:
     """``(name, links, raw joints, lines)`` of a URDF before fixed joints are merged (for loaders
     that edit the tree first: renames, joints fixed for a run); ``lines`` maps
@@ -126,6 +163,10 @@ def read_urdf(path: str, balance_inertia: bool = False) -> tuple:
             raise RobotModelError(f"{path}:{e.lineno}: XML syntax error: {e.msg}") from None
         if root.tag != "robot":
             raise RobotModelError(f"{path}:{root.sourceline}: root element is <{root.tag}>, expected <robot>")
+        if not root.get("name"):
+            raise RobotModelError(f"{path}:{root.sourceline}: <robot> without a name attribute "
+                                  f"(<robot name=\"...\">)")
+        _check_numbers(path, root)
         for el in root:
             if el.tag in ("link", "joint"):
                 if el.get("name") is None:

@@ -1278,6 +1278,24 @@
   args: []
   code: 2
   fragment: link3
+- id: urdf_comma_origin
+  file: urdf_comma_origin.yaml
+  cmd: check
+  args: []
+  code: 2
+  fragment: 'joint ''j2'': <origin xyz="0, 0, -1.0"> is not 3 finite numbers'
+- id: urdf_nan_axis
+  file: urdf_nan_axis.yaml
+  cmd: check
+  args: []
+  code: 2
+  fragment: 'joint ''j2'': <axis xyz="0 nan 0"> is not 3 finite numbers'
+- id: urdf_robot_without_name
+  file: urdf_robot_without_name.yaml
+  cmd: check
+  args: []
+  code: 2
+  fragment: <robot> without a name attribute
 - id: urdf_cycle
   file: urdf_cycle.yaml
   cmd: check

@@ -448,6 +448,14 @@ def build() -> None:
              'effort="100" velocity="-10"/>\n  </joint>\n</robot>')})
     robot("urdf_missing_link", '<child link="link2"/>', '<child link="link3"/>', "link3",
           base=URDF, ext="urdf")
+    robot("urdf_comma_origin", '<origin xyz="0 0 -1.0"/><axis', '<origin xyz="0, 0, -1.0"/><axis',
+          "joint 'j2': <origin xyz=\"0, 0, -1.0\"> is not 3 finite numbers", base=URDF,
+          ext="urdf")
+    robot("urdf_nan_axis", '<origin xyz="0 0 -1.0"/><axis xyz="0 1 0"/>',
+          '<origin xyz="0 0 -1.0"/><axis xyz="0 nan 0"/>',
+          "joint 'j2': <axis xyz=\"0 nan 0\"> is not 3 finite numbers", base=URDF, ext="urdf")
+    robot("urdf_robot_without_name", '<robot name="planar2">', '<robot>',
+          "<robot> without a name attribute", base=URDF, ext="urdf")
     robot("urdf_cycle", '<parent link="base"/><child link="link1"/>',
           '<parent link="link2"/><child link="link1"/>', "not connected to the base", base=URDF,
           ext="urdf")
