@@ -279,6 +279,16 @@ def _csv(path, frame_rate, floating_base) -> Recording:
                                              for _, r in numbered[1:]):
         header.pop()
         numbered = [(n, r[:-1]) for n, r in numbered]
+    unnamed = [i for i, h in enumerate(header) if not h]
+    if unnamed:
+        i = unnamed[0]
+        index = i == 0 and all(r and r[0].strip() == str(k) for k, (_, r) in
+                               enumerate(numbered[1:min(len(numbered), 50)]))
+        raise MotionFileError(
+            f"{path}:{numbered[0][0]}: column {i + 1} has no name"
+            + ("; its values count the rows 0, 1, 2, ...: a pandas index (write the file with "
+               "to_csv(index=False), or delete the column)" if index else
+               ": give it the joint's name (or the time column's), or delete it"))
     values = []
     for line, r in numbered[1:]:
         if len(r) != len(header):
