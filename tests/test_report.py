@@ -180,3 +180,17 @@ def test_logs_of_two_robots_are_refused_naming_both(runs, tmp_path):
     assert r.code == 2 and r.err.count("\n") == 1
     assert "plain_arm.urdf (4 joints" in r.err and "simon.yaml (16 joints)" in r.err
     assert f"secact report {arm}" in r.err and not (tmp_path / "x.html").exists()
+
+
+def test_table1_joints_that_the_logged_robot_lacks_are_refused():
+    """`secact report --dofs nojoint` printed a Table I row of dashes with exit 0."""
+    from types import SimpleNamespace
+    from secact.errors import ConfigError
+    from secact.plugins.report.metrics import table1_joints
+    measured = SimpleNamespace(names=["shoulder", "elbow"])
+    run = SimpleNamespace(path="x.lcmlog", first=lambda kind: measured if kind == "measured" else None)
+    with pytest.raises(ConfigError, match=r"x.lcmlog: --dofs: 'elbw' is no joint of the logged "
+                                          r"robot; did you mean 'elbow'"):
+        table1_joints([run], dofs=["elbw"])
+    with pytest.raises(ConfigError, match=r"--primary: 'hip\*' is no joint"):
+        table1_joints([run], dofs=["elbow"], primary=["hip*"])

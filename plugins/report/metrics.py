@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from secact.errors import ConfigError
+
 from .logdata import RunLog
 
 #: The DOFs whose variance Table I lists.
@@ -43,6 +45,12 @@ def table1_joints(runs: list[RunLog], dofs=None, primary=None, n: int = 3) -> tu
     runs (the secondary DOFs with the most motion)."""
     measured = [r.first("measured") for r in runs]
     names = next((list(m.names) for m in measured if m is not None), [])
+    for flag, given in (("--dofs", dofs), ("--primary", primary)):
+        unknown = [d for d in (given or []) if names and not _matching(names, [d])]
+        if unknown:   # a row of "-" for a joint the robot does not have says nothing
+            from secact.errors import did_you_mean
+            raise ConfigError(f"{flag}: {unknown[0]!r} is no joint of the logged robot"
+                              f"{did_you_mean(unknown[0], names)}", runs[0].path)
     if dofs:   # patterns expanded in place, the given order kept
         dofs = list(dict.fromkeys(x for d in dofs for x in (_matching(names, [d]) or [d])))
     if not dofs and not primary and all(d in names for d in TABLE1_DOFS):
