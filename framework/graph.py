@@ -542,8 +542,10 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
         tname = raw["type"]
         if tname not in registry.node_types:
             meant.update((raw.get("outputs") or {}).values())
+            off = (f"; disabled plugin(s): {', '.join(registry.disabled)} (--disable, "
+                   f"SECACT_DISABLE_PLUGINS)" if getattr(registry, "disabled", None) else "")
             errors.append(lines.error(path + ("type",), f"unknown node type '{tname}'"
-                                      f"{did_you_mean(tname, registry.node_types)}"))
+                                      f"{did_you_mean(tname, registry.node_types)}{off}"))
             continue
         nt = registry.node_types[tname]
         params = raw.get("params") or {}

@@ -7,6 +7,7 @@ Plugins are disabled by name (the entry-point name or the distribution name) wit
 from __future__ import annotations
 
 import inspect
+import logging
 import os
 import traceback
 from dataclasses import dataclass, field
@@ -20,6 +21,8 @@ from . import hookspecs
 from .errors import PluginError, did_you_mean, format_path
 from .node import Node
 from .records import CliCommand, NodeType, PortSpec, SimulatorBackend
+
+log = logging.getLogger(__name__)
 
 #: Sub-commands of the CLI itself; a plugin's command may not take these names.
 BUILTIN_COMMANDS = ("run", "check", "tune", "replay", "plugins", "schema")
@@ -55,6 +58,8 @@ class Registry:
     simulator_backends: dict[str, SimulatorBackend] = field(default_factory=dict)
     cli_commands: dict[str, CliCommand] = field(default_factory=dict)
     plugins: list[PluginInfo] = field(default_factory=list)
+    #: entry points not loaded because they were disabled (a node type they bring is unknown)
+    disabled: list[str] = field(default_factory=list)
 
     def node_type(self, name: str) -> NodeType:
         """The node type called ``name``; ``KeyError`` with a did-you-mean if unknown."""
@@ -213,6 +218,7 @@ class Host:
                 continue  # the same distribution seen twice on sys.path
             seen.add(ep.name)
             if ep.name in self.disabled or dist in self.disabled:
+                self.registry.disabled.append(ep.name)
                 continue
             try:
                 obj = ep.load()
@@ -223,6 +229,11 @@ class Host:
                                   f"{type(exc).__name__}: {_one_line(exc)}; disable it with "
                                   f"--disable {ep.name}") from exc
             self._register(ep.name, obj, dist, ep.dist.version if ep.dist else "")
+        known = seen | {ep.dist.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)
+                        if ep.dist}
+        for name in sorted(self.disabled - known):
+            log.warning("disable: no plugin is named %r (plugins: %s)", name,
+                        ", ".join(sorted(seen)))
 
     def _register(self, name: str, obj: Any, distribution: str, version: str) -> None:
         hooks = _validate_module_hooks(name, obj)

@@ -104,6 +104,15 @@ def test_disabled_plugin_makes_its_node_types_unknown(tmp_path):
     graph = Path(__file__).parent.parent / "configs" / "demo_pipeline.yaml"
     res = run_cli("--disable", "sources", "check", str(graph))
     assert res.code == 2 and "unknown node type 'sine'" in res.err
+    assert "disabled plugin(s): sources (--disable, SECACT_DISABLE_PLUGINS)" in res.err
+
+
+def test_disabling_a_plugin_that_does_not_exist_is_warned(caplog):
+    """A misspelt --disable would leave the plugin meant loaded, silently."""
+    import logging
+    with caplog.at_level(logging.WARNING, logger="secact.host"):
+        Host(disable=["sorces"])
+    assert any("no plugin is named 'sorces'" in r.getMessage() for r in caplog.records)
 
 
 def test_plugins_listing_json():
