@@ -27,6 +27,14 @@ EXTRA_NAMES = {EXTRA_STATUS: "status messages", EXTRA_PRUNE: "mailbox scan (tick
 class TickTrace:
     """Preallocated arrays, one row per tick, filled as the loop runs (times in microseconds)."""
 
+    #: The most memory a trace may take (its arrays are made before the loop, in full).
+    MAX_BYTES = 2 << 30
+
+    @staticmethod
+    def bytes_for(ticks: int, nodes: int) -> int:
+        """The memory a trace of ``ticks`` ticks of ``nodes`` nodes takes."""
+        return max(int(ticks), 0) * (4 * (3 + nodes) + 2 + 8)
+
     def __init__(self, ticks: int, nodes: Iterable[str], period_s: float):
         self.nodes = list(nodes)
         self.period_us = period_s * 1e6

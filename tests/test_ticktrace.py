@@ -134,3 +134,11 @@ def test_stall_witness_lines_late_ticks_up_with_its_records():
     assert ex["worst_stalled_ms"] == pytest.approx(2.0)
     assert ex["worst_other_ms"] == pytest.approx(1.5)
     assert sw.explain_with({"end": trace["end"]}, {}) == {}
+
+
+def test_a_tick_trace_too_large_to_make_is_refused_before_the_run():
+    """Its arrays are made in full before the loop: a day at 100 kHz would take 270 GiB."""
+    res = run_cli("run", str(DEMO), "--trace-ticks", "/tmp/never.npz", "--duration",
+                  "86400", "--set", "clock.rate_hz=100000", "--no-record")
+    assert res.returncode == 2 and "--trace-ticks: a trace of 8,640,000,000 ticks takes" \
+        in res.stderr
