@@ -161,6 +161,13 @@ def test_a_log_cut_mid_event_is_read_up_to_it_and_said(runs, tmp_path):
     assert 0 < n and len(part.first("measured").tick) < len(whole.first("measured").tick)
     r = run_cli("metrics", str(cut))
     assert r.code == 0 and "note: the log ends in the middle of an event" in r.out, r.out
+    # bytes overwritten in the middle: more left unread than one event holds is damage
+    bad = bytearray(data)
+    bad[len(data) // 4: len(data) // 4 + 100] = b"\x00" * 100
+    (tmp_path / "rot.lcmlog").write_bytes(bytes(bad))
+    rot = load_log(tmp_path / "rot.lcmlog")
+    assert rot.truncated is not None and "the log is damaged at byte" in rot.truncated
+    assert "this is corruption, not a cut" in rot.truncated
 
 
 def test_logs_of_two_robots_are_refused_naming_both(runs, tmp_path):

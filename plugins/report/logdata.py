@@ -336,11 +336,12 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
         log = lcm.EventLog(path, "r")
     except Exception as exc:  # lcm raises IOError with little text
         raise ConfigError(f"not an LCM log ({exc})", path) from None
-    read_to, first_t, last_t, events = 0, None, None, 0
+    read_to, first_t, last_t, events, largest = 0, None, None, 0, 0
     try:
         for ev in log:
             # where the last whole event ends: bytes after it are an event cut short
             read_to, last_t, events = log.tell(), ev.timestamp, events + 1
+            largest = max(largest, len(ev.data) + len(ev.channel) + 28)
             if first_t is None:
                 first_t = ev.timestamp
             cls = fps.get(bytes(ev.data[:8]))
@@ -376,9 +377,17 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
     size = os.path.getsize(path)
     if read_to < size:
         at = f" (t = {(last_t - first_t) / 1e6:.3f} s)" if events else ""
-        truncated = (f"the log ends in the middle of an event: {size - read_to} byte(s) after "
-                     f"event {events}{at} are cut short (the run killed, or the disk full, "
-                     f"while recording); the {events} whole events before them are used")
+        if size - read_to > 2 * largest + 4096:
+            # more than an event could hold: not a cut, a log damaged in the middle
+            truncated = (f"the log is damaged at byte {read_to}, after event {events}{at}: the "
+                         f"{size - read_to} byte(s) after it cannot be read (an event cut short "
+                         f"holds at most {largest} bytes: this is corruption, not a cut); only "
+                         f"the {events} events before it are used")
+        else:
+            truncated = (f"the log ends in the middle of an event: {size - read_to} byte(s) "
+                         f"after event {events}{at} are cut short (the run killed, or the disk "
+                         f"full, while recording); the {events} whole events before them are "
+                         f"used")
         _log.warning("%s: %s", path, truncated)
 
     data, source, robot, base = None, "inferred", None, None
