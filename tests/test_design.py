@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -719,3 +720,20 @@ def test_sil_keeps_actuated_a_free_joint_the_motion_starts_off_its_rest(registry
                  log=lambda *a: None, work_dir=tmp_path / "work")
     assert d.an.select(d.sil_passive) == ["straight_swing"]
     assert any("bent_swing (34 deg)" in n and "falls to its rest" in n for n in d.sil_notes)
+
+
+@pytest.mark.parametrize("item, expected", [
+    ("bogus=1", r"no motion param 'bogus'"),
+    ("time_scale=abc", r"'abc' is not of type 'number'"),
+    ("time_scale=0", r"0 is less than or equal to the minimum of 0"),
+    ("missing=zero,units=deg", r"'zero,units=deg' is not one of \['error', 'zero'\] \(give one "
+                               r"--motion-param per KEY=VALUE\)")])
+def test_a_motion_param_the_sources_do_not_take_is_refused_naming_it(item, expected):
+    """It surfaced as load_motion's TypeError, a float() ValueError, or an error in a graph
+    file the design had written."""
+    from secact.errors import ConfigError
+    from secact.plugins.design.command import motion_params
+    with pytest.raises(ConfigError, match=rf"secact design: --motion-param '{re.escape(item)}': "
+                                          rf"{expected}"):
+        motion_params([item])
+    assert motion_params(["time_scale=2", "missing=zero"]) == {"time_scale": 2, "missing": "zero"}

@@ -67,16 +67,30 @@ def _floats(text: str, what: str) -> tuple:
 
 
 def motion_params(items) -> dict:
-    """``KEY=JSON`` items as a mapping (a value that is not JSON is a string)."""
+    """``KEY=JSON`` items as a mapping (a value that is not JSON is a string), each checked
+    against the motion sources' schema: an unknown key or a value of the wrong kind is
+    refused naming the item (it surfaced as a TypeError of load_motion, or a misread)."""
+    import jsonschema
+    from secact.errors import did_you_mean
+    from secact.plugins.sources.motion import MOTION_PARAMS
     out = {}
     for item in items:
         key, sep, val = item.partition("=")
         if not sep or not key:
             raise ConfigError(f"--motion-param: expected KEY=VALUE, got {item!r}", None)
+        if key not in MOTION_PARAMS:
+            raise ConfigError(f"--motion-param {item!r}: no motion param {key!r}"
+                              f"{did_you_mean(key, MOTION_PARAMS)}", "secact design")
         try:
             out[key] = json.loads(val)
         except json.JSONDecodeError:
             out[key] = val
+        schema = {k: v for k, v in MOTION_PARAMS[key].items() if not k.startswith("x-")}
+        try:
+            jsonschema.validate(out[key], schema)
+        except jsonschema.ValidationError as exc:
+            raise ConfigError(f"--motion-param {item!r}: {exc.message} (give one "
+                              f"--motion-param per KEY=VALUE)", "secact design") from None
     return out
 
 
@@ -229,6 +243,9 @@ def _design(args, registry, loaded: dict) -> int:
     if model is None:
         raise located(why, robot)
     out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise ConfigError("-o: a file, not a folder: give the folder the graphs are written to",
+                          str(out))
     out.mkdir(parents=True, exist_ok=True)
     prefix = args.name or motion.stem
     techs = TECHNIQUES if args.technique == "all" else (args.technique,)
