@@ -431,3 +431,17 @@ def test_a_gram_scale_tensor_on_a_massless_foot_frame_is_dropped_a_larger_one_re
         else:
             assert r.code == 2 and "mass 0 kg with a non-zero inertia" in r.err
             assert "forgotten <mass>" in r.err
+
+
+def test_deriving_a_bare_urdf_computes_each_pose_once(monkeypatch):
+    """A mass matrix takes every body's Jacobian at one pose: the forward kinematics run once
+    per pose the rule looks at (the reference and two per joint), not once per body (a
+    100-joint chain took 95 s to load)."""
+    from secact.model import derive, load_urdf
+    from secact.model.kinematics import Kinematics
+    model = load_urdf(str(Path(__file__).parent / "robots" / "humanoid29.urdf"))
+    calls = []
+    real = Kinematics.poses
+    monkeypatch.setattr(Kinematics, "poses", lambda self, q: calls.append(1) or real(self, q))
+    derive.derive_hardware(model)
+    assert len(calls) <= 1 + len(derive.span_poses(model)) + 2, len(calls)

@@ -150,7 +150,7 @@ def mass_matrix(model: RobotModel, q=None, rotor: bool = True) -> np.ndarray:
     for b, link in model.links.items():
         if b == model.base_link or (link.mass <= 0.0 and not np.any(link.inertia)):
             continue
-        J = kin.jacobian(b, q, link.com)
+        J = kin.jacobian(b, q, link.com, poses=P)  # (one pose for all: O(n^2), not n^3)
         R = P[b][0]
         M += link.mass * J[:3].T @ J[:3] + J[3:].T @ (R @ link.inertia @ R.T) @ J[3:]
     if rotor:

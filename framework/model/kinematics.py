@@ -25,6 +25,8 @@ class Kinematics:
         for k, j in enumerate(self.tree):
             self._anc[j.child] = self._anc[j.parent] + [k]
         self.body_joint = body_joint
+        self._prismatic = np.array([j.is_prismatic for j in self.tree], dtype=bool)
+        self._anc_idx = {b: np.array(a, dtype=int) for b, a in self._anc.items()}
 
     def poses(self, q) -> dict:
         """``{body: (R, p)}`` world poses of all bodies for independent coordinates ``q``,
@@ -53,21 +55,29 @@ class Kinematics:
         R, p = P[body]
         return R @ Rb, R @ pb + p
 
-    def jacobian(self, link: str, q, point=(0.0, 0.0, 0.0)) -> np.ndarray:
+    def jacobian(self, link: str, q, point=(0.0, 0.0, 0.0), poses: dict | None = None
+                 ) -> np.ndarray:
         """World-frame geometric Jacobian (6 x dof, rows linear then angular) of ``point`` given
-        in the frame of ``link``; mimic joints contribute to their master's column."""
+        in the frame of ``link``; mimic joints contribute to their master's column. ``poses``:
+        :meth:`poses` at ``q``, when the caller has them (every body's Jacobian at one pose)."""
         body, Rb, pb = self.model.resolve_link(link)
-        P = self.poses(q)
+        P = self.poses(q) if poses is None else poses
         R, p = P[body]
         x = R @ (Rb @ np.asarray(point, dtype=float) + pb) + p
         Jt = np.zeros((6, len(self.tree)))
-        for k in self._anc[body]:
-            a, o = P["_axes"][k]
-            if self.tree[k].is_prismatic:
-                Jt[:3, k] = a
-            else:
-                Jt[:3, k] = np.cross(a, x - o)
-                Jt[3:, k] = a
+        anc = self._anc_idx[body]
+        if len(anc):
+            # every ancestor's column at once (the same products as column by column)
+            axes = P["_axes"]
+            A = np.array([axes[k][0] for k in anc])
+            O = np.array([axes[k][1] for k in anc])
+            prism = self._prismatic[anc]
+            lin = np.cross(A, x - O)
+            lin[prism] = A[prism]
+            ang = A.copy()
+            ang[prism] = 0.0
+            Jt[:3, anc] = lin.T
+            Jt[3:, anc] = ang.T
         return Jt @ self.G
 
     def point_world(self, link: str, q, point=(0.0, 0.0, 0.0)) -> np.ndarray:
