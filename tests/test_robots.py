@@ -233,3 +233,15 @@ def test_a_bare_urdf_at_another_servo_rate_is_pointed_to_its_derive_rate(tmp_pat
     g.write_text(_yaml.safe_dump(doc, sort_keys=False))
     r = run_cli("run", str(g), "--no-record")
     assert r.code == 0, r.out + r.err
+
+
+def test_a_command_faster_than_the_limits_is_said_with_how_far_the_robot_fell_behind(tmp_path):
+    """A keyframe jump (1.2 rad in 10 ms): the driver rate-limits it, and its summary says how
+    far its output fell behind the command (it said only "largest commanded speed 50 %")."""
+    (tmp_path / "m.yaml").write_text("joints: [elbow]\ntimes: [0, 0.01]\nframes: [[0], [1.2]]\n")
+    g = write_graph(tmp_path / "g.yaml", PLAIN, {"type": "keyframes", "params": {
+        "path": str(tmp_path / "m.yaml"), "missing": "zero"}}, duration=0.5)
+    r = run_cli("run", str(g), "--no-record")
+    line = next((ln for ln in r.out.splitlines() if "rate-limited on" in ln), "")
+    m = re.search(r"fell up to ([0-9.]+) deg behind its command \(elbow\)", line)
+    assert m and float(m.group(1)) > 30, r.out

@@ -222,6 +222,8 @@ class RobotDriver(Node):
         self.max_track_error = 0.0
         #: the first message of each warning counter (a run-end fault quotes it)
         self.first_warning: dict[str, str] = {}
+        #: (largest |command - limited output| on a rate-limited tick, its joint)
+        self.max_lag = (0.0, 0)
         #: the largest |q_cmd - q_meas| per joint kind: {"rad" | "m": (error, joint index)}
         self.track_error_by_kind: dict[str, tuple[float, int]] = {}
 
@@ -546,6 +548,11 @@ class RobotDriver(Node):
                 c["rate_limited"] += 1
                 if not all_done and not self.ramp_all:
                     c["startup_ramp"] += 1
+                # how far the limited output fell behind its command: the summary says it
+                lag = [abs(a - b) for a, b in zip(q_t, q_out)]
+                top = max(lag)
+                if top > self.max_lag[0]:
+                    self.max_lag = (top, lag.index(top))
             self.tau_list = tau_t
             ratio = float(max(map(abs, map(mul, qd_out, self.inv_vmax_list))))
             if ratio > self.max_speed_ratio:
@@ -699,6 +706,14 @@ class RobotDriver(Node):
                  f"command, {t[INIT]} before the robot's pose was known",
                  f"largest commanded speed {100 * self.max_speed_ratio:.0f} % of the velocity "
                  f"limit; {self._track_error_line()}"]
+        lag, j = self.max_lag
+        if self.ctx.counters.get("rate_limited") and lag > 0.01:
+            value = (f"{1e3 * lag:.1f} mm" if j in self.prismatic else
+                     f"{np.degrees(lag):.1f} deg")
+            lines.append(f"rate-limited on {self.ctx.counters['rate_limited']} tick(s): the "
+                         f"output fell up to {value} behind its command ({self.names[j]}): "
+                         f"the command moved faster than the velocity and acceleration limits "
+                         f"allow, and the robot followed it more slowly")
         for lat in self.watchdog_latency:
             lines.append(f"watchdog held the robot {1e3 * lat:.1f} ms after the last valid "
                          f"command (watchdog {1e3 * self.params['watchdog_s']:.0f} ms)")
