@@ -37,8 +37,9 @@ class FileMotionSource(Node):
         return {"motion": m}
 
     def summary(self):
-        return [f"{self.traj.source}: {len(self.traj.names)} joints, "
-                f"{self.traj.t[-1]:.3f} s at {self.traj.rate_hz:g} Hz" + self._span_note()]
+        return ([f"{self.traj.source}: {len(self.traj.names)} joints, "
+                 f"{self.traj.t[-1]:.3f} s at {self.traj.rate_hz:g} Hz" + self._span_note()]
+                + [f"  note: {n}" for n in self.traj.notes])
 
     def _span_note(self) -> str:
         """What of the motion the run covers, where that is not all of it: a motion that

@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Sequence
 
@@ -36,6 +36,8 @@ class Trajectory:
     qdd: np.ndarray
     rate_hz: float
     source: str = ""
+    #: what loading it noted (joints dropped or held, overshoots the driver clamps ...)
+    notes: list = field(default_factory=list)
 
     def sample(self, k: int):
         """(q, qd, qdd) of tick ``k``; after the end the last pose is held at rest."""
@@ -510,6 +512,7 @@ def load_for_node(node, path_key: str = "path") -> Trajectory:
     traj = load_motion(node.ctx.resolve(p[path_key]), node.ctx.rate_hz, **_param_kwargs(p),
                        ramp_in_s=p.get("ramp_in_s", 0.0), ramp_out_s=p.get("ramp_out_s", 0.0),
                        notes=notes, **robot_motion_kwargs(robot))
+    traj.notes = list(notes)
     key = (str(traj.source), tuple(notes))
     if notes and key not in _NOTED:   # once per file per process (validation loads it too)
         _NOTED.add(key)
