@@ -583,6 +583,11 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
             writers[channel] = name
             channel_types[channel] = nt.outputs[port].msg_type
             outputs[port] = channel
+        if getattr(nt.cls, "NEEDS_SIMULATOR", False) and not defaults.get("simulator"):
+            # (it would fail as the node starts, exit 1, after the check and the other nodes)
+            errors.append(lines.error(path + ("type",), (
+                f"node type '{tname}' simulates the robot: set defaults.simulator "
+                f"(installed: {', '.join(sorted(registry.simulator_backends)) or 'none'})")))
         if not perrs:
             for subpath, message in nt.cls.validate_params(params, base_dir, defaults) or []:
                 errors.append(lines.error(path + ("params",) + tuple(subpath), message))

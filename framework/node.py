@@ -106,6 +106,10 @@ class Node:
     type's JSON schema, with schema defaults filled in.
     """
 
+    #: True for a node type that simulates the robot (:meth:`NodeContext.make_simulator`): a
+    #: graph without ``defaults.simulator`` is refused when it loads.
+    NEEDS_SIMULATOR = False
+
     def __init__(self, ctx: NodeContext, params: Mapping[str, Any]):
         self.ctx = ctx
         self.params = dict(params)

@@ -130,3 +130,13 @@ def test_a_feedforward_read_from_a_channel_needs_its_input_bound():
     assert r.code == 2, r.out + r.err
     assert "nodes.technique.inputs: feedforward: channel takes its torques from the 'torque' " \
            "input, which is not bound" in r.err
+
+
+def test_a_node_that_simulates_the_robot_needs_the_graph_s_simulator():
+    """Without defaults.simulator the technique and the emulator failed as they started (exit 1,
+    after the stability check): refused when the graph loads, naming the backends there are."""
+    r = run_cli("check", str(CONFIGS / "tennis_ff.yaml"), "--set", "defaults.simulator=")
+    assert r.code == 2, r.out + r.err
+    assert "nodes.technique.type: node type 'ff' simulates the robot: set defaults.simulator " \
+           "(installed: exudyn" in r.err
+    assert "nodes.emulator.type: node type 'robot_emulator' simulates the robot" in r.err

@@ -39,6 +39,8 @@ class DifferenceEstimator(EstimatorNode):
     command the robot tracks (``command``: the driver's robot_command; or ``reference``: the
     technique's sim_state), through the hardware servo and the model (see module doc)."""
 
+    NEEDS_SIMULATOR = True
+
     SCHEMA = {
         "type": "object", "additionalProperties": False,
         "properties": {

@@ -26,6 +26,8 @@ class MomentumObserver(EstimatorNode):
     """Generalized-momentum observer on the measured ``state`` (q, q̇ and the joint torque
     sensors' τ): residual r -> τ_ext with bandwidth ``observer_gain``."""
 
+    NEEDS_SIMULATOR = True
+
     SCHEMA = {
         "type": "object", "additionalProperties": False,
         "properties": {

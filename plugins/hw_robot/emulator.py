@@ -75,6 +75,8 @@ class RobotEmulator(Node):
     """Emulated robot hardware (any robot file): stiff PD servo, rotor inertia, friction, saturation, encoder
     quantisation, sensor noise (seeded), scripted pushes, ground truth of the applied force."""
 
+    NEEDS_SIMULATOR = True
+
     #: checked when the graph loads (secact.robotnames): a servo without gains does not hold
     ROBOT_NEEDS = ("hw_kp",)
 

@@ -221,6 +221,8 @@ class SimulatedRobotStage(Node):
     only to extend them (call ``super()``); names starting with ``_`` are private.
     """
 
+    NEEDS_SIMULATOR = True
+
     #: Default of the ``rotor_inertia`` param. Low-gain techniques leave it off: the reflected
     #: rotor inertia of a geared joint dwarfs its link inertia and would smother the motion.
     ROTOR_INERTIA_DEFAULT = False
