@@ -436,9 +436,11 @@ class Runner:
         self._record_kept = None
         if self.record:
             Path(self.record).parent.mkdir(parents=True, exist_ok=True)
-            if self.mode != "lockstep":
+            if self.mode != "lockstep" or self.remote:
                 # a lockstep log is made again byte for byte by running again; a run on the
-                # clock (a robot's) is not: an earlier one at the path is kept, not overwritten
+                # clock (a robot's) is not, nor one part of a split graph, which also needs its
+                # peers to start: an earlier log at the path is kept, not overwritten (a part
+                # whose peers never came left 1 kB where a whole run's log had been)
                 self._record_kept = keep_earlier_recording(Path(self.record))
             writer = LogRecorder(self.record)
             writer.write_event(0, bus.wire_name(GRAPH_CHANNEL), self._graph_info().encode())

@@ -97,6 +97,27 @@ def test_a_run_on_the_clock_keeps_an_earlier_recording_a_lockstep_run_remakes_it
     assert "the earlier file there kept as" in res.format()
 
 
+def test_a_part_of_a_split_lockstep_graph_keeps_an_earlier_recording(tmp_path):
+    """One part of a graph split over processes needs its peers to start: when they never came,
+    the part's 1 kB log had replaced the whole run's log at its path. The earlier log is kept."""
+    import os
+    registry = Host().registry
+    log = tmp_path / "run.lcmlog"
+    graph = load_graph(DEMO, registry, sets=["duration=0.1",
+                                             f"nodes.sink.params.path={tmp_path}/a.npz"])
+    Runner(graph, registry, record=str(log)).run()
+    whole = log.read_bytes()
+    part = load_graph(DEMO, registry, sets=[
+        "duration=0.1", "clock.timeout_s=0.5", f"channel_prefix=keep{os.getpid()}/",
+        f"nodes.sink.params.path={tmp_path}/b.npz"])
+    runner = Runner(part, registry, only=["sink"], record=str(log),
+                    bus_url="udpm://239.255.76.67:7667?ttl=0")
+    with pytest.raises(RuntimeFault, match="other processes of this graph to start"):
+        runner.run()
+    kept = [p for p in tmp_path.glob("run.*.lcmlog")]
+    assert len(kept) == 1 and kept[0].read_bytes() == whole
+
+
 def test_a_run_on_the_clock_writes_to_a_device_or_fifo_as_it_is(tmp_path):
     """Only a regular file is kept aside: recording to /dev/null (or a FIFO a reader drains)
     in realtime must not move the device (it did: /dev/null became /dev/null.<time>)."""
