@@ -10,10 +10,7 @@ environment variables for the processes it starts. A thread count the user set i
 """
 from __future__ import annotations
 
-import logging
 import os
-
-log = logging.getLogger(__name__)
 
 #: The variables BLAS builds read at load time; a value the user set wins.
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")

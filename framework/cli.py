@@ -245,21 +245,19 @@ def _cmd_run(host: Host, args) -> int:
                 "needs the channel whose messages tick this process")
         raise ConfigError(f"clock mode robot: {what} (give --clock-channel or clock.channel, "
                           f"e.g. the robot's state channel)", graph.file)
-    if args.trace_ticks:
-        from .ticktrace import TickTrace
-        ticks = int(round((args.duration or graph.duration) * graph.rate_hz))
-        local = len(args.only or graph.nodes)
-        need = TickTrace.bytes_for(ticks, local)
-        if need > TickTrace.MAX_BYTES:
-            raise ConfigError(f"--trace-ticks: a trace of {ticks:,} ticks takes "
-                              f"{need / 2**30:.1f} GiB, made before the run (at most "
-                              f"{TickTrace.MAX_BYTES / 2**30:.0f} GiB): trace a shorter run "
-                              f"(--duration), the stretch that is late", graph.file)
     record = "" if args.no_record else args.record  # "" records nothing; None: the graph's
     runner = Runner(graph, host.registry, only=args.only, record=record, bus_url=args.bus,
                     mode=mode, duration=args.duration, wire=args.wire,
                     clock_channel=clock_channel, trace_ticks=args.trace_ticks,
                     progress=not args.no_progress and sys.stderr.isatty())
+    if args.trace_ticks:
+        from .ticktrace import TickTrace
+        need = TickTrace.bytes_for(runner.ticks, len(runner.local))
+        if need > TickTrace.MAX_BYTES:
+            raise ConfigError(f"--trace-ticks: a trace of {runner.ticks:,} ticks takes "
+                              f"{need / 2**30:.1f} GiB, made before the run (at most "
+                              f"{TickTrace.MAX_BYTES / 2**30:.0f} GiB): trace a shorter run "
+                              f"(--duration), the stretch that is late", graph.file)
     try:
         result = runner.run()
     except RuntimeFault as exc:

@@ -212,8 +212,10 @@ class Host:
 
     def _load_entry_points(self) -> None:
         seen: set[str] = set()
+        dists: set[str] = set()
         for ep in sorted(metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
             dist = ep.dist.name if ep.dist else "<unknown>"
+            dists.add(dist)
             if ep.name in seen:
                 continue  # the same distribution seen twice on sys.path
             seen.add(ep.name)
@@ -229,9 +231,7 @@ class Host:
                                   f"{type(exc).__name__}: {_one_line(exc)}; disable it with "
                                   f"--disable {ep.name}") from exc
             self._register(ep.name, obj, dist, ep.dist.version if ep.dist else "")
-        known = seen | {ep.dist.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)
-                        if ep.dist}
-        for name in sorted(self.disabled - known):
+        for name in sorted(self.disabled - seen - dists):
             log.warning("disable: no plugin is named %r (plugins: %s)", name,
                         ", ".join(sorted(seen)))
 

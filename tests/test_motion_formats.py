@@ -214,7 +214,7 @@ def test_keyframes_parsed_once_per_file_version(tmp_path):
     ("twice.yaml", "joints: [a, a]\ntimes: [0, 1]\nframes: [[0, 0], [1, 1]]\n",
      r"twice.yaml:1: joints: joint\(s\) named twice: a"),
     ("typo.yaml", "joints: [a]\ntimes: [0, 1]\nframes: [[0], [30]]\nunit: deg\n",
-     r"typo.yaml:4: unit: unknown key; did you mean 'units'\?"),
+     r"typo.yaml:4: unit: unknown key of a keyframes file; did you mean 'units'\?"),
     ("index.csv", ",time,a\n0,0,0\n1,0.5,0.1\n2,1,0.2\n",
      r"index.csv:1: column 1 has no name; its values count the rows .*to_csv\(index=False\)"),
     ("blank.csv", "time,,a\n0,3,0\n0.5,3,0.1\n1,3,0.2\n",

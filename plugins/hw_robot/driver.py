@@ -142,6 +142,11 @@ class RobotDriver(Node):
         self.n = n = robot.dof
         #: the prismatic joints' indices (their tracking error is in m, the others' in rad)
         self.prismatic = [i for i, j in enumerate(robot.joints) if j.is_prismatic]
+        revolute = np.ones(n, bool)
+        revolute[self.prismatic] = False
+        #: joint kind -> (its joints' mask, their indices), for the tracking error per kind
+        self._kinds = {kind: (mask, np.flatnonzero(mask))
+                       for kind, mask in (("rad", revolute), ("m", ~revolute)) if mask.any()}
         self.lower, self.upper = robot.lower.copy(), robot.upper.copy()
         self.vmax = robot.velocity_limit * p["velocity_scale"]
         self.amax = robot.acceleration_limit * p["acceleration_scale"]
@@ -679,15 +684,10 @@ class RobotDriver(Node):
         """Keep the largest |q_cmd - q_meas| of each joint kind and its joint (without a
         prismatic joint run only when the largest grew: rarely, after the first ticks)."""
         err = np.abs(np.subtract(self.q_meas, q_out))
-        kinds = {"rad": np.ones(self.n, bool)}
-        if self.prismatic:
-            kinds["rad"][self.prismatic] = False
-            kinds["m"] = ~kinds["rad"]
-        for kind, mask in kinds.items():
-            if mask.any():
-                j = int(np.flatnonzero(mask)[np.argmax(err[mask])])
-                if err[j] > self.track_error_by_kind.get(kind, (0.0, 0))[0]:
-                    self.track_error_by_kind[kind] = (float(err[j]), j)
+        for kind, (mask, index) in self._kinds.items():
+            j = int(index[np.argmax(err[mask])])
+            if err[j] > self.track_error_by_kind.get(kind, (0.0, 0))[0]:
+                self.track_error_by_kind[kind] = (float(err[j]), j)
 
     def _track_error_line(self) -> str:
         """The largest tracking error of each joint kind, in deg and mm, with its joint."""

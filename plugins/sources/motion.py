@@ -102,8 +102,8 @@ def _parse_keyframes(path: Path):
         raise bad((), "a keyframes file needs 'joints', 'times' and 'frames'")
     for key in data:  # a misspelt key ('unit: deg') would be ignored, and the file misread
         if key not in KEYFRAME_KEYS:
-            raise bad((key,), f"unknown key{did_you_mean(str(key), KEYFRAME_KEYS)}; a keyframes "
-                              f"file has {', '.join(KEYFRAME_KEYS)}")
+            raise bad((key,), f"unknown key of a keyframes file"
+                              f"{did_you_mean(str(key), KEYFRAME_KEYS)}")
     joints, times_in = data["joints"], data["times"]
     if not isinstance(joints, list) or not joints:
         raise bad(("joints",), "a list of joint names")

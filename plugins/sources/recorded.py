@@ -363,6 +363,24 @@ def _joint_state_echo(path, header: list, numbered: list) -> Recording:
     return Recording(names, t, np.array(q, dtype=float), vel, notes, rows)
 
 
+def _object_array(z) -> str | None:
+    """The name of the first array of NPZ ``z`` that holds Python objects, from the arrays'
+    headers (nothing is loaded), or ``None``."""
+    fmt = np.lib.format
+    for key in z.files:
+        member = key if key in z.zip.namelist() else key + ".npy"
+        try:
+            with z.zip.open(member) as fh:
+                version = fmt.read_magic(fh)
+                read = (fmt.read_array_header_1_0 if version == (1, 0)
+                        else fmt.read_array_header_2_0)
+                if read(fh)[2].hasobject:
+                    return key
+        except (ValueError, KeyError, OSError):  # a header this cannot read: the load says
+            continue
+    return None
+
+
 def read_recorded(path: Path, frame_rate: float | None = None,
                   floating_base: bool | None = None) -> Recording:
     """Read a recorded motion file (see module docstring). ``floating_base``: ``None`` detects a
@@ -376,14 +394,12 @@ def read_recorded(path: Path, frame_rate: float | None = None,
             raise MotionFileError(f"{path}: cannot read as NPZ ({type(exc).__name__}: {exc})") \
                 from None
         with z:
-            for key in z.files:
-                try:
-                    z[key]
-                except ValueError:  # an object array: it could only be read by unpickling
-                    raise MotionFileError(
-                        f"{path}: array '{key}' holds Python objects (pickled), which a motion "
-                        f"file may not: save it as numbers or strings, e.g. "
-                        f"np.array(names, dtype=str)") from None
+            pickled = _object_array(z)
+            if pickled is not None:  # it could only be read by unpickling
+                raise MotionFileError(
+                    f"{path}: array '{pickled}' holds Python objects (pickled), which a motion "
+                    f"file may not: save it as numbers or strings, e.g. "
+                    f"np.array(names, dtype=str)")
             if any(k in z.files for k in POS_KEYS):
                 return _matrix_npz(path, z, frame_rate, floating_base)
             return _column_npz(path, z, frame_rate)
