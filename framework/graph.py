@@ -28,12 +28,10 @@ from .host import Registry
 from .records import NodeType
 from .stability.loops import THRESHOLDS_SCHEMA
 from .robotnames import load_graph_robot, node_robot_errors
-from .yamlsrc import LineMap, load_yaml, safe_load
+from .yamlsrc import LineMap, bad_values, load_yaml, safe_load
 
 #: Longest run a graph (or ``--duration``) may ask for, s: a day; longer is a typo.
 MAX_DURATION_S = 86_400.0
-#: Largest magnitude of any number in a graph (1e300 is a typo, and overflows downstream).
-MAX_NUMBER = 1e15
 #: Largest input delay, ticks (the scheduler keeps that many messages per channel).
 MAX_DELAY = 10_000
 #: Free space a record target's disk must have, bytes (a log grows by ~1 MB/s).
@@ -356,30 +354,6 @@ def _topological_order(names: list[str], edges: dict[str, set[str]]) -> list[str
     return order
 
 
-def _bad_values(value: Any, path: tuple = ()):
-    """``(key path, message)`` of values no graph may hold: NaN and infinities (JSON schema
-    bounds never reject NaN, every comparison with it is false, and an infinity would pass
-    every ``minimum``), and keys that are not strings (``123:`` or ``~:`` as a node name).
-    Iterative: the depth is bounded by the loader, but a stack is cheaper than recursion."""
-    stack = [(value, path)]
-    while stack:
-        v, p = stack.pop()
-        if isinstance(v, float) and not math.isfinite(v):
-            yield p, ("NaN is not a valid value" if math.isnan(v) else
-                      "an infinite value is not valid here; give a finite number")
-        elif isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) > MAX_NUMBER:
-            yield p, f"{v:g} is too large to be meant (|value| <= {MAX_NUMBER:g})"
-        elif isinstance(v, dict):
-            for k, sub in v.items():
-                if not isinstance(k, str):
-                    yield p + (k,), (f"key {k!r} is not a name (a {type(k).__name__}); quote "
-                                     f"it or rename it, e.g. 'n{k}'")
-                    continue
-                stack.append((sub, p + (k,)))
-        elif isinstance(v, list):
-            stack.extend((sub, p + (i,)) for i, sub in enumerate(v))
-
-
 def duration_problem(value: Any) -> str | None:
     """Why ``value`` is not a usable run duration in seconds, or ``None``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -494,7 +468,7 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
     if not isinstance(data, dict):
         raise ConfigError("a graph file must be a mapping with 'nodes' and 'duration'",
                           file, lines.line(()))
-    errors = [lines.error(p, msg) for p, msg in _bad_values(data)]
+    errors = [lines.error(p, msg) for p, msg in bad_values(data)]
     if errors:
         raise ConfigErrors(errors)
     errors += _schema_errors(data, GRAPH_SCHEMA, (), lines)

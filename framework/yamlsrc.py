@@ -16,6 +16,7 @@ nesting (the parser and every consumer recurse).
 """
 from __future__ import annotations
 
+import math
 import re
 import stat
 from pathlib import Path
@@ -249,3 +250,32 @@ def load_yaml(path: str | Path, text: str | None = None) -> tuple[Any, LineMap]:
         lines.set((), root.start_mark.line + 1)
         _walk(root, lines)
     return data, lines
+
+
+#: Largest magnitude of a number in a loaded file (1e300 is a typo, and overflows downstream).
+MAX_NUMBER = 1e15
+
+
+def bad_values(value: Any, path: tuple = ()):
+    """``(key path, message)`` of each value no loaded document may hold: NaN and infinities
+    (JSON schema bounds never reject NaN, every comparison with it is false, and an infinity
+    would pass every ``minimum``), numbers beyond :data:`MAX_NUMBER`, and keys that are not
+    strings (``123:`` or ``~:`` as a name). For graphs, push files and whatever else a plugin
+    loads with :func:`safe_load`. Iterative: a stack is cheaper than recursion."""
+    stack = [(value, path)]
+    while stack:
+        v, p = stack.pop()
+        if isinstance(v, float) and not math.isfinite(v):
+            yield p, ("NaN is not a valid value" if math.isnan(v) else
+                      "an infinite value is not valid here; give a finite number")
+        elif isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) > MAX_NUMBER:
+            yield p, f"{v:g} is too large to be meant (|value| <= {MAX_NUMBER:g})"
+        elif isinstance(v, dict):
+            for k, sub in v.items():
+                if not isinstance(k, str):
+                    yield p + (k,), (f"key {k!r} is not a name (a {type(k).__name__}); quote "
+                                     f"it or rename it, e.g. 'n{k}'")
+                    continue
+                stack.append((sub, p + (k,)))
+        elif isinstance(v, list):
+            stack.extend((sub, p + (i,)) for i, sub in enumerate(v))

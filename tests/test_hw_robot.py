@@ -525,17 +525,22 @@ def test_simon_names_are_the_robot_agnostic_nodes(registry):
         assert set(simon.inputs) == set(robot.inputs) and set(simon.outputs) == set(robot.outputs)
 
 
-@pytest.mark.parametrize("key, text", [("force", ".nan"), ("start", ".nan"), ("duration", ".inf")])
-def test_a_push_file_with_nan_or_infinity_is_refused_at_its_key(tmp_path, key, text):
+@pytest.mark.parametrize("key, text, why", [
+    ("force", ".nan", "NaN is not a valid value"), ("start", ".nan", "NaN is not a valid value"),
+    ("duration", ".inf", "an infinite value is not valid here"),
+    ("force", "1.0e300", "1e\\+300 is too large to be meant")])
+def test_a_push_file_with_nan_infinity_or_a_typo_s_magnitude_is_refused_at_its_key(
+        tmp_path, key, text, why):
     """A schema bound never rejects NaN (every comparison with it is false): a push file's NaN
-    diverged the simulation, or left the push silently unapplied, with exit 0."""
+    diverged the simulation, or left the push silently unapplied, with exit 0; the push files
+    share the graphs' walk (:func:`secact.yamlsrc.bad_values`), so a 1e300 N push is refused
+    as a graph's 1e300 is."""
     from secact.plugins.hw_robot.pushes import load_push_file
     entry = {"link": "torso", "force": 10, "direction": [1, 0, 0], "start": 0.1, "duration": 0.1}
     entry[key] = "@"
     (tmp_path / "p.yaml").write_text("pushes:\n  - " + yaml.safe_dump(entry, default_flow_style=True)
                                      .replace("'@'", text))
-    with pytest.raises(ValueError, match=rf"p.yaml: pushes\.0\.{key}: NaN or infinity is not a "
-                                         r"valid value"):
+    with pytest.raises(ValueError, match=rf"p.yaml: pushes\.0\.{key}: {why}"):
         load_push_file(tmp_path / "p.yaml")
 
 

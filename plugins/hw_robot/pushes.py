@@ -21,7 +21,7 @@ import jsonschema
 import numpy as np
 
 from secact.errors import ConfigError
-from secact.yamlsrc import read_text, safe_load
+from secact.yamlsrc import bad_values, read_text, safe_load
 
 PROFILES = ("step", "half_sine", "ramp")
 
@@ -116,19 +116,6 @@ def push_errors(entries: Any, where: Sequence = ()) -> list[tuple[tuple, str]]:
     return errors
 
 
-def _non_finite(value: Any, path: tuple = ()) -> tuple | None:
-    """The key path of the first NaN or infinite number in ``value``, or ``None``."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return path or ("<top>",)
-    items = (value.items() if isinstance(value, dict) else
-             enumerate(value) if isinstance(value, list) else ())
-    for k, v in items:
-        found = _non_finite(v, path + (k,))
-        if found:
-            return found
-    return None
-
-
 def load_push_file(path: str | Path) -> list[dict]:
     """The raw push entries of a push file; raises ``ValueError`` naming the file and entry.
 
@@ -140,11 +127,9 @@ def load_push_file(path: str | Path) -> list[dict]:
         raise ValueError(str(exc)) from None
     if not isinstance(data, dict) or "pushes" not in data:
         raise ValueError(f"{path}: not a push file: expected a mapping with a 'pushes:' list")
-    bad = _non_finite(data)
-    if bad:
+    for where, why in bad_values(data):
         # (a schema bound never rejects NaN: every comparison with it is false)
-        raise ValueError(f"{path}: {'.'.join(map(str, bad))}: NaN or infinity is not a valid "
-                         f"value; give a finite number")
+        raise ValueError(f"{path}: {'.'.join(map(str, where)) or '<top>'}: {why}")
     validator = jsonschema.Draft202012Validator(PUSH_FILE_SCHEMA)
     errs = sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.path)))
     if errs:

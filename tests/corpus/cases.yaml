@@ -1019,13 +1019,13 @@
   cmd: check
   args: []
   code: 2
-  fragment: 'pushes.0.force: NaN or infinity is not a valid value'
+  fragment: 'pushes.0.force: an infinite value is not valid here'
 - id: pushfile_nan
   file: pushfile_nan.yaml
   cmd: check
   args: []
   code: 2
-  fragment: 'pushes.0.start: NaN or infinity is not a valid value'
+  fragment: 'pushes.0.start: NaN is not a valid value'
 - id: robot_limit_0
   file: robot_limit_0.yaml
   cmd: check

@@ -360,9 +360,9 @@ def build() -> None:
                    "duration: 0.1}\n", "pushes.0"),
         "yaml": ("pushes: [\n", "invalid YAML"),
         "inf": ("pushes:\n- {link: upper, force: .inf, direction: [1, 0, 0], start: 0, "
-                "duration: 0.1}\n", "pushes.0.force: NaN or infinity is not a valid value"),
+                "duration: 0.1}\n", "pushes.0.force: an infinite value is not valid here"),
         "nan": ("pushes:\n- {link: upper, force: 10, direction: [1, 0, 0], start: .nan, "
-                "duration: 0.1}\n", "pushes.0.start: NaN or infinity is not a valid value"),
+                "duration: 0.1}\n", "pushes.0.start: NaN is not a valid value"),
     }
     for k, (content, frag) in pushes.items():
         hw(f"pushfile_{k}", "    type: robot_emulator\n    params: {}",
