@@ -553,3 +553,36 @@ def test_a_push_after_the_run_s_end_is_said_never_applied(tmp_path):
     assert any("t = 5 .. 5.1 s -- never applied: it starts after the run's end (0.1 s)" in ln
                for ln in lines), lines
     assert not any("t = 0.05 .. 0.07 s --" in ln for ln in lines), lines
+
+
+@pytest.mark.parametrize("force, trips", [(3000.0, True), (800.0, False)])
+def test_a_robot_that_does_not_follow_is_held_where_it_is_and_the_run_faults(tmp_path, force,
+                                                                            trips):
+    """A joint pushed (or sagging) far from what it is sent, beyond its torque, for longer than
+    following_error_s is a robot that does not follow: the driver holds it where it is (the
+    command jumps to the measured pose, so its motors stop fighting) and the run ends as a
+    fault. A collapsing humanoid had run to its stop with exit 0 and a "secondary motion" of
+    its collapse. The paper's push (800 N, the torso gives 4 deg) stays a push."""
+    pushes = [{"link": "torso", "force": force, "point": [0.125, 0.0, 0.40],
+               "direction": [1, 0, 0], "start": 0.05, "duration": 0.5}]
+    result, log = run(tmp_path, simon_graph(
+        {}, driver_params={"following_error": 0.2, "following_error_s": 0.05},
+        emulator_params={"pushes": pushes}, duration=0.7))
+    faults = result.faults.get("driver", [])
+    assert bool(faults) is trips, result.format()
+    assert result.counters["driver"].get("following_error", 0) == int(trips)
+    if not trips:
+        return
+    assert "following error: torso_pitch" in faults[0] and "did not follow" in faults[0]
+    state = {m.tick: m for m in messages(log, "SIMON_STATE")}
+    ticks, q, _ = commands(log)
+    j = J["torso_pitch"]
+    # where it tripped: the first command far from the script's pose (0), which is the
+    # robot's own measured pose there (pushed past its stop: the range's end, nothing beyond
+    # the range leaves the driver); held there from then on
+    far = np.flatnonzero(np.abs(q[:, j]) > 0.1)
+    assert far.size, "the hold never moved the command to the robot's pose"
+    first = int(far[0])
+    measured = np.clip(state[int(ticks[first]) - 1].q[j], MODEL.lower[j], MODEL.upper[j])
+    assert abs(q[first, j] - measured) < 0.02
+    assert np.ptp(q[first:, j]) < 1e-9

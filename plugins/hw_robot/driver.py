@@ -117,6 +117,17 @@ class RobotDriver(Node):
             "reject_margin": {"type": "number", "minimum": 0, "maximum": 10.0, "default": 0.2,
                               "description": "a target beyond a joint limit by more than this "
                                              "(rad) is rejected (hold) instead of clamped"},
+            "following_error": {"type": "number", "exclusiveMinimum": 0, "maximum": 10.0,
+                                "default": 0.5,
+                                "description": "hold (and end the run as a fault) when a joint "
+                                               "stays this far from the pose sent to it, rad "
+                                               "(a tenth of it in m for a prismatic joint), "
+                                               "for following_error_s: the robot is not "
+                                               "following (torque on its limit, a stop, a "
+                                               "collision)"},
+            "following_error_s": {"type": "number", "exclusiveMinimum": 0,
+                                  "maximum": WATCHDOG_MAX_S, "default": 0.1,
+                                  "description": "how long the following error must last, s"},
             "reject_factor": {"type": "number", "minimum": 1, "maximum": 100.0, "default": 3.0,
                               "description": "a target velocity or feedforward torque above "
                                              "this multiple of its limit is rejected (hold)"},
@@ -158,6 +169,10 @@ class RobotDriver(Node):
                                  f"driver needs finite limits to rate-limit")
         self.limiter = JointLimiter(self.lower, self.upper, self.vmax, self.amax, self.effort,
                                     self.ctx.dt, p["position_margin"])
+        #: per joint the following error that holds the robot (rad; m for a prismatic joint)
+        self.follow_bound = np.full(n, float(p["following_error"]))
+        self.follow_bound[self.prismatic] *= 0.1
+        self.follow_bound_rad = float(p["following_error"])
         self.vmax_start = self.vmax * p["startup_speed"]
         self.inv_vmax = 1.0 / self.vmax
         # Reject band of a command, [q, qd, tau] packed (one comparison per tick).
@@ -217,6 +232,9 @@ class RobotDriver(Node):
         self.last_estop_time = None
         self.reject_hold = False
         self.reject_reason = ""
+        self.follow_since = None     # when the following error went over its bound
+        self.follow_hold = False     # latched: the robot did not follow (a fault)
+        self.follow_reason = ""
         self.watchdog_tripped = False
         self.state_stale = False
         self.ticks_by_mode = {INIT: 0, WAIT: 0, TRACK: 0, HOLD: 0}
@@ -564,12 +582,17 @@ class RobotDriver(Node):
                 self.max_speed_ratio = ratio
         self.ticks_by_mode[self.mode] += 1
         if self.prismatic:  # m and rad apart, every tick
-            self._note_track_error(q_out)
+            over = self._note_track_error(q_out)
         else:
             err = float(max(map(abs, map(sub, self.q_meas, q_out))))
             if err > self.max_track_error:
                 self.max_track_error = err
                 self._note_track_error(q_out)
+            over = err > self.follow_bound_rad
+        if over:
+            self._following_error(q_out, now, k)
+        elif self.follow_since is not None:
+            self.follow_since = None
         if not lim.inside:
             # The limiter checked its output against its (narrower) range as it made it; only
             # a pose it did not make (the robot's own, after reset) needs the final check.
@@ -583,6 +606,29 @@ class RobotDriver(Node):
         cmd.mac = b""
         return {"state": st, "robot_command": cmd}
 
+    def _following_error(self, q_out, now: float, k: int) -> None:
+        """A joint is beyond its following-error bound this tick: once that has lasted
+        ``following_error_s``, hold the robot where it is (the pose it cannot leave, so the
+        hold does not keep its motors fighting it) until the run ends, which it ends as a
+        fault."""
+        if self.follow_since is None:
+            self.follow_since = now
+            return
+        if self.follow_hold or now - self.follow_since < self.params["following_error_s"] - 1e-9:
+            return
+        err = np.abs(np.subtract(self.q_meas, q_out))
+        j = int(np.argmax(err / self.follow_bound))
+        unit = (f"{1e3 * err[j]:.0f} mm" if j in self.prismatic else
+                f"{np.degrees(err[j]):.1f} deg")
+        self.follow_hold = True
+        self.follow_reason = (f"following error: {self.names[j]} {unit} from the pose sent to "
+                              f"it for {self.params['following_error_s']:g} s (bound "
+                              f"{self.params['following_error']:g} rad)")
+        self.ctx.log.warning("%s at tick %d; holding where the robot is", self.follow_reason, k)
+        self.ctx.counters["following_error"] += 1
+        self.events.append((k, "following error"))
+        self.limiter.reset(self.q_meas)
+
     def _restart_ramp(self) -> None:
         """Every joint moves at start-up speed again until it reaches its command."""
         if self.ramp_all or True in self.ramp_done:
@@ -593,6 +639,8 @@ class RobotDriver(Node):
         p = self.params
         if self.estopped:
             return f"e-stop ({self.estop_reason})"
+        if self.follow_hold:
+            return self.follow_reason
         if self.reject_hold:
             return f"rejected command ({self.reject_reason})"
         if (self.last_state_time is not None
@@ -645,7 +693,13 @@ class RobotDriver(Node):
         watchdog holds it too, should this message be lost. A run that ends holding because
         the driver rejected its input is reported as a fault (``secact run`` exits 1)."""
         c = self.ctx.counters
-        if getattr(self, "mode", None) == HOLD and self.reject_hold:
+        if getattr(self, "follow_hold", False):
+            self.ctx.report_fault(
+                f"driver ended holding: {self.follow_reason}: the robot did not follow its "
+                f"commands (its torque on the effort limit, a joint stop or a collision: the "
+                f"emulator's summary says which it met; a motion it can carry, or gains or "
+                f"effort limits that carry it)")
+        elif getattr(self, "mode", None) == HOLD and self.reject_hold:
             self.ctx.report_fault(
                 f"driver ended holding: {self.hold_reason}; {c['nan_rejected']} NaN/inf and "
                 f"{c['out_of_range']} out-of-range command(s) rejected")
@@ -680,14 +734,16 @@ class RobotDriver(Node):
                                   f"'motion' (motion_sample_t); {what} is bound")]
         return []
 
-    def _note_track_error(self, q_out) -> None:
+    def _note_track_error(self, q_out) -> bool:
         """Keep the largest |q_cmd - q_meas| of each joint kind and its joint (without a
-        prismatic joint run only when the largest grew: rarely, after the first ticks)."""
+        prismatic joint run only when the largest grew: rarely, after the first ticks); returns
+        whether a joint is beyond its following-error bound."""
         err = np.abs(np.subtract(self.q_meas, q_out))
         for kind, (mask, index) in self._kinds.items():
             j = int(index[np.argmax(err[mask])])
             if err[j] > self.track_error_by_kind.get(kind, (0.0, 0))[0]:
                 self.track_error_by_kind[kind] = (float(err[j]), j)
+        return bool((err > self.follow_bound).any())
 
     def _track_error_line(self) -> str:
         """The largest tracking error of each joint kind, in deg and mm, with its joint."""
