@@ -346,6 +346,8 @@ class Runner:
         self.progress = progress
         self.wire = wire
         self.clock_channel = clock_channel
+        self._tick0 = 0
+        self._clock_cut = ""
         #: where to write the per-tick trace (ticktrace.py), or None
         self.trace_ticks = trace_ticks
         self._trace: TickTrace | None = None
@@ -508,6 +510,9 @@ class Runner:
             bus.close()
         wall = time.perf_counter() - t0
         result = self._result(nodes, bus, wall, time.process_time() - cpu0, fault)
+        if getattr(self, "_clock_cut", ""):
+            result.faults.setdefault("clock", []).append(self._clock_cut)
+            result.origins["clock"] = "the robot-clocked loop"
         if self._trace is not None:
             try:
                 path = self._trace.save(self.trace_ticks)
@@ -580,6 +585,8 @@ class Runner:
                     bus.subscribe(b.channel, g.channel_types[b.channel], box.put, direct=True)
                 box.keep = max(box.keep, b.delay + 1)
         self.remote_done: dict[str, int] = {}
+        #: nodes whose process has ended its loop (its last sync said so)
+        self.remote_finished: set[str] = set()
         if self.remote:
             def on_sync(msg):
                 names = msg.message
@@ -593,6 +600,8 @@ class Runner:
                 for n in names.split(","):
                     if n and msg.tick >= self.remote_done.get(n, -2):
                         self.remote_done[n] = msg.tick
+                    if n and msg.state == node_status_t.DONE:
+                        self.remote_finished.add(n)
                 if msg.tick < 0 and msg.utime > 0:  # a realtime start proposal (wall time)
                     self._proposals[msg.process] = msg.utime * 1e-6
                 elif msg.state == node_status_t.RUNNING and msg.message.startswith("@epoch "):
@@ -654,12 +663,14 @@ class Runner:
         return by_tick
 
     # ------------------------------------------------------------------ sync between processes
-    def _publish_sync(self, bus: Bus, tick: int) -> None:
+    def _publish_sync(self, bus: Bus, tick: int, done: bool = False) -> None:
+        """This process's progress on the sync channel: its last tick (``done``: its loop has
+        ended, so a process ticking on its clock stops too)."""
         names = ",".join(self.local)
-        if tick >= 0 and self._epoch_wall is not None:  # for processes that join later
+        if tick >= 0 and self._epoch_wall is not None and not done:  # for later joiners
             names = f"@epoch {int(self._epoch_wall * 1e6)} " + names
-        msg = self._sync_message(tick, node_status_t.RUNNING if tick >= 0 else
-                                 node_status_t.READY, names)
+        msg = self._sync_message(tick, node_status_t.DONE if done else node_status_t.RUNNING
+                                 if tick >= 0 else node_status_t.READY, names)
         # Before the start, utime carries this process's proposed epoch (realtime split).
         if tick < 0 and self._proposal:
             msg.utime = int(self._proposal * 1e6)
@@ -711,6 +722,10 @@ class Runner:
         g = self.graph
         clock = g.data.get("clock", {}) or {}
         self._ticks_run = 0
+        #: the graph tick this process's nodes count as their tick 0 (see _run_tick)
+        self._tick0 = 0
+        #: why a robot-clocked process ran fewer ticks than asked (its clock stopped first)
+        self._clock_cut = ""
         self._status_every = max(1, int(round(g.rate_hz / g.status_hz)))
         # Outside lockstep each node's status goes out in a tick of its own, one after the
         # other (the same rate per node): all of them in one tick cost 0.2-0.3 ms, which made
@@ -728,7 +743,7 @@ class Runner:
         self._entries_for(bus, nodes, self.mode == "lockstep")
         if self.trace_ticks:
             self._trace = TickTrace(self.ticks, nodes, 1.0 / g.rate_hz)
-        if self.remote:
+        if self.remote and self.mode == "lockstep":
             self._start_with_remotes(bus)
         self._publish_status(bus, nodes, -1, node_status_t.READY)
         if self.mode != "lockstep":
@@ -742,6 +757,10 @@ class Runner:
         # loop's backlog check keeps memory bounded). Realtime collects in full: before its
         # epoch, where the time is not the loop's.
         with rtsetup.gc_paused(1 if self.mode == "lockstep" else None):
+            if self.remote and self.mode != "lockstep":
+                # after the set-up (scheduling, memory locked, the full collection), not before
+                # it: the agreed start found a process that set up first 50-80 ms behind it
+                self._start_with_remotes(bus)
             if self.mode == "lockstep":
                 self._loop_lockstep(bus, nodes)
             elif self.mode == "robot":
@@ -825,17 +844,20 @@ class Runner:
         perf = time.perf_counter
         deliver = self._deliver
         trace = self._trace
-        row = trace.node[k] if trace is not None and k < len(trace.node) else None
+        # the nodes' own tick: counted from this process's first (0 unless it joined a running
+        # graph or ticks on a robot's clock), the messages keep the graph's shared numbering
+        local = k - self._tick0
+        row = trace.node[local] if trace is not None and local < len(trace.node) else None
         entries = (self._entries if self._entries_lockstep is lockstep
                    else self._entries_for(bus, nodes, lockstep))
         for name, tick, gather, add_time, publish, i in entries:
             inputs = gather(k)
             t = perf()
             try:
-                out = tick(k, inputs)
+                out = tick(local, inputs)
             except Exception as exc:
-                raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed at tick {k} "
-                                   f"(t = {k / self.graph.rate_hz:.3f} s): "
+                raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed at tick {local} "
+                                   f"(t = {local / self.graph.rate_hz:.3f} s): "
                                    f"{type(exc).__name__}: {exc}", node=name) from exc
             d = perf() - t
             add_time(d)
@@ -870,8 +892,8 @@ class Runner:
             except RecordError as exc:
                 raise RuntimeFault(str(exc)) from exc
         if row is not None:
-            trace.extra[k] |= extra
-            trace.ran[k] = 1
+            trace.extra[local] |= extra
+            trace.ran[local] = 1
         if self._progress.enabled:
             self._progress.update(min(self._ticks_run, self.ticks) - 1, self._lateness.late)
 
@@ -914,7 +936,7 @@ class Runner:
                 gc.collect(0)
                 self._gc_runs += 1
         if remote:
-            self._publish_sync(bus, self.ticks)
+            self._publish_sync(bus, self.ticks, done=True)
 
     def _loop_realtime(self, bus: Bus, nodes: dict[str, Node]) -> None:
         dt = 1.0 / self.graph.rate_hz
@@ -926,10 +948,14 @@ class Runner:
             self._epoch_wall = time.time()
         late = self._lateness
         spin = SPIN_MAX_S
-        k = max(0, int((perf() - epoch) / dt))  # > 0 when joining a graph that runs already
-        late.skipped += min(k, self.ticks)
+        # > 0 when joining a graph that runs already (or when the set-up took longer than the
+        # agreed start left): the nodes count from here and run their whole duration, so a
+        # motion starts at its beginning whenever its process joins, not somewhere in it
+        k = max(0, int((perf() - epoch) / dt))
+        self._tick0 = t0k = k
+        end = k + self.ticks
         trace = self._trace
-        while k < self.ticks:
+        while k < end:
             began = perf()
             self._set_clock(int(time.time() * 1e6))
             bus.handle(0.0)
@@ -937,10 +963,10 @@ class Runner:
             deadline = epoch + (k + 1) * dt
             now = perf()
             if trace is not None:
-                trace.mark(k, began - (deadline - dt), now - began, now - deadline, now)
+                trace.mark(k - t0k, began - (deadline - dt), now - began, now - deadline, now)
             if now > deadline:
                 late.overran(now - deadline)
-                current = min(int((now - epoch) / dt), self.ticks)
+                current = min(int((now - epoch) / dt), end)
                 if current > k + 1:  # more than a period behind: skip, do not run late ticks
                     late.skipped += current - (k + 1)
                     k = current
@@ -949,13 +975,13 @@ class Runner:
                 continue
             late.on_time()
             if self._after_gc_check(deadline - now) and trace is not None:
-                trace.extra[k] |= EXTRA_GC
+                trace.extra[k - t0k] |= EXTRA_GC
             if self.remote and k % SYNC_EVERY_TICKS == 0:  # a restarted peer sees us running
                 self._publish_sync(bus, k)
             spin = self._wait_until(bus, deadline, spin)
             k += 1
         if self.remote:  # tells robot-clocked processes that this clock has stopped
-            self._publish_sync(bus, self.ticks)
+            self._publish_sync(bus, end, done=True)
 
     @staticmethod
     def _wait_until(bus: Bus, deadline: float, spin: float) -> float:
@@ -995,11 +1021,14 @@ class Runner:
         timeout = self.graph.timeout_s
         last_k, last_t = -1, 0.0
         clock_writer = self.graph.writers.get(channel)
-        while last_k < self.ticks - 1:
+        first = None   # the clock's tick this process's nodes count as their tick 0
+        while first is None or last_k - first < self.ticks - 1:
             deadline = perf() + timeout
             while box.latest is None or box.latest.tick <= last_k:
-                if self.remote_done.get(clock_writer, -1) >= self.ticks:
-                    return  # the clock's process ran its last tick (it may have skipped some)
+                if clock_writer in self.remote_finished:
+                    # the clock's process has ended its loop (it may have skipped some ticks)
+                    self._cut_by_clock(channel, clock_writer, first, last_k)
+                    return
                 remaining = deadline - perf()
                 if remaining <= 0:
                     raise RuntimeFault(f"no message on clock channel '{channel}' for "
@@ -1008,10 +1037,17 @@ class Runner:
                 bus.handle(min(remaining, 0.05))
             arrived = perf()
             k = int(box.latest.tick)
+            if first is None:
+                # The robot's clock may have run long before this process came up: the nodes
+                # count from its first tick here (a motion starts at its beginning), the
+                # messages keep the robot's tick numbers.
+                first = self._tick0 = k
             if last_k >= 0:
                 self._jitter.add(abs((arrived - last_t) - (k - last_k) * dt))
                 if k > last_k + 1:
                     late.skipped += k - last_k - 1
+            if k - first >= self.ticks:   # the clock skipped past this process's last tick
+                break
             last_k, last_t = k, arrived
             self._set_clock(int(time.time() * 1e6))
             began = perf()
@@ -1019,13 +1055,30 @@ class Runner:
             # Late: the robot's next sample is already here (or due) before this tick is done.
             done = perf()
             if self._trace is not None:
-                self._trace.mark(k, began - arrived, done - began, done - arrived - dt, done)
+                self._trace.mark(k - first, began - arrived, done - began, done - arrived - dt,
+                                 done)
             if done - arrived > dt:
                 late.overran(done - arrived - dt)
             else:
                 late.on_time()
                 if self._after_gc_check(dt - (done - arrived)) and self._trace is not None:
-                    self._trace.extra[k] |= EXTRA_GC
+                    self._trace.extra[k - first] |= EXTRA_GC
+
+    def _cut_by_clock(self, channel: str, writer: str, first: int | None, last: int) -> None:
+        """The clock's process stopped before this one ran all its ticks: a motion cut short
+        (the run did not do what was asked), said as the run's fault."""
+        ran = 0 if first is None else last - first + 1
+        if ran >= self.ticks:
+            return
+        rate = self.graph.rate_hz
+        started = ("before its first tick reached this process" if first is None else
+                   f"this process started at its tick {first}")
+        self._clock_cut = (
+            f"the clock's process (node '{writer}', channel '{channel}') stopped at its tick "
+            f"{last} ({started}): this process ran {ran} of its {self.ticks} ticks "
+            f"({ran / rate:.2f} of {self.ticks / rate:.2f} s), the rest of its motion never "
+            f"ran; start the robot side first with a --duration at least this side's plus the "
+            f"time until this side starts (it holds the robot until its end)")
 
     def _input_plan(self, name: str) -> tuple[tuple[str, ...], list]:
         """The node's input ports, and per bound port: (port, mailbox, delay, read the newest,

@@ -42,6 +42,22 @@ def _popen(*args):
                             stderr=subprocess.PIPE, text=True)
 
 
+def _wait_running(prefix: str, timeout: float = 30.0) -> None:
+    """Until a process of the graph on ``prefix`` says on the sync channel that its realtime
+    loop runs (the epoch it offers joiners), and a second more."""
+    import time
+    from secact.scheduler import SYNC_CHANNEL
+    lc = lcm.LCM(UDPM_URL)
+    seen = []
+    lc.subscribe(prefix + SYNC_CHANNEL, lambda ch, data: seen.append(node_status_t.decode(data)))
+    deadline = time.time() + timeout
+    while not any(m.state == node_status_t.RUNNING and m.message.startswith("@epoch ")
+                  for m in seen):
+        assert time.time() < deadline, "the first process never said it runs"
+        lc.handle_timeout(100)
+    time.sleep(1.0)
+
+
 def test_local_delivery_hands_over_the_object_and_records_lcm_gen_bytes():
     """In one process a subscriber gets the published object itself (no encode/decode); a
     recorder tap gets bytes equal to lcm-gen's encoding."""
@@ -119,15 +135,16 @@ def test_realtime_split_processes_share_the_tick_epoch(tmp_path):
 
 def test_robot_clocked_process_ticks_on_the_clock_channel(tmp_path):
     """In robot mode a process runs one tick per message on clock.channel, with that message's
-    tick number; its input from the clock's process is never stale, and the jitter is shown."""
+    tick number; its input from the clock's process is never stale, and the jitter is shown.
+    The clock's process runs longer (as the robot side does, started first): the follower runs
+    its whole duration from the first clock tick it sees."""
     prefix = f"rt_robot_{os.getpid()}/"
-    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
-              "--duration", "1.5"]
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress"]
     robot = _popen("run", str(DEMO), "--only", "source", "filter", "--mode", "realtime",
-                   "--no-record", *common)
+                   "--no-record", "--duration", "3.0", *common)
     follower = run_cli_process("run", str(DEMO), "--only", "sink", "--mode", "robot",
                                "--clock-channel", "FILTERED", "--no-record", "--set",
-                               f"nodes.sink.params.path={tmp_path}/s.npz",
+                               f"nodes.sink.params.path={tmp_path}/s.npz", "--duration", "1.5",
                                "--summary-json", str(tmp_path / "s.json"), *common)
     out, err = robot.communicate(timeout=60)
     assert robot.returncode == 0, err
@@ -138,8 +155,54 @@ def test_robot_clocked_process_ticks_on_the_clock_channel(tmp_path):
     ticks = np.load(tmp_path / "s.npz")["motion_tick"]
     # One sink tick per FILTERED message taken, each the message's own tick, in order.
     assert len(ticks) == summary["ticks"] and np.all(np.diff(ticks) >= 1)
-    # The realtime side does not wait for it: it may come up some ticks into the run.
-    assert len(ticks) >= 300 and ticks[-1] <= 1499
+    # The realtime side does not wait for it: it may come up some ticks into the run, and
+    # counts its 1500 ticks from there (a skipped last tick is not run).
+    assert len(ticks) >= 300 and 1490 <= ticks[-1] - ticks[0] <= 1499, (ticks[0], ticks[-1])
+
+
+def test_a_robot_clocked_process_whose_clock_stops_first_ends_as_a_fault(tmp_path):
+    """The technique side started after the robot side, which then stopped at its duration:
+    the rest of the motion never ran, and the run ended with exit 0. Now it is a fault naming
+    the clock's process, the ticks run and what to start how."""
+    prefix = f"rt_cut_{os.getpid()}/"
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
+              "--no-record"]
+    robot = _popen("run", str(DEMO), "--only", "source", "filter", "--mode", "realtime",
+                   "--duration", "1.0", *common)
+    follower = run_cli_process("run", str(DEMO), "--only", "sink", "--mode", "robot",
+                               "--clock-channel", "FILTERED", "--duration", "2.0", "--set",
+                               f"nodes.sink.params.path={tmp_path}/s.npz", *common)
+    robot.communicate(timeout=60)
+    assert robot.returncode == 0
+    assert follower.returncode == 1, follower.stdout + follower.stderr
+    text = follower.stdout + follower.stderr
+    assert "FAULT clock" in text and "the clock's process (node 'filter'" in text, text
+    assert "of its 2000 ticks" in text and "--duration" in text
+
+
+def test_a_process_joining_a_running_graph_plays_its_motion_from_the_start(tmp_path):
+    """A source in a process that joins a running realtime graph a second late took the shared
+    tick numbers as its time, and so started its motion a second in (a robot jumped there).
+    Its nodes now count from the tick it joins at; its messages keep the shared numbers."""
+    prefix = f"rt_join_{os.getpid()}/"
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
+              "--mode", "realtime"]
+    first = _popen("run", str(DEMO), "--only", "filter", "sink", "--no-record", "--duration",
+                   "8.0", "--set", f"nodes.sink.params.path={tmp_path}/s.npz", *common)
+    _wait_running(prefix)   # its loop runs: the next process joins it
+    log = tmp_path / "joiner.lcmlog"
+    joiner = run_cli_process("run", str(DEMO), "--only", "source", "--duration", "0.5",
+                             "--record", str(log), *common)
+    first.communicate(timeout=60)
+    assert joiner.returncode == 0, joiner.stderr
+    prim = [motion_sample_t.decode(data) for _, ch, data in _events(log)
+            if ch == prefix + "PRIMARY"]
+    assert len(prim) > 100
+    # joined the running epoch: shared tick numbers, well past the first process's tick 0
+    assert prim[0].tick > 500, prim[0].tick
+    # the sine source at its own t = 0: sin(0 + phase_step * j) (the graph's params)
+    first_q = np.array(prim[0].q)
+    assert np.allclose(first_q, 0.5 * np.sin(0.3 * np.arange(3)), atol=0.05), first_q
 
 
 def test_robot_mode_without_a_clock_channel_is_a_config_error(tmp_path):
@@ -265,13 +328,13 @@ def test_raise_in_start_is_a_runtime_fault_naming_the_plugin():
 
 def test_a_process_joining_a_running_realtime_graph_takes_its_epoch_and_ticks(tmp_path):
     """A process started (or restarted) while the rest of the graph runs in realtime numbers its
-    ticks like the running processes: it starts at the current tick, not at 0."""
+    ticks like the running processes: it starts at the current tick, not at 0, and runs its own
+    duration from there (its nodes count their ticks from its start)."""
     prefix = f"rt_join_{os.getpid()}/"
     common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
               "--mode", "realtime"]
     # 8 s: the joiner starts only after the first sink's process ends, which takes seconds on a
-    # loaded machine; the graph must still be running then (the epoch is shared, so a joiner
-    # arriving after the end would have no tick left to run).
+    # loaded machine; the graph must still be running then (there is no epoch to join after).
     running = _popen("run", str(DEMO), "--only", "source", "filter", "--duration", "8",
                      "--record", str(tmp_path / "a.lcmlog"), *common)
     # The running side waits for the sink's process to start; give it one, then stop it.
@@ -279,7 +342,7 @@ def test_a_process_joining_a_running_realtime_graph_takes_its_epoch_and_ticks(tm
                             "--no-record", "--set", f"nodes.sink.params.path={tmp_path}/f.npz",
                             *common)
     assert first.returncode == 0, first.stderr
-    joiner = run_cli_process("run", str(DEMO), "--only", "sink", "--duration", "8",
+    joiner = run_cli_process("run", str(DEMO), "--only", "sink", "--duration", "1",
                              "--no-record", "--set", f"nodes.sink.params.path={tmp_path}/j.npz",
                              "--summary-json", str(tmp_path / "j.json"), *common)
     out, err = running.communicate(timeout=60)
@@ -288,9 +351,11 @@ def test_a_process_joining_a_running_realtime_graph_takes_its_epoch_and_ticks(tm
     summary = json.loads((tmp_path / "j.json").read_text())
     ticks = np.load(tmp_path / "j.npz")["motion_tick"]
     # It joined some time after the first sink's 0.5 s: its first tick is far from 0 and the
-    # messages it read carry ticks of the same numbering (within a few ticks of its own).
-    assert ticks[0] > 400 and summary["lateness"]["skipped"] >= ticks[0] - 50
-    assert summary["ticks"] + summary["lateness"]["skipped"] == 8000
+    # messages it read carry ticks of the same numbering (within a few ticks of its own); it
+    # skipped none of its own ticks to get there, and ran its 1000.
+    assert ticks[0] > 400 and summary["lateness"]["skipped"] < 50, (ticks[0], summary["lateness"])
+    assert summary["ticks"] + summary["lateness"]["skipped"] == 1000
+    assert ticks[-1] - ticks[0] < 1000 + 5
 
 
 def test_kernel_preemption_is_read_from_debugfs_then_cmdline_then_config(monkeypatch):
