@@ -586,3 +586,19 @@ def test_a_robot_that_does_not_follow_is_held_where_it_is_and_the_run_faults(tmp
     measured = np.clip(state[int(ticks[first]) - 1].q[j], MODEL.lower[j], MODEL.upper[j])
     assert abs(q[first, j] - measured) < 0.02
     assert np.ptp(q[first:, j]) < 1e-9
+
+
+def test_the_startup_ramp_has_a_speed_cap_of_its_own_whatever_the_limits_say(tmp_path):
+    """Placeholder limits (1000 rad/s) made the start-up ramp, half the velocity limit, a jump.
+    The ramp also keeps under startup_speed_max: here SIMON's limits (0.5 x 3 rad/s) against a
+    cap of 0.3 rad/s, so the elbow's 1.5 rad takes 5 s, not 1."""
+    start = {"left_elbow_x": 1.5}
+    data = simon_graph({}, driver_params={"startup_speed_max": 0.3},
+                       emulator_params={"initial_pose": start}, duration=1.0)
+    result, log = run(tmp_path, data)
+    ticks, q, qd = commands(log)
+    j = J["left_elbow_x"]
+    speed = np.abs(np.diff(q[:, j])) / DT
+    assert speed.max() <= 0.3 + 1e-6, speed.max()
+    assert speed.max() > 0.29            # it does ramp, at the cap
+    assert 1.5 - 0.3 * 1.0 - 0.02 < q[-1, j] < 1.5 - 0.3 * 1.0 + 0.05

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import os
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -243,3 +244,25 @@ def test_jacobian_matches_finite_differences(path):
         Rp, Rm = kin.link_pose(link, q + dq)[0], kin.link_pose(link, q - dq)[0]
         W = (Rp - Rm) / (2 * eps) @ kin.link_pose(link, q)[0].T
         assert np.allclose([W[2, 1], W[0, 2], W[1, 0]], J[3:, i], atol=1e-7)
+
+
+def test_placeholder_velocity_limits_are_warned_once_naming_the_joints(tmp_path, caplog):
+    """solo12's URDF gives 1000 rad/s and 1000 N m on every joint: accepted silently, the
+    driver's start-up ramp ran at 500 rad/s and a leg jumped 64 deg in 12 ms. Now one warning
+    names them; a real robot's limits say nothing."""
+    import logging
+    from secact.model import load_robot
+    text = (Path(__file__).parent / "urdf" / "planar2.urdf").read_text()
+    import re
+    fake = re.sub(r'velocity="[0-9.eE+-]+"', 'velocity="1000"', text)
+    assert fake != text
+    (tmp_path / "fake.urdf").write_text(fake)
+    with caplog.at_level(logging.WARNING, logger="secact.model"):
+        load_robot(tmp_path / "fake.urdf", derive=True)
+        load_robot(tmp_path / "fake.urdf", derive=True)
+    said = [r.getMessage() for r in caplog.records if "look like placeholders" in r.getMessage()]
+    assert len(said) == 1 and "1000 rad/s" in said[0] and "limits: {velocity" in said[0], said
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="secact.model"):
+        load_robot(Path(__file__).parent.parent / "configs" / "robots" / "simon.yaml")
+    assert not [r for r in caplog.records if "placeholders" in r.getMessage()]

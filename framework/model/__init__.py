@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 
-from .derive import DeriveRule, derive_hardware, warn_derived
+from .derive import DeriveRule, derive_hardware, warn_derived, warn_placeholder_limits
 from .errors import RobotModelError
 from .kinematics import Kinematics
 from .robot import (JOINT_TYPES, Joint, JointHardware, Link, RawJoint, RobotModel, axis_angle_matrix, build_model,
@@ -34,6 +34,7 @@ def load_robot(path, derive: bool = False) -> RobotModel:
         # A bare URDF has no gains or acceleration limits: derive them (one warning).
         model, derived = derive_hardware(load_urdf(path), rule=DeriveRule())
         warn_derived(model, derived, DeriveRule())
+        warn_placeholder_limits(model)
         return model
     raise RobotModelError(f"{path}: unknown robot file type {ext!r} (expected .yaml, .yml or .urdf)")
 

@@ -263,6 +263,41 @@ def warn_derived(model: RobotModel, derived: Mapping[str, list], rule: DeriveRul
     log.warning("%s", msg + ". Give them in a robot file beside the URDF to silence this.")
 
 
+#: Velocity limits above these are no robot joint's (direct drives reach some 50 rad/s): a
+#: URDF's placeholder (solo12, finger_edu: 1000 rad/s, 1000 N m on every joint).
+PLACEHOLDER_VELOCITY = 100.0       # rad/s
+PLACEHOLDER_VELOCITY_M = 20.0      # m/s, prismatic
+
+_warned_limits: set = set()
+
+
+def warn_placeholder_limits(model: RobotModel) -> list[str]:
+    """One warning (once per process and robot) naming the joints whose velocity limit no real
+    joint has: the driver's rate limits and start-up ramp rest on these numbers. Returns the
+    joints named."""
+    bad = [j for j in model.joints if math.isfinite(j.velocity_limit) and j.velocity_limit >
+           (PLACEHOLDER_VELOCITY_M if j.is_prismatic else PLACEHOLDER_VELOCITY)]
+    if not bad:
+        return []
+    key = (os.path.normpath(os.path.abspath(model.source)) if model.source else "",
+           model.fingerprint())
+    if key not in _warned_limits:
+        _warned_limits.add(key)
+        values = sorted({f"{j.velocity_limit:g}" for j in bad})
+        efforts = sorted({f"{j.effort_limit:g}" for j in bad if math.isfinite(j.effort_limit)})
+        log.warning(
+            "robot '%s' (%s): velocity limits of %s look like placeholders, not the robot's "
+            "(%s %s; above %g rad/s, %g m/s prismatic, no joint moves%s): the driver rate-limits "
+            "with them (only its start-up ramp has a cap of its own, startup_speed_max) and the "
+            "robot side trusts them; give the real ones in a robot file (joints: {NAME: "
+            "{limits: {velocity: ..., effort: ...}}})", model.name, model.source,
+            _names([j.name for j in bad], model.dof), "/".join(values),
+            "rad/s" if not all(j.is_prismatic for j in bad) else "m/s",
+            PLACEHOLDER_VELOCITY, PLACEHOLDER_VELOCITY_M,
+            f"; effort {'/'.join(efforts)}" if efforts else "")
+    return [j.name for j in bad]
+
+
 def _names(names, dof) -> str:
     if len(names) == dof:
         return f"all {dof} joints"

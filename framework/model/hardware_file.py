@@ -27,7 +27,7 @@ import numpy as np
 
 from secact.errors import did_you_mean
 
-from .derive import DeriveRule, derive_hardware, warn_derived
+from .derive import DeriveRule, derive_hardware, warn_derived, warn_placeholder_limits
 from .errors import RobotModelError
 from .robot import JointHardware, RawJoint, RobotModel, axis_angle_matrix
 from .rospath import resolve_package_path
@@ -136,10 +136,10 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
     model = RobotModel(name, base.base_link, base.links, joints, base.frames, base.mimic_joints,
                        path, base.parts)
     rule = derive_rule(ctx, doc)
-    if rule is None:
-        return model
-    model, derived = derive_hardware(model, given, rule)
-    warn_derived(model, derived, rule)
+    if rule is not None:
+        model, derived = derive_hardware(model, given, rule)
+        warn_derived(model, derived, rule)
+    warn_placeholder_limits(model)
     return model
 
 

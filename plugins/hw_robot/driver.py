@@ -105,6 +105,13 @@ class RobotDriver(Node):
                               "default": 0.5,
                               "description": "fraction of the velocity limit for the ramp from "
                                              "the robot's pose to the first command"},
+            "startup_speed_max": {"type": "number", "exclusiveMinimum": 0, "maximum": 100,
+                                  "default": 2.0,
+                                  "description": "and at most this, rad/s (a tenth of it in "
+                                                 "m/s for a prismatic joint), whatever the "
+                                                 "robot's velocity limits say: a URDF's "
+                                                 "placeholder 1000 rad/s made the start-up a "
+                                                 "jump"},
             "velocity_scale": {"type": "number", "exclusiveMinimum": 0, "maximum": 1,
                                "default": 1.0, "description": "fraction of the model's "
                                                               "velocity limits to allow"},
@@ -173,7 +180,9 @@ class RobotDriver(Node):
         self.follow_bound = np.full(n, float(p["following_error"]))
         self.follow_bound[self.prismatic] *= 0.1
         self.follow_bound_rad = float(p["following_error"])
-        self.vmax_start = self.vmax * p["startup_speed"]
+        cap = np.full(n, float(p["startup_speed_max"]))
+        cap[self.prismatic] *= 0.1
+        self.vmax_start = np.minimum(self.vmax * p["startup_speed"], cap)
         self.inv_vmax = 1.0 / self.vmax
         # Reject band of a command, [q, qd, tau] packed (one comparison per tick).
         m, f = p["reject_margin"], p["reject_factor"]
