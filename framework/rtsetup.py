@@ -108,8 +108,9 @@ def apply(request: RealtimeRequest, companions: dict[str, int] | None = None) ->
             report.refused.append(f"SCHED_FIFO priority {request.priority} ({exc}); run as root, "
                                   f"give the interpreter CAP_SYS_NICE (setcap cap_sys_nice+ep), "
                                   f"or set an rtprio limit in /etc/security/limits.conf")
-    if request.priority:
-        report.notes.append(kernel_preemption())
+    # every realtime run says it (the README's "Preparing the robot PC"): without a priority
+    # the wake-up waits on the kernel's preemption model as much
+    report.notes.append(kernel_preemption())
     if request.lock_memory:
         if libc is not None and libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
             report.granted.append("memory locked")

@@ -374,8 +374,9 @@ def test_kernel_preemption_is_read_from_debugfs_then_cmdline_then_config(monkeyp
     assert rtsetup.kernel_preemption() == "kernel preemption 'full'"
     files["/sys/kernel/debug/sched/preempt"] = "none (voluntary) full lazy\n"
     assert "'voluntary'" in rtsetup.kernel_preemption()
+    # said by every realtime run, with a priority or without (the wake-up waits on it alike)
     assert any("kernel preemption" in line for line in
-               rtsetup.apply(rtsetup.RealtimeRequest(priority=None)).lines()) is False
+               rtsetup.apply(rtsetup.RealtimeRequest(priority=None)).lines())
 
 
 @pytest.mark.skipif((os.cpu_count() or 1) < 2 or len(os.sched_getaffinity(0)) < 2,
