@@ -417,3 +417,46 @@ def test_a_log_too_large_for_the_free_memory_is_not_read_after_the_run(tmp_path,
     line, = metrics.secact_run_finished(result, registry)
     assert line == compute_log(log, registry).summary_line()
     assert metrics._memory_available() is None or metrics._memory_available() > 0
+
+
+def test_the_two_logs_of_a_split_run_are_measured_and_reported_as_one_run(tmp_path):
+    """Each side of a split graph records what it published, so neither log alone holds the
+    primary motion and the measured state together: `secact metrics` refused them ("no primary
+    motion") and `secact report` showed two half runs. Given both, they are joined into the
+    one run they are, with the figures of the same graph run in one process."""
+    import os
+    import subprocess
+    import sys
+    from conftest import run_cli_process
+    graph = str(CONFIGS / "tennis_ff.yaml")
+    short = ["--duration", "0.6", "--no-progress"]
+    one = run_cli("run", graph, "--record", str(tmp_path / "one.lcmlog"), "--set",
+                  f"nodes.log.params.path={tmp_path}/one.npz", *short)
+    assert one.code == 0, one.err
+    prefix = f"test_metrics_split_{os.getpid()}/"
+    bus = ["--bus", "udpm://239.255.76.67:7667?ttl=0", "--set", f"channel_prefix={prefix}"]
+    robot = subprocess.Popen([sys.executable, "-m", "secact", "run", graph, "--only", "driver",
+                              "emulator", "--record", str(tmp_path / "robot.lcmlog"), *bus,
+                              *short], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    tech = run_cli_process("run", graph, "--only", "source", "technique", "log", "--record",
+                           str(tmp_path / "tech.lcmlog"), "--set",
+                           f"nodes.log.params.path={tmp_path}/two.npz", *bus, *short)
+    robot.communicate(timeout=120)
+    assert robot.returncode == 0 and tech.returncode == 0, tech.stderr
+    parts = [str(tmp_path / "robot.lcmlog"), str(tmp_path / "tech.lcmlog")]
+    res = run_cli("metrics", *parts, "--json", str(tmp_path / "split.json"))
+    assert res.code == 0, res.err
+    assert "joined the parts of one split run of 'tennis_ff'" in res.out
+    ref = run_cli("metrics", str(tmp_path / "one.lcmlog"), "--json", str(tmp_path / "one.json"))
+    assert ref.code == 0
+    (split,), (whole,) = (json.loads((tmp_path / f"{n}.json").read_text())["runs"]
+                          for n in ("split", "one"))
+    for key in ("log", "path"):
+        split.pop(key, None), whole.pop(key, None)
+    assert split == whole
+    rep = run_cli("report", *parts, "-o", str(tmp_path / "r.html"))
+    assert rep.code == 0, rep.err
+    assert "joined the parts" in rep.out and "(1 log(s)" in rep.out
+    # one part alone is still the part it is
+    alone = run_cli("metrics", parts[0])
+    assert alone.code != 0 and "joined" not in alone.out

@@ -57,13 +57,21 @@ def _run(args, registry) -> int:
     if ctl and len(ctl) not in (1, len(args.logs)):
         raise ConfigError(f"--control given {len(ctl)} times for {len(args.logs)} logs: give "
                           "it once for all, or once per log", None)
+    from secact.plugins.report.logdata import load_log, merge_parts
+    runs = [load_log(log, registry, args.graph) for log in args.logs]
+    if not ctl:
+        # the logs of a graph split over processes (each side records what it published) are
+        # measured as the one run they are
+        runs, joined = merge_parts(runs)
+        for line in joined:
+            print(f"metrics: {line}")
     out = []
-    for i, log in enumerate(args.logs):
+    for i, run in enumerate(runs):
         c = ctl[i if len(ctl) > 1 else 0] if ctl else None
-        m = compute_log(log, registry, c, args.joints, graph=args.graph)
+        m = compute(run, load_log(c, registry) if c is not None else None, args.joints)
         out.append(m)
         print(format_run(m))
-        if i < len(args.logs) - 1:
+        if i < len(runs) - 1:
             print()
     if args.json:
         import json

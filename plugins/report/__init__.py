@@ -18,7 +18,7 @@ from secact import hookimpl
 from secact.errors import ConfigError
 from secact.records import CliCommand
 
-from .logdata import RunLog, Series, load_log
+from .logdata import RunLog, Series, load_log, merge_parts
 from .metrics import Table1Row, table1_row
 from .render import render_report, write_report
 
@@ -48,7 +48,11 @@ def _run(args, registry) -> int:
     for i, log in enumerate(args.logs):
         g = graphs[i if len(graphs) > 1 else 0] if graphs else None
         runs.append(load_log(log, registry, g))
-    _one_robot(args.logs, runs)
+    # the logs of a graph split over processes are the one run they are
+    runs, joined = merge_parts(runs)
+    for line in joined:
+        print(f"report: {line}")
+    _one_robot([r.path for r in runs], runs)
     out = args.output or (str(Path(args.logs[0]).with_suffix(".html")) if len(runs) == 1
                           else "report.html")
     split = lambda s: [x.strip() for x in s.split(",") if x.strip()] if s else None

@@ -130,6 +130,11 @@ class RunLog:
     #: Why the log ends early (a partial event at its end: a run killed, or a disk that
     #: filled, while recording), or None for a log read to its last byte.
     truncated: str | None = None
+    #: The nodes the recording process ran, for one part of a graph split over processes
+    #: (``--only``); empty for a whole run. :func:`merge_parts` joins the parts.
+    only: list = field(default_factory=list)
+    #: The logs a merged run was read from (one for a log read alone).
+    parts: list = field(default_factory=list)
 
     def role(self, role: str) -> list[Series]:
         """Channels playing ``role`` (see :data:`ROLES`), in log order."""
@@ -433,8 +438,73 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
     if rate <= 0:
         rate = _rate_from_utime(series) or 1000.0
     name = (data or {}).get("name") or Path(path).stem
+    only = [n for n in (graph_info.only.split(",") if graph_info is not None else []) if n]
     return RunLog(path, name, rate, series, status, data, source, robot, base, kinds, ntypes,
-                  dict(undecoded), truncated)
+                  dict(undecoded), truncated, only, [path])
+
+
+def merge_parts(runs: list[RunLog]) -> tuple[list[RunLog], list[str]]:
+    """The logs of one graph split over processes (``secact run --only``, each recording what
+    its process published) joined into one run each, the others as they are; and a line per
+    join saying what was joined. Parts belong together when they recorded the same graph (name
+    and wiring, :func:`_wiring`) and ran disjoint sets of its nodes; a part without its peers
+    stays alone."""
+    out: list[RunLog] = []
+    notes: list[str] = []
+    groups: dict[tuple, list[int]] = {}
+    for i, r in enumerate(runs):
+        if r.only and r.graph_data is not None:
+            groups.setdefault(_wiring(r), []).append(i)
+    joined: dict[int, RunLog] = {}
+    for idx in groups.values():
+        parts = [runs[i] for i in idx]
+        nodes = [n for p in parts for n in p.only]
+        if len(parts) < 2 or len(nodes) != len(set(nodes)):
+            continue   # alone, or two recordings of one part (two runs): not one run's parts
+        joined[idx[0]] = _join(parts)
+        notes.append("joined the parts of one split run of " + f"'{parts[0].name}': " + " + ".join(
+            f"{p.path} ({', '.join(p.only)})" for p in parts))
+        for i in idx[1:]:
+            joined[i] = None
+    for i, r in enumerate(runs):
+        j = joined.get(i, r)
+        if j is not None:
+            out.append(j)
+    return out, notes
+
+
+def _wiring(run: RunLog) -> tuple:
+    """What the parts of one split run share: the graph's name, rate, channel prefix and
+    its nodes' types and bindings (not their params: a side may ``--set`` those of its own
+    nodes, e.g. a log's path)."""
+    g = run.graph_data or {}
+    nodes = {n: {k: d.get(k) for k in ("type", "inputs", "outputs")}
+             for n, d in (g.get("nodes") or {}).items() if isinstance(d, dict)}
+    return (run.name, (g.get("clock") or {}).get("rate_hz"), g.get("channel_prefix", ""),
+            yaml.safe_dump(nodes, sort_keys=True))
+
+
+def _join(parts: list[RunLog]) -> RunLog:
+    """One run of ``parts`` (see :func:`merge_parts`): every part's channels and statuses."""
+    first = parts[0]
+    series: dict[str, Series] = {}
+    status: dict[str, NodeStatus] = {}
+    undecoded: dict[str, int] = defaultdict(int)
+    for p in parts:
+        for ch, s in p.series.items():
+            # each process records what it publishes: a channel is in one part (should one be
+            # in two, the longer recording of it is kept)
+            if ch not in series or len(s) > len(series[ch]):
+                series[ch] = s
+        status.update(p.status)
+        for k, v in p.undecoded.items():
+            undecoded[k] += v
+    _assign_roles(series, first.node_kinds)
+    cut = [f"{p.path}: {p.truncated}" for p in parts if p.truncated]
+    return RunLog(" + ".join(p.path for p in parts), first.name, first.rate_hz, series, status,
+                  first.graph_data, first.graph_source, first.robot_path, first.base_dir,
+                  first.node_kinds, first.node_types, dict(undecoded),
+                  "; ".join(cut) or None, [], [p.path for p in parts])
 
 
 def _rate_from_utime(series: dict[str, Series]) -> float | None:
