@@ -38,6 +38,14 @@ class NumpyLimiter:
         e = qt - self.q
         vb = (np.sqrt(np.abs(e) * (2.0 / a) + dt * dt) - dt) * a
         tmp = np.minimum(np.maximum(e / dt, qdt - vb), vb + qdt)
+        # no faster toward a position limit than the output can stop from before it
+        with np.errstate(invalid="ignore"):   # (a joint outside its range: no bound that way)
+            d = self.q - self.lower
+            tmp = np.where(d >= 0.0, np.maximum(tmp, -((np.sqrt(d * (2.0 / a) + dt * dt) - dt)
+                                                       * a)), tmp)
+            d = self.upper - self.q
+            tmp = np.where(d >= 0.0, np.minimum(tmp, (np.sqrt(d * (2.0 / a) + dt * dt) - dt)
+                                                * a), tmp)
         tmp = np.minimum(np.maximum(tmp, -vmax), vmax) - self.v
         tmp = np.minimum(np.maximum(tmp, -(a * dt)), a * dt)
         v_new = self.v + tmp

@@ -602,3 +602,19 @@ def test_the_startup_ramp_has_a_speed_cap_of_its_own_whatever_the_limits_say(tmp
     assert speed.max() <= 0.3 + 1e-6, speed.max()
     assert speed.max() > 0.29            # it does ramp, at the cap
     assert 1.5 - 0.3 * 1.0 - 0.02 < q[-1, j] < 1.5 - 0.3 * 1.0 + 0.05
+
+
+def test_a_command_run_into_a_position_limit_is_braked_within_the_acceleration_limit(tmp_path):
+    """A sine that swings the left elbow past its lower limit: the target is clamped at the
+    limit while its velocity still points past it, and the output arrived at 1.5 rad/s and
+    stopped in one tick (1302 rad/s^2 against 40). It now brakes on the stopping curve before
+    the limit: no command beyond any limit, the acceleration included."""
+    from secact.plugins.hw_robot.hostile import limit_violations
+    data = simon_graph({"sine": {"joint": "left_elbow_x", "amplitude": 0.5,
+                                 "frequency_hz": 0.5}}, duration=2.0)
+    result, log = run(tmp_path, data)
+    cmds = [m for m in messages(log, "SIMON_COMMAND") if m.n]
+    bad = limit_violations(cmds, MODEL, DT)
+    assert not any(bad.values()), bad
+    q = np.array([m.q for m in cmds])[:, J["left_elbow_x"]]
+    assert q.min() == pytest.approx(MODEL.lower[J["left_elbow_x"]], abs=1e-3)  # it got there

@@ -8,7 +8,9 @@ commands that respect the robot model's position, velocity, acceleration and tor
 2. the commanded position then moves toward the clamped target through a second-order rate
    limiter: its velocity never exceeds ``velocity_limit`` (scaled) and its velocity never changes
    by more than ``acceleration_limit * dt`` per tick. Near the target it brakes on the
-   discrete-time stopping curve, so it neither overshoots nor rings;
+   discrete-time stopping curve, so it neither overshoots nor rings; toward a position limit
+   it is never faster than it can stop from before the limit (the same curve), whatever the
+   target's velocity says;
 3. a hold (:meth:`JointLimiter.brake`) is a controlled stop: the velocity falls to zero at the
    acceleration limit, then the pose is held.
 
@@ -217,6 +219,18 @@ class JointLimiter:
             x = e / dt
             x = x if x > lo else lo
             x = x if x < hi else hi
+            # Never faster toward a position limit than the output can stop from in the
+            # distance left (the same stopping curve): a target clamped at a limit while its
+            # velocity still points past it had the output arrive at speed and stop in one
+            # tick, 30x the acceleration limit. (A joint outside its range: no bound that way.)
+            d = qi - lo_i
+            if d >= 0.0:
+                lo = -((sqrt(d * two_a + dt2) - dt) * a)
+                x = x if x > lo else lo
+            d = hi_i - qi
+            if d >= 0.0:
+                hi = (sqrt(d * two_a + dt2) - dt) * a
+                x = x if x < hi else hi
             lo = -vm
             x = x if x > lo else lo
             x = (x if x < vm else vm) - vi                 # v_des - v

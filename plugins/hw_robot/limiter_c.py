@@ -55,6 +55,16 @@ int secact_limiter_step(int n, const double *qt, const double *qdt, const double
         double x = e / dt;
         x = x > lo ? x : lo;
         x = x < hi ? x : hi;
+        double d = qi - c[4];
+        if (d >= 0.0) {
+            lo = -((sqrt(d * c[0] + dt2) - dt) * c[1]);
+            x = x > lo ? x : lo;
+        }
+        d = c[5] - qi;
+        if (d >= 0.0) {
+            hi = (sqrt(d * c[0] + dt2) - dt) * c[1];
+            x = x < hi ? x : hi;
+        }
         lo = -vm;
         x = x > lo ? x : lo;
         x = (x < vm ? x : vm) - vi;
