@@ -737,3 +737,72 @@ def test_a_motion_param_the_sources_do_not_take_is_refused_naming_it(item, expec
                                           rf"{expected}"):
         motion_params([item])
     assert motion_params(["time_scale=2", "missing=zero"]) == {"time_scale": 2, "missing": "zero"}
+
+
+def test_a_designed_graph_writes_a_value_it_holds_twice_out_in_full():
+    """One ``rest`` dict given to the source and the technique was written as ``&id001`` and
+    ``*id001``: now each place has the value itself, and the graph reads back the same."""
+    from secact.plugins.design.graphs import dump_graph
+    rest = {"a": 0.1, "b": -0.2}
+    graph = {"nodes": {"source": {"params": {"rest": rest}},
+                       "technique": {"params": {"rest": rest}}}}
+    text = dump_graph(graph, ["note"])
+    assert "&" not in text and "*" not in text, text
+    assert yaml.safe_load(text) == graph
+
+
+def test_a_run_on_the_effort_limit_or_a_stop_or_a_fault_is_not_a_design():
+    """A collapsing humanoid (waist torque-saturated 99 % of the run, against its stop) had been
+    designed on as its "secondary motion"; a push's few saturated ticks are still fine."""
+    from secact.plugins.design.evaluate import SATURATION_SHARE, RunFigures
+    ok = RunFigures(True, "PASS", primary_rms=0.01, saturated={"torso": 0.01}, stop_share=0.01)
+    assert ok.failures(0.05) == []
+    sat = RunFigures(True, "PASS", primary_rms=0.01, saturated={"WAIST_P": 0.99, "x": 0.01})
+    (why,) = sat.failures(0.05)
+    assert "WAIST_P 99 %" in why and "x " not in why
+    assert RunFigures(True, "PASS", primary_rms=0.01,
+                      stop_share=SATURATION_SHARE + 0.01).failures(0.05)
+    faulted = RunFigures(True, "PASS", primary_rms=0.01, faults=["driver: following error"])
+    assert faulted.failures(0.05) == ["the run faulted (driver: following error)"]
+
+
+def test_a_technique_that_moves_nothing_beyond_the_baseline_is_said_so():
+    from secact.plugins.design.command import BEYOND_BASELINE, NOISE_PP_RAD, _beyond_baseline
+    from secact.plugins.design.evaluate import RunFigures
+    names = ["a", "b", "c"]
+    judged = np.array([False, True, True])
+    base = RunFigures(True, "PASS", pp=np.array([1.0, 0.010, 0.004]))
+    same = RunFigures(True, "PASS", pp=np.array([1.0, 0.011, 0.006]))
+    note = _beyond_baseline(same, base, judged, names)
+    assert note is not None and "no secondary action beyond the baseline" in note and " b " in note
+    more = RunFigures(True, "PASS",
+                      pp=np.array([1.0, BEYOND_BASELINE * 0.010 + NOISE_PP_RAD + 1e-3, 0.0]))
+    assert _beyond_baseline(more, base, judged, names) is None
+    # the primary joint's motion is not the technique's
+    primary_only = RunFigures(True, "PASS", pp=np.array([9.0, 0.010, 0.004]))
+    assert _beyond_baseline(primary_only, base, judged, names) is not None
+
+
+def test_the_limit_hint_names_every_joint_held_on_a_limit_with_one_rest_that_frees_them():
+    """Both shoulders of a humanoid rest at 0 just below their lower limit (0.0087 rad), and one
+    knee the motion held: the hint named one joint, and its rest suggestion did not help."""
+    from types import SimpleNamespace
+    from secact.plugins.design.command import _on_limit_hint
+    model = SimpleNamespace(joint_names=["R_SH", "L_SH", "KNEE", "ARM"],
+                            lower=np.array([0.0087, 0.0087, -2.0, -1.0]),
+                            upper=np.array([3.0, 3.0, 0.0, 1.0]))
+    q = np.zeros((50, 4))
+    q[:, 0] = q[:, 1] = 0.0087          # held (clamped) on the lower limit
+    q[:, 3] = np.linspace(0.0, 1.0, 50)  # the motion moves ARM onto its upper limit
+    said = []
+    _on_limit_hint(said.append, model, SimpleNamespace(traj=SimpleNamespace(q=q)),
+                   {"rest": {"OTHER": 0.3}})
+    (line,) = said
+    for name in ("R_SH", "L_SH", "KNEE", "ARM"):
+        assert name in line, line
+    rest = json.loads(line.split("rest='")[1].split("'")[0])
+    assert rest["OTHER"] == 0.3 and "ARM" not in rest   # a moved joint: the file's to change
+    for name in ("R_SH", "L_SH", "KNEE"):
+        i = model.joint_names.index(name)
+        assert model.lower[i] + 0.05 < rest[name] < model.upper[i] - 0.05
+    assert "motion file" in line

@@ -309,6 +309,41 @@ def test_a_joint_the_file_lacks_held_at_a_rest_outside_its_range_is_refused(tmp_
                     limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
 
 
+def test_every_joint_held_at_a_rest_outside_its_range_is_named_in_one_error(tmp_path):
+    """A lab fixed one joint's rest, ran again, got the next joint, and so on three times: now
+    every out-of-range rest is named at once, with one rest mapping that brings them all
+    inside (and a rest just past a range, which the driver would clamp every tick, is
+    noted)."""
+    finite = [i for i in range(PLAIN_MODEL.dof) if np.isfinite(PLAIN_MODEL.upper[i])
+              and PLAIN_MODEL.upper[i] - PLAIN_MODEL.lower[i] < 2 * np.pi]
+    assert len(finite) >= 3
+    moved, *held = [PLAIN_MODEL.joint_names[i] for i in finite[:3]]
+    path = tmp_path / "one.csv"
+    path.write_text(f"time,{moved}\n0,0\n1,0.1\n")
+    rest = {n: float(PLAIN_MODEL.upper[PLAIN_MODEL.joint_names.index(n)] + 1.0) for n in held}
+    with pytest.raises(MotionFileError) as exc:
+        load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero", rest=rest,
+                    limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+    msg = str(exc.value)
+    assert all(n in msg for n in held) and "rest values" in msg, msg
+    fix = msg.split("(rest: ")[1].split("}")[0] + "}"
+    import yaml
+    suggested = yaml.safe_load(fix)
+    assert set(suggested) == set(held)
+    for n, v in suggested.items():   # the suggestion loads
+        i = PLAIN_MODEL.joint_names.index(n)
+        assert PLAIN_MODEL.lower[i] < v < PLAIN_MODEL.upper[i]
+    load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero", rest=suggested,
+                limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+    # just past its range (inside the tolerance): loaded, the clamp on every tick noted
+    i = PLAIN_MODEL.joint_names.index(held[0])
+    notes = []
+    load_motion(path, 100.0, PLAIN_MODEL.joint_names, missing="zero", notes=notes,
+                rest={held[0]: float(PLAIN_MODEL.upper[i] + 0.01)},
+                limits=(PLAIN_MODEL.lower, PLAIN_MODEL.upper))
+    assert any(held[0] in n and "clamps it on every tick" in n for n in notes), notes
+
+
 @pytest.mark.parametrize("name, data", [
     ("bom.csv", b"\xef\xbb\xbftime,a,b\n0,0,0\n0.5,0.25,-0.5\n1,0,0\n"),
     ("semicolon.csv", b"time;a;b\n0;0;0\n0,5;0,25;-0,5\n1;0;0\n"),

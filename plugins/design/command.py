@@ -113,6 +113,28 @@ def _fmt_top(fig, mask, names, n=3) -> str:
     return ", ".join(f"{names[i]} {math.degrees(fig.pp[i]):.2f}" for i in idx)
 
 
+#: A technique whose most-moving judged joint swings less than this many times the baseline's
+#: (plus :data:`NOISE_PP_RAD`, the encoders' own peak to peak) adds no secondary action.
+BEYOND_BASELINE = 1.5
+NOISE_PP_RAD = math.radians(0.05)
+
+
+def _beyond_baseline(fig, base, judged, names) -> str | None:
+    """A notice when the design of a technique moves the judged joints no more than the
+    baseline does (a graph written, but nothing of the technique to see), else ``None``."""
+    mask = np.asarray(judged, bool)
+    if base is None or base.pp is None or fig.pp is None or not mask.any():
+        return None
+    ours, theirs = float(np.max(fig.pp[mask])), float(np.max(base.pp[mask]))
+    if ours > BEYOND_BASELINE * theirs + NOISE_PP_RAD:
+        return None
+    j = names[int(np.argmax(np.where(mask, fig.pp, -1.0)))]
+    return (f"notice: no secondary action beyond the baseline's: {j} {math.degrees(ours):.2f} "
+            f"deg p-p against the baseline's largest {math.degrees(theirs):.2f} deg (under "
+            f"{BEYOND_BASELINE:g}x it); the motion drives these joints too little for the "
+            f"technique to show (a faster or larger primary motion, or another technique)")
+
+
 def _refused(log, robot: Path, baseline: Path, why: str, joints) -> int:
     """Say why nothing can be designed on this robot and motion, and what to change; exit 3
     (refused by the stability check), the baseline graph left for `secact check`."""
@@ -172,7 +194,8 @@ def _lower_derived(d, registry, urdf: Path, motion: Path, out: Path, prefix: str
                   f"use")
 
 
-def _infeasible(log, baseline: Path, fails: list, model, an, bound: float) -> int:
+def _infeasible(log, baseline: Path, fails: list, model, an, bound: float,
+                mparams: dict | None = None) -> int:
     """The robot's own servo cannot follow the primary motion within the requirements: no
     technique can (each runs the hardware at these gains behind a softer simulation). Say what
     fails and what to change; exit 1, the baseline graph left to run."""
@@ -195,22 +218,55 @@ def _infeasible(log, baseline: Path, fails: list, model, an, bound: float) -> in
             f"effort limit ({effort[k]:g}): the robot cannot carry it there (a counterbalance "
             f"the model lacks? a higher effort limit in the robot file, or a motion that loads "
             f"it less)")
-    lo, hi = np.asarray(model.lower, float), np.asarray(model.upper, float)
-    q = np.asarray(an.traj.q, float)
-    at_limit = np.isclose(q, lo, atol=1e-6) | np.isclose(q, hi, atol=1e-6)
-    on_stop = [n for i, n in enumerate(model.joint_names) if at_limit[:, i].any()]
-    if on_stop and any("limit margin" in f or "clamped" in f for f in fails):
-        log(f"  the motion holds {', '.join(on_stop[:6])} on a joint limit, where no command can "
-            f"keep a margin: give {'them' if len(on_stop) > 1 else 'it'} a pose off the limit "
-            f"(--motion-param rest='{{\"{on_stop[0]}\": ...}}', or in the motion file)")
+    if any("limit margin" in f or "clamped" in f for f in fails):
+        _on_limit_hint(log, model, an, mparams or {})
+    carried = load[k] <= 1.0   # (otherwise no gains or speed make the robot carry it)
     if share[j] > 1.0:
         log(f"  the motion itself moves {model.joint_names[j]} at {qd[:, j].max():.2f} rad/s, "
             f"{100 * share[j]:.0f} % of its velocity limit ({vmax[j]:g} rad/s): slow it down, e.g. "
             f"--motion-param time_scale={math.ceil(10 * share[j] * 1.1) / 10:g}")
-    else:
+    elif carried:
         log(f"  run {baseline} (`secact run`) to see it; raise the robot's gains, slow the motion "
             f"(--motion-param time_scale=2) or loosen the bound (--bound, now {bound:g} rad)")
+    else:
+        log(f"  run {baseline} (`secact run`) to see it")
     return 1
+
+
+def _on_limit_hint(log, model, an, mparams: dict) -> None:
+    """Name every joint the primary motion holds on (or beyond) a limit, where no command can
+    keep a margin, with the rest pose that lifts off it each one the motion does not move
+    (off the limit by a tenth of the range, at most 0.1 rad, and at least the limit margin),
+    all in one ``--motion-param rest=...``."""
+    from .evaluate import limit_margins
+    lo, hi = np.asarray(model.lower, float), np.asarray(model.upper, float)
+    q = np.asarray(an.traj.q, float)
+    with np.errstate(invalid="ignore"):   # (infinite limits: continuous joints)
+        low, high = (q <= lo + 1e-6).any(axis=0), (q >= hi - 1e-6).any(axis=0)
+    on = np.flatnonzero(low | high)
+    if not on.size:
+        return
+    names = model.joint_names
+    # a joint the motion moves onto a limit needs another motion; one it holds there (a joint
+    # the file leaves out sits at its rest value) a rest pose off it
+    moved = {names[i] for i in on if np.ptp(q[:, i]) > 1e-6}
+    # off the limit by more than the margin a command keeps (a tenth of the range, at most
+    # 0.1 rad, as the motion sources suggest)
+    margin = np.maximum(limit_margins(model), np.minimum(0.1, 0.1 * (hi - lo)))
+    rest = dict(mparams.get("rest") or {})
+    held = []
+    for i in on:
+        if names[i] in moved:
+            continue
+        rest[names[i]] = float(f"{(lo[i] + margin[i]) if low[i] else (hi[i] - margin[i]):.4g}")
+        held.append(names[i])
+    said = ", ".join(f"{names[i]} ({'lower' if low[i] else 'upper'} limit "
+                     f"{lo[i] if low[i] else hi[i]:.4g})" for i in on)
+    log(f"  the motion holds {said} on or beyond a joint limit, where no command can keep a "
+        f"margin: " + (f"give {'them' if len(held) > 1 else 'it'} a pose off the limit, "
+                       f"--motion-param rest='{json.dumps(rest)}'" if held else "")
+        + (" (or move them off it in the motion file)" if held and len(held) < on.size else
+           "" if held else "move them off it in the motion file"))
 
 
 def run(args, registry) -> int:
@@ -255,9 +311,17 @@ def _design(args, registry, loaded: dict) -> int:
     if getattr(args, "scenario", None):  # read first: a bad file is refused before any work
         from .scenario import load_scenario
         scenario = loaded["scenario"] = load_scenario(args.scenario)
-    ramps, ramp_note = primary_ramps(model, motion, mparams)
-    mparams.update(ramps)
-    an = analyse_motion(model, motion, make_sim, args.primary, motion_params=mparams)
+    from secact.plugins.sources import MotionFileError
+    try:
+        ramps, ramp_note = primary_ramps(model, motion, mparams)
+        mparams.update(ramps)
+        an = analyse_motion(model, motion, make_sim, args.primary, motion_params=mparams)
+    except MotionFileError as exc:
+        # the sources speak of their graph params (``rest: {...}``); here those are given on
+        # the command line
+        raise MotionFileError(f"{exc}\n  (with `secact design`, a motion param is given as "
+                              f"--motion-param KEY=JSON, e.g. --motion-param "
+                              f"rest='{{\"joint\": 0.1}}')") from None
     pushed = scenario is not None and scenario.pushes
     ladder = (_floats(args.amplification, "--amplification") if args.amplification
               else PUSH_AMPLIFICATION if pushed else AMPLIFICATION)
@@ -305,7 +369,7 @@ def _design(args, registry, loaded: dict) -> int:
         return _refused(log, robot, base_path, d.zeta_rule, [])
     base_fails = bfig.failures(args.bound)
     if base_fails:
-        return _infeasible(log, base_path, base_fails, model, an, args.bound)
+        return _infeasible(log, base_path, base_fails, model, an, args.bound, mparams)
     who = ("every joint (the push scenario's rule: a joint at the hardware's gains cannot give "
            "under the push; the feedforward carries the motion) at the lowest gains"
            if pushed else
@@ -385,7 +449,10 @@ def _design(args, registry, loaded: dict) -> int:
                 lines.append(f"{label}: primary RMS {x.figures.primary_rms:.4f} rad, clamps "
                              f"{x.figures.clamps}; secondary p-p [deg]: "
                              f"{_fmt_top(x.figures, d.judged, d.names)}")
-        for ln in lines[-(2 if c1 is c else 3):]:
+        gain = _beyond_baseline(c.figures, bfig, d.judged, d.names)
+        if gain is not None:
+            lines.append(gain)
+        for ln in lines[-((2 if c1 is c else 3) + (gain is not None)):]:
             log(f"    {ln}")
         lines += ["", "  source --PRIMARY--> technique --TECH_COMMAND--> driver --ROBOT_COMMAND--> "
                   "emulator --ROBOT_STATE--> driver"]

@@ -14,6 +14,10 @@ CLAMPS = ("clamped_position", "clamped_velocity", "clamped_torque")
 #: and at most half the primary motion's own distance to that limit.
 LIMIT_MARGIN_RAD = math.radians(5.0)
 LIMIT_MARGIN_FRACTION = 0.10
+#: Share of a run's ticks a joint of the (emulated) robot may spend torque-saturated or
+#: pressing a joint stop: a push's few ticks are the robot's to take, a motion held on its
+#: effort limit or a stop (a joint sagging onto it) is not secondary action.
+SATURATION_SHARE = 0.05
 
 
 def limit_margins(model) -> np.ndarray:
@@ -55,6 +59,12 @@ class RunFigures:
     check_joints: list = field(default_factory=list)
     #: measured minus primary position per sample (what ``pp`` is the peak to peak of)
     dev: np.ndarray = None
+    #: what the run's nodes reported as faults ("node: reason")
+    faults: list = field(default_factory=list)
+    #: per joint of the robot that saturated, the share of the run's ticks it did
+    saturated: dict = field(default_factory=dict)
+    #: share of the run's ticks the robot pressed a joint stop
+    stop_share: float = 0.0
 
     def window_pp(self, t0: float, t1: float) -> np.ndarray:
         """Per joint the peak to peak of :attr:`dev` between ``t0`` and ``t1`` [s]."""
@@ -74,7 +84,15 @@ class RunFigures:
         """Why this run is not acceptable (empty: it is)."""
         if not self.check_ok:
             return [self.check_line]
-        out = []
+        out = [f"the run faulted ({f})" for f in self.faults[:2]]
+        sat = {j: v for j, v in self.saturated.items() if v > SATURATION_SHARE}
+        if sat:
+            out.append("the robot's torque saturated on " + ", ".join(
+                f"{j} {100 * v:.0f} %" for j, v in sorted(sat.items(), key=lambda kv: -kv[1])[:3])
+                + f" of the run (more than {100 * SATURATION_SHARE:g} %: its effort limit "
+                  f"cannot carry the motion)")
+        if self.stop_share > SATURATION_SHARE:
+            out.append(f"the robot pressed a joint stop {100 * self.stop_share:.0f} % of the run")
         if not np.isfinite(self.primary_rms) or self.primary_rms > primary_bound:
             out.append(f"primary RMS {self.primary_rms:.4f} rad > {primary_bound:g}")
         if self.limit_slack is not None and np.any(self.limit_slack < 0):
@@ -115,6 +133,12 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigu
         return RunFigures(False, line, check_joints=bad)
     result = Runner(graph, registry, record="").run()
     clamps = sum(result.counters.get("driver", {}).get(c, 0) for c in CLAMPS)
+    faults = [f"{node}: {why}" for node, whys in result.faults.items() for why in whys]
+    emu = result.counters.get("emulator", {})
+    ticks = max(int(result.ticks), 1)
+    saturated = {k.split(":", 1)[1]: v / ticks for k, v in emu.items()
+                 if k.startswith("saturated:")}
+    stop_share = emu.get("stop_contact_ticks", 0) / ticks
     z = np.load(npz)
     names = list(z["state_names"])
     order = [names.index(n) for n in model.joint_names]
@@ -143,4 +167,4 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigu
     dev = q - mq
     return RunFigures(True, line, list(model.joint_names), rms, dev.max(axis=0) - dev.min(axis=0),
                       q.var(axis=0), slack, speed, int(clamps), True, st / graph.rate_hz, q,
-                      dev=dev)
+                      dev=dev, faults=faults, saturated=saturated, stop_share=stop_share)

@@ -51,7 +51,14 @@ def graph_dict(name: str, out_dir: Path, robot: Path, motion: Path, duration: fl
 
 
 class _Dumper(yaml.SafeDumper):
-    """Flow style for the innermost mappings and lists (one line per param)."""
+    """Flow style for the innermost mappings and lists (one line per param), and every value
+    written out where it is used: a dict the graph holds twice (one ``rest`` for the source and
+    the technique) is not an ``&id001`` anchor and ``*id001`` alias, which a reader of the
+    graph has to resolve by hand."""
+
+    def ignore_aliases(self, data) -> bool:
+        """Never an alias (see the class)."""
+        return True
 
 
 def _represent_dict(dumper, data):

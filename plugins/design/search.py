@@ -214,6 +214,8 @@ class Designer:
         self.names = list(model.joint_names)
         self._n = 0
         self.tune_note = ""
+        #: why a technique had no candidate to run at all (e.g. SIL without a passive joint)
+        self.no_candidate = ""
         # judged secondary joints: the reached ones of SIL's passive set (free, or the reached
         # carried ones), else every reached secondary joint; a joint the motion does not reach
         # can only move by its own weight, which is not secondary action
@@ -487,6 +489,8 @@ class Designer:
         while True:
             passive = self.an.select(self.sil_passive)
             if not passive:
+                self.no_candidate = ("SIL has no passive joint left (the SIL passive set notes "
+                                     "above say why each was kept actuated)")
                 return None, runs_all
             base = {"passive": passive, **self.lever_params(amp), **(self.sil_stops or {})}
             spec, lin_of, _ = self.loops_of("sil", base)
@@ -587,7 +591,10 @@ class Designer:
         """Why a factor could not be designed: the last candidate's failures (the check's line
         when it refused the loops)."""
         if not runs:
-            return f"no secondary gains pass the stability check ({self.tune_note})"
+            if self.no_candidate:
+                return self.no_candidate
+            return ("no secondary gains pass the stability check"
+                    + (f" ({self.tune_note})" if self.tune_note else ""))
         return "; ".join(runs[-1].failures) or "no candidate met every requirement"
 
     def amplify(self, design_at, first=None):

@@ -244,18 +244,36 @@ def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, un
                 f"[{lo:.4g}, {hi:.4g}] rad ([{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg)")
 
     rest = dict(rest or {})
+    outside = []   # every rest value outside its joint's range, all named in one error
     for j, name in enumerate(robot_joints):
         r = float(rest.get(name, 0.0))
         if name in fnames and name not in rest:
             continue   # the file moves it; rest is only the ramps' pose, 0 unless given
         if not lower[j] - tol_of[name] <= r <= upper[j] + tol_of[name]:
-            held = ("is not in the file and is held at its rest value" if name not in fnames
-                    else "has a rest value (the ramps' pose)")
-            raise MotionFileError(
-                f"{path}: robot joint {name} {held} {r:g} {unit(name)}, outside its range "
-                f"[{lower[j]:.4g}, {upper[j]:.4g}] {unit(name)}: give it a rest value inside the "
-                f"range (rest: {{{name}: {_inside(0.0, lower[j], upper[j]):.4g}}})"
-                + (", or add it to the file" if name not in fnames else ""))
+            outside.append((j, name, r))
+        elif not lower[j] <= r <= upper[j]:
+            # within the tolerance, but every tick of the run: the driver clamps each one
+            notes.append(f"robot joint {name} is held at its rest value {r:g} {unit(name)}, "
+                         f"{min(abs(r - lower[j]), abs(r - upper[j])):.3g} {unit(name)} outside "
+                         f"its range [{lower[j]:.4g}, {upper[j]:.4g}] (the driver clamps it on "
+                         f"every tick): give it a rest value inside (rest: "
+                         f"{{{name}: {_inside(0.0, lower[j], upper[j]):.4g}}})")
+    if outside:
+        j, name, r = outside[0]
+        held = ("is not in the file and is held at its rest value" if name not in fnames
+                else "has a rest value (the ramps' pose)")
+        fix = dict(rest)
+        fix.update({n: float(f"{_inside(0.0, lower[i], upper[i]):.4g}") for i, n, _ in outside})
+        fix_text = "{" + ", ".join(f"{n}: {v:g}" for n, v in fix.items()) + "}"
+        more = (f"; so are {', '.join(f'{n} ({v:g} {unit(n)}, range [{lower[i]:.4g}, {upper[i]:.4g}])' for i, n, v in outside[1:])}"
+                if len(outside) > 1 else "")
+        raise MotionFileError(
+            f"{path}: robot joint {name} {held} {r:g} {unit(name)}, outside its range "
+            f"[{lower[j]:.4g}, {upper[j]:.4g}] {unit(name)}{more}: give "
+            f"{'them rest values' if len(outside) > 1 else 'it a rest value'} inside the range "
+            f"(rest: {fix_text})"
+            + (", or add them to the file" if any(n not in fnames for _, n, _ in outside)
+               else ""))
     if not len(fnames):
         return
     cols = [index[n] for n in fnames]
