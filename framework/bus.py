@@ -25,6 +25,10 @@ from .msgauth import Sealer, load_key, sealed
 
 log = logging.getLogger("secact.bus")
 
+#: Datagrams one :meth:`Bus.handle` call decodes at most (a graph's tick brings tens; a
+#: lockstep peer's burst of its sync window a few hundred).
+MAX_PER_HANDLE = 256
+
 DEFAULT_URL = "memq://"
 LOCAL_UDPM_URL = "udpm://239.255.76.67:7667?ttl=0"
 #: Messages a subscription may queue before LCM drops new ones; the default of 30 is far too
@@ -162,6 +166,11 @@ class Bus:
         #: graph-local channel -> its publish function (:meth:`publisher`)
         self._publishers: dict[str, Callable[[Any], bytes | None]] = {}
         self._fd = self.lc.fileno()
+        #: calls of :meth:`handle` that left messages waiting (more than
+        #: :data:`MAX_PER_HANDLE`): a flood on the bus
+        self.overloaded = 0
+        #: channel -> messages from other processes dropped on channels this process writes
+        self.foreign: dict[str, int] = {}
         #: Stamps session, sequence number and MAC on command-like messages (msgauth.py).
         self.seal = Sealer(load_key())
         #: Lockstep across processes: the last ``resend_memory`` ticks of what went on the wire,
@@ -296,7 +305,7 @@ class Bus:
         return on_data
 
     def subscribe(self, channel: str, msg_type: type, callback: Callable[[Any], None],
-                  direct: bool = False):
+                  direct: bool = False, local_only: bool = False):
         """Deliver every message on ``channel`` decoded as ``msg_type`` to ``callback(msg)``.
 
         A packet that fails to decode (wrong type fingerprint, truncated) is counted in
@@ -305,7 +314,10 @@ class Bus:
         A message published on this same bus reaches ``callback`` at the next :meth:`handle`
         or :meth:`dispatch_local`; with ``direct=True`` already inside :meth:`publish` (for a
         callback that only stores the message, such as the scheduler's mailboxes: it must not
-        publish, nor expect to run after the publisher's other work).
+        publish, nor expect to run after the publisher's other work). With ``local_only=True``
+        (a channel this process writes) what comes from another process is dropped and counted
+        in :attr:`foreign`: another writer on the channel (a second graph or robot on the same
+        prefix, a stale process) must not pass for this process's own.
         """
         wire = self.prefix + channel
         hub = self._hub
@@ -314,7 +326,17 @@ class Bus:
         hub.typed.setdefault(wire, []).append(entry)
         hub.version += 1
         self._typed.append((wire, entry))
-        decode = self._decoder(channel, msg_type, callback)
+        if local_only:
+            def foreign(_msg) -> None:
+                # decoded (garbage stays a decode error, counted as such): another writer
+                n = self.foreign[channel] = self.foreign.get(channel, 0) + 1
+                if n == 1:
+                    log.warning("channel %s: dropped a message from another process on a "
+                                "channel this process writes (another graph or robot on the "
+                                "same channels? give each its own channel_prefix)", wire)
+            decode = self._decoder(channel, msg_type, foreign)
+        else:
+            decode = self._decoder(channel, msg_type, callback)
 
         def on_raw(_wire: str, data: bytes) -> None:
             if echo and data in echo:  # published in this process, already delivered as object
@@ -362,11 +384,18 @@ class Bus:
             timeout = 0.0
         fd = self._fd
         ready, _, _ = select.select([fd], [], [], max(timeout, 0.0))
+        taken = 0
         while ready:
+            if taken == MAX_PER_HANDLE:
+                # A flood (50 kHz of decodable commands froze a loop for seconds): the rest
+                # waits for the next call, or the kernel drops it when the socket's buffer
+                # fills, and the loop keeps ticking (its watchdogs hold the robot).
+                self.overloaded += 1
+                break
             self.lc.handle()
-            n += 1
+            taken += 1
             ready, _, _ = select.select([fd], [], [], 0.0)
-        return n + self.dispatch_local()
+        return n + taken + self.dispatch_local()
 
     def close(self) -> None:
         """Drop this bus's subscriptions (the shared memq instance stays open)."""

@@ -66,6 +66,11 @@ RESEND_AFTER_S = 0.05
 #: Ticks of sent messages a lockstep writer keeps per channel for such requests (more than the
 #: SYNC_WINDOW a reader can lag behind).
 RESEND_MEMORY = 4 * SYNC_WINDOW
+#: A mailbox keeps messages of at most this many ticks beyond its window (see _Mailbox.put).
+FUTURE_TICKS = 4096
+#: A message this many ticks older than a channel's latest is a restarted writer or another
+#: stream (the latest from now on), not a datagram delivered out of order.
+REORDER_TICKS = 64
 #: Realtime split: how far ahead of its own start a process proposes the common tick-0 epoch
 #: (and so how long it listens for peers starting with it; it never waits for them longer).
 REALTIME_START_S = 1.0
@@ -106,6 +111,10 @@ class RunResult:
     late_ticks: int = 0
     late_inputs: dict[str, int] = field(default_factory=dict)
     decode_errors: dict[str, int] = field(default_factory=dict)
+    #: calls of the bus's handle that left messages waiting (a flood, secact.bus.MAX_PER_HANDLE)
+    bus_overloaded: int = 0
+    #: channel -> messages another process published on a channel this process writes
+    foreign_messages: dict[str, int] = field(default_factory=dict)
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
     summaries: dict[str, list[str]] = field(default_factory=dict)
     record: str | None = None
@@ -172,6 +181,10 @@ class RunResult:
         if self.decode_errors:
             lines.append("  decode errors: " + ", ".join(f"{k}={v}" for k, v in
                                                           self.decode_errors.items()))
+        if self.bus_overloaded:
+            lines.append(f"  bus overloaded {self.bus_overloaded} time(s): more messages "
+                         f"arrived at once than a tick takes in (a flood on the bus?); the "
+                         f"rest was left to the socket, which drops what it cannot hold")
         if self.node_timing:
             lines.append("  tick time per node (us, p50 / p99 / max): " + ", ".join(
                 f"{n} {t['p50']:.0f}/{t['p99']:.0f}/{t['max']:.0f}"
@@ -208,12 +221,20 @@ class _Mailbox:
         self.low = 0
 
     def put(self, msg: Any) -> None:
-        if msg.tick >= self.low:  # older ticks are pruned already (a restarted writer's)
-            self.by_tick[msg.tick] = msg
+        tick = msg.tick
+        # older ticks are pruned already (a restarted writer's); far future ones are no
+        # writer of this graph's (its peers are at most a sync window ahead): kept, a stream
+        # of forged tick numbers grew the process by 20 MB/s
+        if self.low <= tick <= self.low + self.keep + FUTURE_TICKS:
+            self.by_tick[tick] = msg
+        latest = self.latest
         # A new publisher session (a restarted upstream process) is the latest at once, even
-        # though its ticks start again from 0 (msgauth.py stamps sessions).
-        if (self.latest is None or msg.tick >= self.latest.tick
-                or getattr(msg, "session", 0) != getattr(self.latest, "session", 0)):
+        # though its ticks start again from 0 (msgauth.py stamps sessions); so is a message
+        # far behind the latest (a restarted robot bridge, whose states have no session, or
+        # another stream: one forged tick number must not hide the channel for good); a
+        # datagram a little older than the latest is a reordered one, and is not.
+        if (latest is None or tick >= latest.tick or tick < latest.tick - REORDER_TICKS
+                or getattr(msg, "session", 0) != getattr(latest, "session", 0)):
             self.latest = msg
 
     def prune(self, k: int) -> bool:
@@ -510,6 +531,13 @@ class Runner:
             bus.close()
         wall = time.perf_counter() - t0
         result = self._result(nodes, bus, wall, time.process_time() - cpu0, fault)
+        if result.foreign_messages:
+            result.faults.setdefault("bus", []).append(
+                "another process published on channel(s) this process writes: " + ", ".join(
+                    f"{c} ({n} message(s), dropped)" for c, n in result.foreign_messages.items())
+                + "; a second graph or robot on the same channels (give each its own "
+                  "channel_prefix), or a stale process of this graph still running")
+            result.origins["bus"] = self.bus_url
         if getattr(self, "_clock_cut", ""):
             result.faults.setdefault("clock", []).append(self._clock_cut)
             result.origins["clock"] = "the robot-clocked loop"
@@ -549,6 +577,8 @@ class Runner:
         return RunResult(g.name, self.mode, ran, wall, late.late,
                          late_inputs={n: self._late_inputs[n] for n in self.local},
                          decode_errors=dict(bus.decode_errors),
+                         bus_overloaded=bus.overloaded,
+                         foreign_messages=dict(bus.foreign),
                          counters={n: dict(node.ctx.counters) for n, node in nodes.items()},
                          summaries={n: lines for n, lines in summaries.items() if lines},
                          record=self.record, record_kept=self._record_kept,
@@ -576,19 +606,30 @@ class Runner:
     def _subscribe(self, bus: Bus) -> None:
         g = self.graph
         self.mailboxes: dict[str, _Mailbox] = {}
+        self._written_here = {ch for ch, w in g.writers.items() if w in self.local}
         for name in self.local:
             for b in g.nodes[name].inputs.values():
                 box = self.mailboxes.get(b.channel)
                 if box is None:
                     box = self.mailboxes[b.channel] = _Mailbox(keep=b.delay + 1)
-                    # direct: a mailbox only stores, so it can take the message inside publish
-                    bus.subscribe(b.channel, g.channel_types[b.channel], box.put, direct=True)
+                    # direct: a mailbox only stores, so it can take the message inside publish;
+                    # a channel written here takes nothing from other processes (a second
+                    # robot's state on it had been taken for this robot's)
+                    bus.subscribe(b.channel, g.channel_types[b.channel], box.put, direct=True,
+                                  local_only=b.channel in self._written_here)
                 box.keep = max(box.keep, b.delay + 1)
         self.remote_done: dict[str, int] = {}
+        self._foreign_syncs = 0
         #: nodes whose process has ended its loop (its last sync said so)
         self.remote_finished: set[str] = set()
         if self.remote:
             def on_sync(msg):
+                if msg.graph != g.name:
+                    # another graph's processes on this bus (same prefix): their epoch, ticks
+                    # and ends are not this graph's (another graph's "done" stopped a
+                    # technique side mid-motion)
+                    self._foreign_syncs += 1
+                    return
                 names = msg.message
                 if names.startswith("@resend "):  # "@resend <channel> <tick>": a reader lost it
                     _, channel, tick = names.split(" ", 2)
@@ -616,7 +657,6 @@ class Runner:
         self._replay = self._load_replay() if self.replay_path else {}
         self._last_sync = 0.0
         self._last_seen: dict[tuple[str, str], Any] = {}
-        self._written_here = {ch for ch, w in g.writers.items() if w in self.local}
         self._resent = 0
         self._resend_requests = 0
         if self.remote and self.mode == "lockstep":

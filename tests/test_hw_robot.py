@@ -618,3 +618,35 @@ def test_a_command_run_into_a_position_limit_is_braked_within_the_acceleration_l
     assert not any(bad.values()), bad
     q = np.array([m.q for m in cmds])[:, J["left_elbow_x"]]
     assert q.min() == pytest.approx(MODEL.lower[J["left_elbow_x"]], abs=1e-3)  # it got there
+
+
+def test_a_robot_state_whose_tick_goes_back_is_not_trusted_the_robot_is_held_and_it_faults():
+    """Another robot's bridge on the same bus (ticks 1e9 + k) interleaved with this robot's
+    (ticks k): its pose had been taken for this robot's and commanded. A state whose tick goes
+    back is now ignored, the driver holds at the pose it last sent (never a pose it has not
+    seen from its own robot) and the run ends as a fault naming a second stream."""
+    from secact.msgtools import joint_command, joint_state
+    drv, _ = _bare_driver()
+
+    def state(k, q):
+        m = joint_state(NAMES, q)
+        m.tick = k
+        return m
+    own, other = np.zeros(MODEL.dof), np.zeros(MODEL.dof)
+    other[J["left_elbow_x"]] = 1.0
+    cmd = joint_command(NAMES, np.zeros(MODEL.dof))
+    cmd.session, cmd.seq = 7, 0
+    sent = []
+    for k in range(40):
+        cmd = joint_command(NAMES, np.zeros(MODEL.dof))
+        cmd.session, cmd.seq, cmd.tick = 7, k + 1, k
+        msg = state(10 ** 9 + k, other) if k >= 20 and k % 2 else state(k, own)
+        out = drv.tick(k, {"robot_state": msg, "command": cmd})
+        sent.append(list(out["robot_command"].q))
+    sent = np.array(sent)
+    assert np.abs(sent[:, J["left_elbow_x"]]).max() < 1e-9   # never the other robot's pose
+    assert drv.ctx.counters["state_tick_back"] > 5
+    drv.stop()
+    assert drv.ctx.faults and "tick went back" in drv.ctx.faults[0] \
+        and "channel_prefix" in drv.ctx.faults[0]
+    assert drv.mode == "hold" or drv.hold_reason.startswith("robot state untrusted")

@@ -11,6 +11,7 @@ the latencies).
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import threading
@@ -49,7 +50,9 @@ def test_killed_source_holds_with_a_controlled_stop_and_a_restart_is_followed(tm
     listener = split.Listener(prefix, "TECH_COMMAND")
     try:
         assert split.wait_for(prefix, ["ROBOT_COMMAND", "TECH_COMMAND"]), "graph did not start"
-        time.sleep(1.5)                      # mid-motion: the yaw moves at up to 1.6 rad/s
+        # mid-motion: the source's sine starts when the source does (its process's own tick
+        # 0), so about 1 s in the yaw moves at its fastest, up to 1.6 rad/s
+        time.sleep(1.0)
         first.send_signal(signal.SIGKILL)
         first.wait(timeout=10)
         time.sleep(1.0)
@@ -118,8 +121,12 @@ def test_hostile_packets_are_refused_and_no_limit_is_broken(tmp_path):
         out, err = robot.communicate(timeout=120)
     finally:
         _stop(robot, source)
-    assert robot.returncode == 0, err[-2000:]
+    # The rogue's commands on ROBOT_COMMAND, a channel the robot side writes, are dropped
+    # before anything reads them, and the run ends as a fault saying so; nothing else faults.
+    assert robot.returncode == 1, err[-2000:]
     assert "Traceback" not in err
+    faults = json.loads((tmp_path / "robot.json").read_text())["faults"]
+    assert set(faults) == {"bus"} and "ROBOT_COMMAND (" in faults["bus"][0], faults
     assert sum(sent.values()) >= 10_000
     assert sent["rogue"] > 1000 and sent["replay"] > 500
 
@@ -143,7 +150,11 @@ def test_hostile_packets_are_refused_and_no_limit_is_broken(tmp_path):
     # (The driver reads the newest message per tick, so it sees a share of what was sent.)
     assert drv["foreign_session"] > 0 and drv["replayed"] > 0, why
     assert drv.get("session_handover", 0) == 0 and drv.get("final_clip", 0) == 0, why
-    assert emu["foreign_session"] > 10, why
+    # the rogue's ROBOT_COMMANDs never reach the emulator: the bus dropped them (a channel the
+    # robot side writes), so its own session rule had nothing to refuse
+    assert emu.get("foreign_session", 0) == 0, why
+    dropped = json.loads((tmp_path / "robot.json").read_text())["foreign_messages"]
+    assert dropped.get("ROBOT_COMMAND", 0) > 10, dropped
     assert emu.get("bad_command", 0) == 0, why
 
 

@@ -526,3 +526,76 @@ def test_a_node_whose_only_input_is_delayed_publishes_from_tick_1_and_its_reader
     res = run_cli("run", str(tmp_path / "g.yaml"), "--no-record", "--no-progress")
     assert res.code == 0, res.err
     assert np.load(tmp_path / "o.npz")["motion_tick"].tolist() == list(range(1, 200))
+
+
+def test_another_process_writing_a_channel_this_process_writes_is_dropped_and_a_fault(tmp_path):
+    """A second robot's bridge on the same channels published ROBOT_STATE with higher tick
+    numbers, and the driver took its pose for its own robot's (which then jumped there). What
+    another process publishes on a channel this process writes is now dropped, counted and
+    the run's fault (the channel named); garbage stays a decode error."""
+    import lcm as _lcm
+    from secact.msgtools import motion_sample
+    prefix = f"test_foreign_{os.getpid()}/"
+    proc = subprocess.Popen([sys.executable, "-m", "secact", "run", str(DEMO), "--bus", UDPM_URL,
+                             "--no-record", "--no-progress", "--duration", "3", "--set",
+                             f"channel_prefix={prefix}", "--set",
+                             f"nodes.sink.params.path={tmp_path}/f.npz"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lc = _lcm.LCM(UDPM_URL)
+    rogue = motion_sample(["j1", "j2", "j3"], [9.0, 9.0, 9.0])
+    import time as _time
+    k = 10 ** 9
+    while proc.poll() is None:
+        rogue.tick = k
+        k += 1
+        lc.publish(prefix + "PRIMARY", rogue.encode())
+        _time.sleep(0.002)
+    out, err = proc.communicate()
+    assert proc.returncode == 1, out + err
+    assert "FAULT bus" in out and "PRIMARY (" in out and "channel_prefix" in out, out
+    q = np.load(tmp_path / "f.npz")["motion_q"]
+    assert np.abs(q).max() <= 0.5 + 1e-9     # the graph's own sine (amplitude 0.5), never 9
+
+
+def test_a_mailbox_keeps_no_far_future_tick_and_lets_a_restarted_stream_be_the_latest():
+    """A stream of forged tick numbers (1e7 .. 1e15) grew a process by 20 MB/s, and one forged
+    high tick hid a channel's genuine stream for good (a restarted robot bridge, whose states
+    carry no session, was never read again)."""
+    from types import SimpleNamespace as M
+    from secact.scheduler import FUTURE_TICKS, REORDER_TICKS, _Mailbox
+    box = _Mailbox(keep=2)
+    for t in range(100):
+        box.put(M(tick=t))
+    for t in range(10 ** 7, 10 ** 7 + 1000):
+        box.put(M(tick=t))
+    assert len(box.by_tick) == 100            # none of the far future ones
+    assert box.latest.tick == 10 ** 7 + 999
+    box.put(M(tick=150))                      # far behind the latest: a restart, or another
+    assert box.latest.tick == 150             # stream, is read (and a driver sees it)
+    box.put(M(tick=150 - REORDER_TICKS + 1))  # a little behind: a reordered datagram
+    assert box.latest.tick == 150
+    assert FUTURE_TICKS >= 4 * 32             # a lockstep peer a sync window ahead is kept
+
+
+def test_a_bus_takes_a_bounded_number_of_datagrams_per_call():
+    """50 kHz of decodable commands froze a loop for seconds: handle() went on while the socket
+    was readable."""
+    import lcm as _lcm
+    from secact.bus import MAX_PER_HANDLE, Bus
+    prefix = f"test_flood_{os.getpid()}/"
+    bus = Bus(UDPM_URL, prefix=prefix)
+    got = []
+    bus.subscribe("M", motion_sample_t, got.append)
+    other = _lcm.LCM(UDPM_URL)
+    from secact.msgtools import motion_sample
+    data = motion_sample(["j"], [0.1]).encode()
+    for _ in range(3 * MAX_PER_HANDLE):
+        other.publish(prefix + "M", data)
+    import time as _time
+    _time.sleep(0.2)
+    first = bus.handle(0.0)
+    assert first == MAX_PER_HANDLE and bus.overloaded == 1
+    while bus.handle(0.05):
+        pass
+    bus.close()
+    assert len(got) > MAX_PER_HANDLE

@@ -241,6 +241,8 @@ class RobotDriver(Node):
         self.last_estop_time = None
         self.reject_hold = False
         self.reject_reason = ""
+        self.state_untrusted = False  # latched: a second state stream (or a restart) seen
+        self.state_reason = ""
         self.follow_since = None     # when the following error went over its bound
         self.follow_hold = False     # latched: the robot did not follow (a fault)
         self.follow_reason = ""
@@ -282,6 +284,21 @@ class RobotDriver(Node):
         if msg is None or msg is self.last_state_msg or msg.tick == self.last_state_tick:
             return   # no new sample (README: a state whose tick did not change)
         self.last_state_msg = msg
+        if self.last_state_tick is not None and msg.tick < self.last_state_tick:
+            # The robot's tick went back: a second state stream on the channel (another
+            # robot's bridge on the same bus) or a restarted bridge. Neither pose can be
+            # trusted to be this robot's: hold at the pose last sent, and end as a fault.
+            self.ctx.counters["state_tick_back"] += 1
+            if not self.state_untrusted:
+                self.state_untrusted = True
+                self.state_reason = (f"the robot state's tick went back from "
+                                     f"{self.last_state_tick} to {msg.tick}: a second robot "
+                                     f"state stream on the channel (another robot or graph on "
+                                     f"the same channels: give each its own channel_prefix) "
+                                     f"or a restarted robot bridge")
+                self.ctx.log.warning("%s; holding at the pose last sent", self.state_reason)
+                self.events.append((int(msg.tick), "state tick back"))
+            return
         self.last_state_tick = msg.tick
         why = None
         if msg.names != self.names:
@@ -620,7 +637,7 @@ class RobotDriver(Node):
         ``following_error_s``, hold the robot where it is (the pose it cannot leave, so the
         hold does not keep its motors fighting it) until the run ends, which it ends as a
         fault."""
-        if self.follow_since is None:
+        if self.follow_since is None or self.state_untrusted:
             self.follow_since = now
             return
         if self.follow_hold or now - self.follow_since < self.params["following_error_s"] - 1e-9:
@@ -648,6 +665,8 @@ class RobotDriver(Node):
         p = self.params
         if self.estopped:
             return f"e-stop ({self.estop_reason})"
+        if self.state_untrusted:
+            return "robot state untrusted (its tick went back)"
         if self.follow_hold:
             return self.follow_reason
         if self.reject_hold:
@@ -702,6 +721,8 @@ class RobotDriver(Node):
         watchdog holds it too, should this message be lost. A run that ends holding because
         the driver rejected its input is reported as a fault (``secact run`` exits 1)."""
         c = self.ctx.counters
+        if getattr(self, "state_untrusted", False):
+            self.ctx.report_fault(f"driver ended holding: {self.state_reason}")
         if getattr(self, "follow_hold", False):
             self.ctx.report_fault(
                 f"driver ended holding: {self.follow_reason}: the robot did not follow its "
