@@ -66,6 +66,9 @@ RESEND_AFTER_S = 0.05
 #: Ticks of sent messages a lockstep writer keeps per channel for such requests (more than the
 #: SYNC_WINDOW a reader can lag behind).
 RESEND_MEMORY = 4 * SYNC_WINDOW
+#: Robot-clocked: a gap of at most this many ticks in the clock is run through (each skipped
+#: tick run at once); a larger one ends the run (RuntimeFault).
+CATCH_UP_TICKS = 50
 #: A mailbox keeps messages of at most this many ticks beyond its window (see _Mailbox.put).
 FUTURE_TICKS = 4096
 #: A message this many ticks older than a channel's latest is a restarted writer or another
@@ -167,7 +170,9 @@ class RunResult:
             lines.append(f"  late ticks: {self.late_ticks} ({pct:.3f} %)" + (
                 f", worst {late.get('worst_ms', 0):.3f} ms, {int(late.get('episodes', 0))} "
                 f"episode(s), longest {int(late.get('longest', 0))} tick(s), "
-                f"{int(late.get('skipped', 0))} skipped" if self.late_ticks else ""))
+                f"{int(late.get('skipped', 0))} skipped" if self.late_ticks else "")
+                + (f", {int(late['caught_up'])} tick(s) the clock skipped run to catch up"
+                   if late.get("caught_up") else ""))
         if self.clock_jitter_us:
             j = self.clock_jitter_us
             lines.append(f"  clock arrival jitter: p50 {j['p50']:.0f} us, p99 {j['p99']:.0f} us, "
@@ -369,6 +374,7 @@ class Runner:
         self.clock_channel = clock_channel
         self._tick0 = 0
         self._clock_cut = ""
+        self._caught_up = 0
         #: where to write the per-tick trace (ticktrace.py), or None
         self.trace_ticks = trace_ticks
         self._trace: TickTrace | None = None
@@ -572,6 +578,7 @@ class Runner:
         if self.mode != "lockstep":
             lateness = {"worst_ms": late.worst * 1e3, "episodes": late.episodes,
                         "longest": late.longest, "skipped": late.skipped,
+                        "caught_up": self._caught_up,
                         "p99_ms": late.stats.percentile(99) * 1e3}
         ran = self._last_tick + 1 if self.mode == "lockstep" else self._ticks_run
         return RunResult(g.name, self.mode, ran, wall, late.late,
@@ -766,6 +773,7 @@ class Runner:
         self._tick0 = 0
         #: why a robot-clocked process ran fewer ticks than asked (its clock stopped first)
         self._clock_cut = ""
+        self._caught_up = 0     # robot-clocked: ticks the clock skipped, run to catch up
         self._status_every = max(1, int(round(g.rate_hz / g.status_hz)))
         # Outside lockstep each node's status goes out in a tick of its own, one after the
         # other (the same rate per node): all of them in one tick cost 0.2-0.3 ms, which made
@@ -1084,13 +1092,26 @@ class Runner:
                 first = self._tick0 = k
             if last_k >= 0:
                 self._jitter.add(abs((arrived - last_t) - (k - last_k) * dt))
-                if k > last_k + 1:
-                    late.skipped += k - last_k - 1
+                if k > last_k + 1 + CATCH_UP_TICKS:
+                    raise RuntimeFault(
+                        f"the clock on channel '{channel}' jumped from tick {last_k} to {k} "
+                        f"({k - last_k} ticks, {(k - last_k) * dt * 1e3:.0f} ms): this process "
+                        f"stalled that long, or another process publishes on the channel; a "
+                        f"technique cannot follow such a gap (its simulation would lag its "
+                        f"motion by all of it), so this side stopped and the driver's watchdog "
+                        f"holds the robot" + self._remote_hint(channel))
             if k - first >= self.ticks:   # the clock skipped past this process's last tick
                 break
-            last_k, last_t = k, arrived
             self._set_clock(int(time.time() * 1e6))
             began = perf()
+            # A few ticks the clock skipped (this process late, a datagram lost) are run now,
+            # one after the other: every node sees each tick, so a technique's simulation keeps
+            # pace with its motion (stepped once for a jump of 12 ticks, it commanded 3x the
+            # velocity limit)
+            for gap_k in range(max(last_k + 1, first), k):
+                self._caught_up += 1
+                self._run_tick(bus, nodes, gap_k, False)
+            last_k, last_t = k, arrived
             self._run_tick(bus, nodes, k, False)
             # Late: the robot's next sample is already here (or due) before this tick is done.
             done = perf()

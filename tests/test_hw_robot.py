@@ -650,3 +650,22 @@ def test_a_robot_state_whose_tick_goes_back_is_not_trusted_the_robot_is_held_and
     assert drv.ctx.faults and "tick went back" in drv.ctx.faults[0] \
         and "channel_prefix" in drv.ctx.faults[0]
     assert drv.mode == "hold" or drv.hold_reason.startswith("robot state untrusted")
+
+
+def test_a_robot_side_that_never_got_a_command_or_lost_its_robot_ends_as_a_fault(tmp_path):
+    """Both ended with exit 0: a robot side whose technique side never came (0 ticks tracking),
+    and a driver whose robot stopped sending its state (the bridge killed)."""
+    from secact.msgtools import joint_command
+    drv, state = _bare_driver()
+    for k in range(30):
+        drv.tick(k, {"robot_state": state(k)})
+    drv.stop()
+    assert any("got no command in the whole run" in f for f in drv.ctx.faults), drv.ctx.faults
+    drv, state = _bare_driver()
+    for k in range(100):   # commanded, then the state stops at tick 50 (timeout 20 ms)
+        cmd = joint_command(NAMES, np.zeros(MODEL.dof))
+        cmd.session, cmd.seq, cmd.tick = 3, k + 1, k
+        drv.tick(k, {"robot_state": state(k) if k < 50 else None, "command": cmd})
+    drv.stop()
+    assert any("the robot state stopped coming" in f for f in drv.ctx.faults), drv.ctx.faults
+    assert not any("no command" in f for f in drv.ctx.faults)

@@ -512,3 +512,41 @@ def test_node_status_is_spread_over_ticks_outside_lockstep(tmp_path, mode):
         order = [by_tick[t][0] for t in sorted(by_tick)]
         first = names.index(order[0])
         assert order == [names[(first + i) % len(names)] for i in range(len(order))], order
+
+
+def test_a_robot_clocked_process_runs_a_small_clock_gap_through_and_stops_on_a_large_one(
+        tmp_path):
+    """Stepped once for a gap in the robot's clock, a technique's simulation fell behind its
+    motion and commanded 3x the velocity limit (after a 1 s stall: 20x, and the robot side
+    followed it again). A gap of a few ticks is now run through tick by tick; a large one ends
+    the run as a fault that says what happened."""
+    import threading
+    import time
+    from secact.msgtools import motion_sample
+    prefix = f"rt_gap_{os.getpid()}/"
+    follower = _popen("run", str(DEMO), "--only", "sink", "--mode", "robot", "--clock-channel",
+                      "FILTERED", "--no-record", "--no-progress", "--duration", "3",
+                      "--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--set",
+                      f"nodes.sink.params.path={tmp_path}/s.npz", "--summary-json",
+                      str(tmp_path / "s.json"))
+    lc = lcm.LCM(UDPM_URL)
+    msg = motion_sample(["j1", "j2", "j3"], [0.0, 0.0, 0.0])
+    ticks = [k for k in range(3000) if not 1500 < k < 1506]   # a gap of 5
+    ticks = [k for k in ticks if k <= 1800] + [2100, 2101, 2102]   # then a jump of 300
+
+    def clock():
+        time.sleep(4.0)   # the follower's start-up
+        t0 = time.perf_counter()
+        for i, k in enumerate(ticks):
+            msg.tick = k
+            lc.publish(prefix + "FILTERED", msg.encode())
+            while time.perf_counter() < t0 + (i + 1) * 1e-3:
+                pass
+    th = threading.Thread(target=clock)
+    th.start()
+    out, err = follower.communicate(timeout=120)
+    th.join()
+    assert follower.returncode == 1, out + err
+    assert "jumped from tick 1800 to 2100 (300 ticks" in out + err, out + err
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert summary["lateness"]["caught_up"] >= 5, summary["lateness"]

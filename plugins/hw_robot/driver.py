@@ -723,6 +723,18 @@ class RobotDriver(Node):
         c = self.ctx.counters
         if getattr(self, "state_untrusted", False):
             self.ctx.report_fault(f"driver ended holding: {self.state_reason}")
+        elif getattr(self, "mode", None) == HOLD and self.hold_reason == "robot state stale":
+            self.ctx.report_fault(
+                f"driver ended holding: the robot state stopped coming (its last "
+                f"{self.params['state_timeout_s'] * 1e3:g} ms had none the driver could use; "
+                f"{c['malformed_state']} refused as malformed): the robot's bridge or emulator "
+                f"stopped, or sends states the driver refuses")
+        if getattr(self, "ticks_by_mode", None) is not None and self.last_cmd_msg is None \
+                and not self.ticks_by_mode[TRACK]:
+            self.ctx.report_fault(
+                f"the driver got no command in the whole run ({sum(self.ticks_by_mode.values())}"
+                f" tick(s)): nothing came on its command input; is the technique side running, "
+                f"on this bus and channel_prefix, with this graph?")
         if getattr(self, "follow_hold", False):
             self.ctx.report_fault(
                 f"driver ended holding: {self.follow_reason}: the robot did not follow its "
