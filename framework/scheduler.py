@@ -472,7 +472,12 @@ class Runner:
                 # whose peers never came left 1 kB where a whole run's log had been)
                 self._record_kept = keep_earlier_recording(Path(self.record))
             writer = LogRecorder(self.record)
-            writer.write_event(0, bus.wire_name(GRAPH_CHANNEL), self._graph_info().encode())
+            if self.mode != "lockstep":
+                # a log on the wall clock from its first event: a player (lcm-logplayer)
+                # paces by the timestamps, and a first event at 0 had it wait for decades
+                self._now_us = int(time.time() * 1e6)
+            writer.write_event(self._now_us, bus.wire_name(GRAPH_CHANNEL),
+                               self._graph_info().encode())
             # the tap is the recorder's own method: it stamps events with its ``utime``, which
             # is set wherever ``_now_us`` is (no wrapping call per published message)
             writer.utime = self._now_us

@@ -550,3 +550,17 @@ def test_a_robot_clocked_process_runs_a_small_clock_gap_through_and_stops_on_a_l
     assert "jumped from tick 1800 to 2100 (300 ticks" in out + err, out + err
     summary = json.loads((tmp_path / "s.json").read_text())
     assert summary["lateness"]["caught_up"] >= 5, summary["lateness"]
+
+
+def test_a_realtime_log_is_on_the_wall_clock_from_its_first_event(tmp_path):
+    """Its first events (the graph, the nodes' ready status) were stamped 0 and the rest with
+    the wall clock, so lcm-logplayer, which paces by the timestamps, waited for decades."""
+    import time
+    log = tmp_path / "rt.lcmlog"
+    t0 = time.time() * 1e6
+    res = run_cli("run", str(DEMO), "--mode", "realtime", "--duration", "0.2", "--record",
+                  str(log), "--no-progress", "--set", f"nodes.sink.params.path={tmp_path}/s.npz")
+    assert res.code == 0, res.err
+    stamps = [t for t, _, _ in _events(log)]
+    assert stamps[0] >= t0 - 1e6 and stamps == sorted(stamps), stamps[:5]
+    assert stamps[-1] - stamps[0] < 30e6
