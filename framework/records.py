@@ -19,12 +19,17 @@ class PortSpec:
 
     ``msg_type`` is an lcm-gen generated class (for example
     :class:`secact.msgs.joint_state_t`). An input with ``optional=True`` may be left unbound in
-    a graph; the node then sees ``None`` for it.
+    a graph; the node then sees ``None`` for it. An input with ``every=True``, when it is read
+    from another process outside lockstep (where only the newest message would be read), gets
+    the list of every message that came since the node's last tick, oldest first (at most
+    256; ``[]`` when none came): a driver's session rule must see an interleaved stream, not
+    only whichever message came last. Elsewhere the node sees one message, as for any port.
     """
 
     msg_type: type
     doc: str = ""
     optional: bool = False
+    every: bool = False
 
     @property
     def type_name(self) -> str:

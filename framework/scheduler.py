@@ -29,7 +29,7 @@ import os
 import socket
 import sys
 import time
-from collections import Counter, defaultdict
+from collections import Counter, defaultdict, deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -69,6 +69,8 @@ RESEND_MEMORY = 4 * SYNC_WINDOW
 #: Robot-clocked: a gap of at most this many ticks in the clock is run through (each skipped
 #: tick run at once); a larger one ends the run (RuntimeFault).
 CATCH_UP_TICKS = 50
+#: A reader of every message (PortSpec.every) gets at most this many per tick, the newest.
+EVERY_MAX = 256
 #: A mailbox keeps messages of at most this many ticks beyond its window (see _Mailbox.put).
 FUTURE_TICKS = 4096
 #: A message this many ticks older than a channel's latest is a restarted writer or another
@@ -211,21 +213,35 @@ class RunResult:
         return "\n".join(lines)
 
 
+class _Queue(deque):
+    """The messages of one channel one reader has not read yet (see _Mailbox.add_queue)."""
+
+
 class _Mailbox:
     """Messages received on one channel, by tick, plus the latest one.
 
     Pruning is amortised O(1): ticks are removed in order from the oldest kept one, falling back
     to a scan only when tick numbers jump (another process's numbering, a skipped stretch)."""
 
-    __slots__ = ("by_tick", "latest", "keep", "low")
+    __slots__ = ("by_tick", "latest", "keep", "low", "queues")
 
     def __init__(self, keep: int):
         self.by_tick: dict[int, Any] = {}
         self.latest: Any = None
         self.keep = keep
         self.low = 0
+        #: per reader of every message (PortSpec.every), the messages not read yet
+        self.queues: tuple = ()
+
+    def add_queue(self) -> "_Queue":
+        """A queue of every message put from now on (bounded: the oldest fall out)."""
+        q = _Queue(maxlen=EVERY_MAX)
+        self.queues = self.queues + (q,)
+        return q
 
     def put(self, msg: Any) -> None:
+        for q in self.queues:
+            q.append(msg)
         tick = msg.tick
         # older ticks are pruned already (a restarted writer's); far future ones are no
         # writer of this graph's (its peers are at most a sync window ahead): kept, a stream
@@ -1151,11 +1167,17 @@ class Runner:
         channel)."""
         g = self.graph
         plan = []
+        specs = g.nodes[name].node_type.inputs
         for port, b in g.nodes[name].inputs.items():
             remote_writer = g.writers.get(b.channel) in self.remote
             newest = b.latest or (self.mode != "lockstep" and remote_writer)
-            plan.append((port, self.mailboxes[b.channel], b.delay, newest, b.channel))
-        return tuple(g.nodes[name].node_type.inputs), plan
+            box = self.mailboxes[b.channel]
+            if newest and getattr(specs.get(port), "every", False):
+                # every message since the last tick, not only the newest (a driver's session
+                # rule must see an interleaved stream, not just whichever came last)
+                newest = box.add_queue()
+            plan.append((port, box, b.delay, newest, b.channel))
+        return tuple(specs), plan
 
     def _make_gather(self, bus: Bus, name: str, lockstep: bool):
         """The function ``gather(k)`` that returns node ``name``'s inputs for tick ``k``: every
@@ -1163,7 +1185,7 @@ class Runner:
         0, else the message it reads (see :meth:`_gather`)."""
         ports, plan = self._input_plan(name)
         template: dict[str, Any] = dict.fromkeys(ports)
-        if any(newest for _, _, _, newest, _ in plan):
+        if any(newest is not False for _, _, _, newest, _ in plan):
             def gather(k: int) -> dict[str, Any]:
                 return self._gather(bus, name, k, lockstep, template, plan)
             return gather
@@ -1211,6 +1233,16 @@ class Runner:
         for port, box, delay, newest, channel in plan:
             want = k - delay
             if want < 0:
+                continue
+            if type(newest) is _Queue:
+                # the messages that came since the last tick, oldest first; none came: late
+                if newest:
+                    inputs[port] = list(newest)
+                    newest.clear()
+                else:
+                    inputs[port] = []
+                    if not lockstep:
+                        self._late_inputs[name] += 1
                 continue
             msg = box.by_tick.get(want)
             if newest:

@@ -178,3 +178,53 @@ def test_lossy_link_keeps_tracking_within_the_limits(tmp_path):
     assert sum(limit_violations(cmds, MODEL, DT).values()) == 0
     q = np.array([m.q for m in cmds])
     assert np.ptp(q[:, J["torso_yaw"]]) > 0.4          # the swing came through
+
+
+def test_a_rogue_that_shadows_the_source_is_never_followed(tmp_path):
+    """A rogue sending one command right after each genuine one (its own session, no forgery,
+    at the genuine rate) was always the newest message on the channel: the driver, which read
+    only the newest, took the genuine source for silent, handed the robot over to the rogue
+    and drove the elbow to its pose. It now reads every command that came since its last
+    tick: the rogue is refused as an interleaved stream, never followed, and nothing stops."""
+    import lcm as _lcm
+    from secact.msgs import joint_command_t
+    prefix = f"safety_shadow_{os.getpid()}/"
+    graph = split.write_graph(tmp_path, split.graph_data(duration=6.0, watchdog_s=0.05))
+    robot = split.start(graph, ["driver", "emulator"], prefix, tmp_path / "robot.lcmlog",
+                        summary=tmp_path / "robot.json")
+    source = split.start(graph, ["source"], prefix, tmp_path / "source.lcmlog", duration=9.0)
+    lc = _lcm.LCM(split.UDPM_URL)
+    seq = [0]
+    stop = threading.Event()
+
+    def shadow(channel, data):
+        m = joint_command_t.decode(data)
+        if m.session == 0x5EAD0 or not m.n:
+            return
+        m.session, m.mac_len, m.mac = 0x5EAD0, 0, b""
+        seq[0] += 1
+        m.seq = seq[0]
+        q = list(m.q)
+        q[J["left_elbow_x"]] = 1.0
+        m.q = q
+        lc.publish(channel, m.encode())
+    lc.subscribe(prefix + "TECH_COMMAND", shadow)
+
+    def pump():
+        while not stop.is_set():
+            lc.handle_timeout(20)
+    th = threading.Thread(target=pump, daemon=True)
+    th.start()
+    try:
+        out, err = robot.communicate(timeout=120)
+    finally:
+        stop.set()
+        _stop(robot, source)
+    assert seq[0] > 1000, seq[0]
+    c = split.summary(tmp_path / "robot.json")["counters"]["driver"]
+    assert c.get("session_handover", 0) == 0 and c.get("foreign_session", 0) > 1000, c
+    assert c.get("watchdog_hold", 0) == 0, c   # the genuine stream was seen all along
+    cmds = [m for m in decode_log(tmp_path / "robot.lcmlog", prefix, "ROBOT_COMMAND") if m.n]
+    q = np.array([m.q for m in cmds])
+    assert np.abs(q[:, J["left_elbow_x"]]).max() < 1e-3
+    assert np.ptp(q[:, J["torso_yaw"]]) > 0.3      # the genuine motion was followed

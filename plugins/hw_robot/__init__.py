@@ -35,7 +35,7 @@ def secact_node_types():
         NodeType("robot_driver", RobotDriver, "driver", RobotDriver.SCHEMA, doc=RobotDriver.__doc__,
                  inputs={
                      "command": PortSpec(joint_command_t, "joint command from the technique "
-                                         "(bind this or 'motion')", optional=True),
+                                         "(bind this or 'motion')", optional=True, every=True),
                      "motion": PortSpec(motion_sample_t, "primary motion sample, used as a "
                                         "command (bind this or 'command')", optional=True),
                      "robot_state": PortSpec(joint_state_t, "measured state from the robot "

@@ -414,10 +414,21 @@ class RobotDriver(Node):
 
     def _read_command(self, inputs: Mapping[str, Any], now: float, k: int) -> None:
         msg = inputs.get("command")
+        if type(msg) is list:
+            # every command that came since the last tick (another process's, outside
+            # lockstep): each through the session rule, so an interleaved stream is seen and
+            # refused even when its messages, not the followed one's, come last
+            for m in msg:
+                self._take_command(m, False, now, k)
+            return
         is_motion = False
         if msg is None:
             msg = inputs.get("motion")
             is_motion = msg is not None
+        self._take_command(msg, is_motion, now, k)
+
+    def _take_command(self, msg, is_motion: bool, now: float, k: int) -> None:
+        """One command (or motion sample) read: the session rule, the checks, the target."""
         if msg is None or msg is self.last_cmd_msg:
             return  # nothing new: the watchdog decides
         self.last_cmd_msg = msg
