@@ -147,7 +147,6 @@ def test_hostile_packets_are_refused_and_no_limit_is_broken(tmp_path):
     c = split.summary(tmp_path / "robot.json")["counters"]
     drv, emu = c["driver"], c["emulator"]
     why = f"driver {drv}, emulator {emu}, sent {dict(sent)}"
-    # (The driver reads the newest message per tick, so it sees a share of what was sent.)
     assert drv["foreign_session"] > 0 and drv["replayed"] > 0, why
     assert drv.get("session_handover", 0) == 0 and drv.get("final_clip", 0) == 0, why
     # the rogue's ROBOT_COMMANDs never reach the emulator: the bus dropped them (a channel the
