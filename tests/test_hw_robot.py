@@ -669,3 +669,20 @@ def test_a_robot_side_that_never_got_a_command_or_lost_its_robot_ends_as_a_fault
     drv.stop()
     assert any("the robot state stopped coming" in f for f in drv.ctx.faults), drv.ctx.faults
     assert not any("no command" in f for f in drv.ctx.faults)
+
+
+def test_a_sender_that_cannot_drive_the_robot_does_not_lock_the_valid_one_out():
+    """A mis-wired sender (the joint names reversed) heard first claimed the session before
+    its names were checked, and the valid technique was then refused as an interleaved
+    stream for the whole run."""
+    from secact.msgtools import joint_command
+    drv, state = _bare_driver()
+    for k in range(60):
+        bad = joint_command(NAMES[::-1], np.zeros(MODEL.dof))
+        bad.session, bad.seq, bad.tick = 0xBAD, k + 1, k
+        good = joint_command(NAMES, np.zeros(MODEL.dof))
+        good.session, good.seq, good.tick = 0x600D, k + 1, k
+        drv.tick(k, {"robot_state": state(k), "command": [bad] if k < 10 else [bad, good]})
+    c = drv.ctx.counters
+    assert drv.session == 0x600D and c.get("foreign_session", 0) == 0, dict(c)
+    assert drv.ticks_by_mode["track"] >= 49 and c["malformed"] >= 60

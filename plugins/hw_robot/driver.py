@@ -439,8 +439,15 @@ class RobotDriver(Node):
                 return
             self.last_cmd_tick = msg.tick
         else:
-            if (self.key is not None and not self._authentic(msg)) \
-                    or not self._accept_session(msg, now, k):
+            if self.key is not None and not self._authentic(msg):
+                return
+            if int(msg.n) != 0 and msg.names != self.names:
+                # before the session rule: a sender that cannot drive this robot (a mis-wired
+                # one, another robot's) must not claim the session and lock the valid one out
+                self._warn("malformed", "command ignored: %s",
+                           check_names(msg, self.names) or "joint names differ")
+                return
+            if not self._accept_session(msg, now, k):
                 return
             self.last_seq = msg.seq
             self.session_time = now
