@@ -66,6 +66,9 @@ RESEND_AFTER_S = 0.05
 #: Ticks of sent messages a lockstep writer keeps per channel for such requests (more than the
 #: SYNC_WINDOW a reader can lag behind).
 RESEND_MEMORY = 4 * SYNC_WINDOW
+#: Realtime split: a peer's epoch or start proposal further ahead than this (beyond the start
+#: delay) is a clock that is off, not taken.
+MAX_CLOCK_SKEW_S = 2.0
 #: Robot-clocked: a gap of at most this many ticks in the clock is run through (each skipped
 #: tick run at once); a larger one ends the run (RuntimeFault).
 CATCH_UP_TICKS = 50
@@ -391,6 +394,7 @@ class Runner:
         self._tick0 = 0
         self._clock_cut = ""
         self._caught_up = 0
+        self._catching_up = False
         #: where to write the per-tick trace (ticktrace.py), or None
         self.trace_ticks = trace_ticks
         self._trace: TickTrace | None = None
@@ -854,10 +858,21 @@ class Runner:
             return
         self._proposal = time.time() + REALTIME_START_S
         self._publish_sync(bus, -1)
+        warned: set = set()
         while True:
+            now = time.time()
             if self._running_epoch is not None:  # joining a running graph: its epoch, its ticks
-                self._epoch_wall = self._running_epoch
-                return
+                if self._running_epoch <= now + MAX_CLOCK_SKEW_S:
+                    self._epoch_wall = self._running_epoch
+                    return
+                self._skewed(warned, "a running process's epoch", self._running_epoch - now)
+                self._running_epoch = None
+            # a proposal further ahead than any start would be: a peer whose clock is off (the
+            # run had waited an hour for a peer an hour ahead)
+            for who, t in list(self._proposals.items()):
+                if t > now + REALTIME_START_S + MAX_CLOCK_SKEW_S:
+                    self._skewed(warned, f"process {who}'s start", t - now)
+                    del self._proposals[who]
             start = max([self._proposal, *self._proposals.values()])
             now = time.time()
             if now >= start:
@@ -867,6 +882,14 @@ class Runner:
                 self._publish_sync(bus, -1)
             bus.handle(min(SYNC_REPEAT_S, start - now))
         self._epoch_wall = start
+
+    @staticmethod
+    def _skewed(warned: set, what: str, ahead_s: float) -> None:
+        """Say once that ``what`` lies ``ahead_s`` in the future and is not taken."""
+        if what not in warned:
+            warned.add(what)
+            log.warning("realtime start: %s is %.1f s ahead of this machine's clock: not taken "
+                        "(synchronise the machines' clocks: chrony or PTP)", what, ahead_s)
 
     def _after_gc_check(self, slack_s: float) -> bool:
         """Collect young garbage only when there is some and time to spare (the collector is
@@ -1129,11 +1152,16 @@ class Runner:
             # one after the other: every node sees each tick, so a technique's simulation keeps
             # pace with its motion (stepped once for a jump of 12 ticks, it commanded 3x the
             # velocity limit)
-            for gap_k in range(max(last_k + 1, first), k):
+            # (their inputs are the newest, which came for tick k: not late inputs, nor is
+            # tick k's, read again)
+            gap = range(max(last_k + 1, first), k)
+            self._catching_up = bool(gap)
+            for gap_k in gap:
                 self._caught_up += 1
                 self._run_tick(bus, nodes, gap_k, False)
             last_k, last_t = k, arrived
             self._run_tick(bus, nodes, k, False)
+            self._catching_up = False
             # Late: the robot's next sample is already here (or due) before this tick is done.
             done = perf()
             if self._trace is not None:
@@ -1241,7 +1269,7 @@ class Runner:
                     newest.clear()
                 else:
                     inputs[port] = []
-                    if not lockstep:
+                    if not lockstep and not self._catching_up:
                         self._late_inputs[name] += 1
                 continue
             msg = box.by_tick.get(want)
@@ -1253,7 +1281,8 @@ class Runner:
                 if msg is None or not lockstep:
                     msg = box.latest
                 key = (name, port)
-                if msg is not None and msg is self._last_seen.get(key) and not lockstep:
+                if (msg is not None and msg is self._last_seen.get(key) and not lockstep
+                        and not self._catching_up):
                     self._late_inputs[name] += 1
                 self._last_seen[key] = msg
             elif msg is None and lockstep:

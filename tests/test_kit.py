@@ -266,10 +266,10 @@ def test_plugins_unknown_name_is_one_line_exit_2(cli):
 
 # ---------------------------------------------------------------- documented input semantics
 
-def test_restarted_writer_is_seen_by_latest_only_once_it_passes_the_old_ticks():
-    """docs/plugins.md, "What an input holds": a channel's newest message is the one with the
-    highest tick, so a writer restarted at tick 0 stays hidden behind the old writer's last
-    message until its ticks pass it (keep the page true if this changes)."""
+def test_restarted_writer_is_seen_by_latest_at_its_first_message():
+    """docs/plugins.md, "What an input holds": a channel's newest message is the last to arrive
+    unless it is a little older than the newest (a reordered datagram), so a writer restarted at
+    tick 0 is read at once (keep the page true if this changes)."""
     from secact.scheduler import _Mailbox
     box = _Mailbox(keep=1)
 
@@ -280,7 +280,9 @@ def test_restarted_writer_is_seen_by_latest_only_once_it_passes_the_old_ticks():
     for k in range(100):
         box.put(msg(k))
     box.put(msg(0))                                   # the restarted writer's first message
-    assert box.latest.tick == 99 and box.by_tick[0].q == [0.0]
-    box.put(msg(99))
-    box.put(msg(100))
-    assert box.latest.tick == 100
+    assert box.latest.tick == 0 and box.latest.q == [0.0]
+    box.put(msg(1))
+    assert box.latest.tick == 1
+    box.put(msg(200))
+    box.put(msg(150))                                 # a reordered datagram: not the newest
+    assert box.latest.tick == 200
