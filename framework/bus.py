@@ -130,8 +130,47 @@ class _LocalHub:
 
 _hubs: dict[str, _LocalHub] = {}
 
-#: How many recently sent packets per channel are remembered to drop our own multicast echo.
-ECHO_MEMORY = 256
+#: How many recently sent packets per channel are remembered to drop our own multicast echo
+#: (8 s of a channel at 1 kHz: an echo of a stalled loop's backlog must still be known as
+#: ours, since on a channel this process writes anything else is another writer's).
+ECHO_MEMORY = 8192
+
+
+class _Echo:
+    """The packets this process put on LCM on one channel, not yet seen coming back: a bounded
+    multiset in sending order (O(1) to add, find and drop, where a deque scanned them all)."""
+
+    __slots__ = ("counts", "order")
+
+    def __init__(self):
+        self.counts: dict[bytes, int] = {}
+        self.order: deque = deque()
+
+    def __bool__(self) -> bool:
+        return bool(self.counts)
+
+    def append(self, data: bytes) -> None:
+        """Remember ``data`` as sent (the oldest forgotten beyond :data:`ECHO_MEMORY`)."""
+        counts = self.counts
+        counts[data] = counts.get(data, 0) + 1
+        self.order.append(data)
+        if len(self.order) > ECHO_MEMORY:
+            self._forget(self.order.popleft())
+
+    def take(self, data: bytes) -> bool:
+        """Whether ``data`` is one of ours coming back (then forgotten)."""
+        n = self.counts.get(data)
+        if not n:
+            return False
+        self._forget(data)
+        return True
+
+    def _forget(self, data: bytes) -> None:
+        n = self.counts.get(data, 0)
+        if n <= 1:
+            self.counts.pop(data, None)
+        else:
+            self.counts[data] = n - 1
 
 
 class Bus:
@@ -321,7 +360,7 @@ class Bus:
         """
         wire = self.prefix + channel
         hub = self._hub
-        echo: deque = deque(maxlen=ECHO_MEMORY)
+        echo = _Echo()
         entry = (self, callback, echo, bool(direct))
         hub.typed.setdefault(wire, []).append(entry)
         hub.version += 1
@@ -339,8 +378,7 @@ class Bus:
             decode = self._decoder(channel, msg_type, callback)
 
         def on_raw(_wire: str, data: bytes) -> None:
-            if echo and data in echo:  # published in this process, already delivered as object
-                echo.remove(data)
+            if echo and echo.take(data):  # published in this process, delivered as object
                 return
             decode(data)
 

@@ -651,7 +651,7 @@ class Runner:
                                   local_only=b.channel in self._written_here)
                 box.keep = max(box.keep, b.delay + 1)
         self.remote_done: dict[str, int] = {}
-        self._foreign_syncs = 0
+        self._foreign_graphs: set[str] = set()
         #: nodes whose process has ended its loop (its last sync said so)
         self.remote_finished: set[str] = set()
         if self.remote:
@@ -660,7 +660,11 @@ class Runner:
                     # another graph's processes on this bus (same prefix): their epoch, ticks
                     # and ends are not this graph's (another graph's "done" stopped a
                     # technique side mid-motion)
-                    self._foreign_syncs += 1
+                    if msg.graph not in self._foreign_graphs:
+                        self._foreign_graphs.add(msg.graph)
+                        log.warning("sync channel: messages of another graph, '%s', on this "
+                                    "bus (ignored; give each graph its own channel_prefix)",
+                                    msg.graph)
                     return
                 names = msg.message
                 if names.startswith("@resend "):  # "@resend <channel> <tick>": a reader lost it

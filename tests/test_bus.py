@@ -88,3 +88,21 @@ def test_publisher_follows_subscriptions_and_taps_made_after_it():
     pub(msg)
     assert len(theirs) == 1 and len(direct) == 4
     bus.close()
+
+
+def test_an_echo_is_known_as_ours_long_after_it_was_sent():
+    """On a channel this process writes, what comes from the wire and is not our own echo is
+    another writer's (dropped, a fault): an echo of a stalled loop's backlog, 256 packets
+    back, had been forgotten. The memory holds 8 s of a 1 kHz channel, found in O(1)."""
+    from secact.bus import ECHO_MEMORY, _Echo
+    echo = _Echo()
+    sent = [f"packet {i}".encode() for i in range(ECHO_MEMORY + 10)]
+    for d in sent:
+        echo.append(d)
+    assert not echo.take(sent[0]) and not echo.take(sent[9])     # beyond the memory
+    assert echo.take(sent[10]) and echo.take(sent[-1])
+    assert not echo.take(sent[-1])                                 # taken once
+    assert not echo.take(b"another writer's")
+    echo.append(b"same")
+    echo.append(b"same")
+    assert echo.take(b"same") and echo.take(b"same") and not echo.take(b"same")

@@ -235,15 +235,20 @@ def test_node_fault_is_reported_with_node_and_tick(tmp_path):
         raise AssertionError("no fault raised")
 
 
+def _demo_on_udpm(prefix: str, duration: float, npz: Path) -> subprocess.Popen:
+    """The demo graph in one process on the udpm bus with ``prefix``, started."""
+    return subprocess.Popen([sys.executable, "-m", "secact", "run", str(DEMO), "--bus", UDPM_URL,
+                             "--no-record", "--no-progress", "--duration", str(duration),
+                             "--set", f"channel_prefix={prefix}", "--set",
+                             f"nodes.sink.params.path={npz}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
 def test_malformed_packets_in_a_running_graph_are_counted_not_fatal(tmp_path):
     """Garbage on a channel a node reads is counted per channel; the run completes."""
     import lcm as _lcm
     prefix = f"test_garbage_{os.getpid()}/"
-    proc = subprocess.Popen([sys.executable, "-m", "secact", "run", str(DEMO), "--bus", UDPM_URL,
-                             "--no-record", "--no-progress", "--duration", "10", "--set",
-                             f"channel_prefix={prefix}", "--set",
-                             f"nodes.sink.params.path={tmp_path}/g.npz"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _demo_on_udpm(prefix, 10, tmp_path / "g.npz")
     lc = _lcm.LCM(UDPM_URL)
     import time as _time
     while proc.poll() is None:
@@ -536,11 +541,7 @@ def test_another_process_writing_a_channel_this_process_writes_is_dropped_and_a_
     import lcm as _lcm
     from secact.msgtools import motion_sample
     prefix = f"test_foreign_{os.getpid()}/"
-    proc = subprocess.Popen([sys.executable, "-m", "secact", "run", str(DEMO), "--bus", UDPM_URL,
-                             "--no-record", "--no-progress", "--duration", "3", "--set",
-                             f"channel_prefix={prefix}", "--set",
-                             f"nodes.sink.params.path={tmp_path}/f.npz"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _demo_on_udpm(prefix, 3, tmp_path / "f.npz")
     lc = _lcm.LCM(UDPM_URL)
     rogue = motion_sample(["j1", "j2", "j3"], [9.0, 9.0, 9.0])
     import time as _time
