@@ -88,8 +88,13 @@ def fuzz_figures(folder: Path) -> dict:
     bad = limit_violations(cmds, model, 1e-3)
     q = np.array([m.q for m in cmds if m.n])
     meas = genuine_states(folder / "fuzz_robot.lcmlog", prefix)
-    crashed = robot.returncode != 0 or "Traceback" in err
-    c = split.summary(folder / "fuzz.json")["counters"] if not crashed else {}
+    # exit 1 with the bus's fault alone is the rogue's ROBOT_COMMANDs dropped (another writer
+    # on a channel the robot side writes): what must happen; any other fault is a crash
+    summary = split.summary(folder / "fuzz.json") if (folder / "fuzz.json").exists() else {}
+    faults = set(summary.get("faults", {}))
+    crashed = ("Traceback" in err or robot.returncode not in (0, 1)
+               or (robot.returncode == 1 and faults - {"bus"}))
+    c = summary.get("counters", {}) if not crashed else {}
     return {"sent": sum(sent.values()), "by_kind": dict(sent), "crashes": int(crashed),
             "beyond_limits": int(sum(bad.values())), "violations": dict(bad),
             "rogue_followed": int(np.abs(q[:, j]).max() > 1e-3) + int(
@@ -100,6 +105,7 @@ def fuzz_figures(folder: Path) -> dict:
             "robot_refused": {k: v for k, v in c.get("emulator", {}).items()
                               if k in ("foreign_session", "replayed", "bad_command",
                                        "clamped_position")},
+            "bus_dropped": dict(summary.get("foreign_messages", {})),
             "stderr": err[-1500:] if crashed else ""}
 
 
@@ -117,7 +123,7 @@ def kill_figures(folder: Path) -> dict:
     try:
         if not split.wait_for(prefix, ["ROBOT_COMMAND", "TECH_COMMAND"]):
             raise RuntimeError("the split graph did not start")
-        time.sleep(1.5)
+        time.sleep(1.0)   # the source's sine (from its own start) at its fastest
         first.send_signal(signal.SIGKILL)
         first.wait(timeout=10)
         time.sleep(1.0)
@@ -171,7 +177,8 @@ def main() -> int:
         print(f"hostile packets sent {ff['sent']} / crashes {ff['crashes']} / commands beyond "
               f"limits {ff['beyond_limits']} (acceleration included) / rogue commands followed "
               f"{ff['rogue_followed']} (targets 0); driver refused {ff['driver_refused']}, "
-              f"robot side refused {ff['robot_refused']}")
+              f"robot side refused {ff['robot_refused']}, the bus dropped (another writer on "
+              f"a channel the robot side writes) {ff['bus_dropped']}")
         if ff["stderr"]:
             print(ff["stderr"])
         ok &= ff["sent"] >= 10_000 and ff["crashes"] == 0 and ff["beyond_limits"] == 0 \

@@ -153,8 +153,10 @@ def test_robot_clocked_process_ticks_on_the_clock_channel(tmp_path):
     summary = json.loads((tmp_path / "s.json").read_text())
     assert summary["late_inputs"]["sink"] == 0
     ticks = np.load(tmp_path / "s.npz")["motion_tick"]
-    # One sink tick per FILTERED message taken, each the message's own tick, in order.
-    assert len(ticks) == summary["ticks"] and np.all(np.diff(ticks) >= 1)
+    # One sink tick per tick run, each reading the newest FILTERED message, in order (a tick
+    # the clock skipped, run to catch up, reads the message that came after it again).
+    assert len(ticks) == summary["ticks"] and np.all(np.diff(ticks) >= 0)
+    assert len(np.unique(ticks)) >= len(ticks) - summary["lateness"].get("caught_up", 0)
     # The realtime side does not wait for it: it may come up some ticks into the run, and
     # counts its 1500 ticks from there (a skipped last tick is not run).
     assert len(ticks) >= 300 and 1490 <= ticks[-1] - ticks[0] <= 1499, (ticks[0], ticks[-1])
