@@ -46,6 +46,10 @@ def _secact(*args: str) -> list[str]:
     return [sys.executable, "-m", "secact", *args]
 
 
+#: How much longer the split's robot side runs than its technique side, s.
+ROBOT_SIDE_EXTRA_S = 5.0
+
+
 def _common(backend: str, duration: float, scale: float, tmp: Path, tag: str) -> list[str]:
     return ["--set", f"duration={duration}",
             "--set", f"nodes.source.params.time_scale={scale}",
@@ -95,8 +99,11 @@ def run_split(backend: str, args, tmp: Path) -> list[dict]:
     bus = ["--bus", UDPM, "--set", f"channel_prefix={prefix}", "--wire", "needed"]
     robot_tag, tech_tag = f"split_robot_{backend}", f"split_tech_{backend}"
     robot = subprocess.Popen(
+        # the robot side outlives the technique side, as the README says to run them: the
+        # technique side counts its ticks from the first robot state it gets
         _secact("run", str(GRAPH), "--only", *ROBOT_SIDE, "--mode", "realtime", *bus,
-                *_common(backend, args.duration, args.time_scale, tmp, robot_tag),
+                *_common(backend, args.duration + ROBOT_SIDE_EXTRA_S, args.time_scale, tmp,
+                         robot_tag),
                 *_rt(args.priority, 1), "--summary-json", str(tmp / f"{robot_tag}.json")),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=args.enter_shield)
     tech = subprocess.run(
@@ -114,15 +121,19 @@ def run_split(backend: str, args, tmp: Path) -> list[dict]:
         if code != 0:
             print(o[-2000:], e[-2000:], sep="\n")
             raise SystemExit(f"{tag}: secact run exited {code}")
+    # the one watchdog hold after the technique side's last command is the end of the run
+    # (the driver holds the robot), not a trip
     return [dict(_load(tmp / f"{robot_tag}.json"), _role="split: robot side",
-                 _trace=tmp / f"{robot_tag}_trace.npz"),
+                 _trace=tmp / f"{robot_tag}_trace.npz", _final_holds=1),
             dict(_load(tmp / f"{tech_tag}.json"), _role="split: technique side",
                  _trace=tmp / f"{tech_tag}_trace.npz")]
 
 
 def _watchdog(summary: dict) -> int:
-    return sum(v for node in summary["counters"].values() for k, v in node.items()
+    """Watchdog holds while the graph ran (not the one that ends a robot side's run)."""
+    held = sum(v for node in summary["counters"].values() for k, v in node.items()
                if "watchdog" in k)
+    return max(0, held - summary.get("_final_holds", 0))
 
 
 def main() -> int:

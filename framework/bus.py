@@ -13,6 +13,7 @@ import logging
 import re
 import select
 import threading
+import time
 import urllib.parse
 import warnings
 from collections import Counter, deque
@@ -434,6 +435,21 @@ class Bus:
             taken += 1
             ready, _, _ = select.select([fd], [], [], 0.0)
         return n + taken + self.dispatch_local()
+
+    def drain(self, max_s: float = 0.05) -> int:
+        """Decode everything waiting (for at most ``max_s``, a flood being endless): what queued
+        while the process set up, before its loop's first tick, which :meth:`handle` would take
+        256 at a time over several ticks (a robot-clocked side then took its clock's backlog
+        tick by tick, far behind the robot). Not counted as an overload. Returns the count."""
+        before, n = self.overloaded, 0
+        deadline = time.perf_counter() + max_s
+        while True:
+            got = self.handle(0.0)
+            n += got
+            if got < MAX_PER_HANDLE or time.perf_counter() > deadline:
+                break
+        self.overloaded = before
+        return n
 
     def close(self) -> None:
         """Drop this bus's subscriptions (the shared memq instance stays open)."""

@@ -1044,6 +1044,7 @@ class Runner:
             self._epoch_wall = time.time()
         late = self._lateness
         spin = SPIN_MAX_S
+        bus.drain()   # what queued while this process set up and agreed on the start
         # > 0 when joining a graph that runs already (or when the set-up took longer than the
         # agreed start left): the nodes count from here and run their whole duration, so a
         # motion starts at its beginning whenever its process joins, not somewhere in it
@@ -1118,6 +1119,7 @@ class Runner:
         last_k, last_t = -1, 0.0
         clock_writer = self.graph.writers.get(channel)
         first = None   # the clock's tick this process's nodes count as their tick 0
+        bus.drain()    # what queued while this process set up: its first tick is the newest
         while first is None or last_k - first < self.ticks - 1:
             deadline = perf() + timeout
             while box.latest is None or box.latest.tick <= last_k:
