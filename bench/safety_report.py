@@ -93,7 +93,7 @@ def fuzz_figures(folder: Path) -> dict:
     summary = split.summary(folder / "fuzz.json") if (folder / "fuzz.json").exists() else {}
     faults = set(summary.get("faults", {}))
     crashed = ("Traceback" in err or robot.returncode not in (0, 1)
-               or (robot.returncode == 1 and faults - {"bus"}))
+               or (robot.returncode == 1 and bool(faults - {"bus"})))
     c = summary.get("counters", {}) if not crashed else {}
     return {"sent": sum(sent.values()), "by_kind": dict(sent), "crashes": int(crashed),
             "beyond_limits": int(sum(bad.values())), "violations": dict(bad),
