@@ -69,6 +69,10 @@ RESEND_MEMORY = 4 * SYNC_WINDOW
 #: Realtime split: a peer's epoch or start proposal further ahead than this (beyond the start
 #: delay) is a clock that is off, not taken.
 MAX_CLOCK_SKEW_S = 2.0
+#: Robot-clocked: after this many ticks the clock's rate (its messages' time stamps) is
+#: checked against the graph's, within RATE_TOLERANCE.
+RATE_CHECK_TICKS = 500
+RATE_TOLERANCE = 0.05
 #: Robot-clocked: a gap of at most this many ticks in the clock is run through (each skipped
 #: tick run at once); a larger one ends the run (RuntimeFault).
 CATCH_UP_TICKS = 50
@@ -1140,6 +1144,10 @@ class Runner:
                 # count from its first tick here (a motion starts at its beginning), the
                 # messages keep the robot's tick numbers.
                 first = self._tick0 = k
+                first_utime, rate_checked = int(box.latest.utime), False
+            elif not rate_checked and k - first >= RATE_CHECK_TICKS:
+                rate_checked = True
+                self._check_clock_rate(channel, k - first, int(box.latest.utime) - first_utime)
             if last_k >= 0:
                 self._jitter.add(abs((arrived - last_t) - (k - last_k) * dt))
                 if k > last_k + 1 + CATCH_UP_TICKS:
@@ -1179,6 +1187,21 @@ class Runner:
                 late.on_time()
                 if self._after_gc_check(dt - (done - arrived)) and self._trace is not None:
                     self._trace.extra[k - first] |= EXTRA_GC
+
+    def _check_clock_rate(self, channel: str, ticks: int, span_us: int) -> None:
+        """The robot's ticks, by its messages' own time stamps, at this graph's rate (within
+        :data:`RATE_TOLERANCE`); else a fault: a technique side at 800 Hz against a 1 kHz robot
+        had played its motion 1.25x too fast, unnoticed."""
+        if span_us <= 0:
+            return   # no time stamps to go by
+        rate = ticks / (span_us * 1e-6)
+        ours = self.graph.rate_hz
+        if abs(rate / ours - 1.0) > RATE_TOLERANCE:
+            raise RuntimeFault(
+                f"the clock on channel '{channel}' ticks at {rate:.0f} Hz by its messages' time "
+                f"stamps ({ticks} ticks in {span_us / 1e3:.0f} ms), this graph at {ours:g} Hz: "
+                f"both sides must run the same graph rate (clock.rate_hz); this side stopped"
+                + self._remote_hint(channel))
 
     def _cut_by_clock(self, channel: str, writer: str, first: int | None, last: int) -> None:
         """The clock's process stopped before this one ran all its ticks: a motion cut short

@@ -566,3 +566,22 @@ def test_a_realtime_log_is_on_the_wall_clock_from_its_first_event(tmp_path):
     stamps = [t for t, _, _ in _events(log)]
     assert stamps[0] >= t0 - 1e6 and stamps == sorted(stamps), stamps[:5]
     assert stamps[-1] - stamps[0] < 30e6
+
+
+def test_a_robot_clocked_side_at_another_rate_than_its_clock_stops_with_a_fault(tmp_path):
+    """A technique side at clock.rate_hz=800 against a 1 kHz robot played its motion 1.25x
+    too fast, and nothing said so: the clock's own time stamps now give its rate."""
+    prefix = f"rt_rate_{os.getpid()}/"
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
+              "--no-record"]
+    robot = _popen("run", str(DEMO), "--only", "source", "filter", "--mode", "realtime",
+                   "--duration", "4", *common)
+    follower = run_cli_process("run", str(DEMO), "--only", "sink", "--mode", "robot",
+                               "--clock-channel", "FILTERED", "--duration", "2", "--set",
+                               "clock.rate_hz=800", "--set",
+                               f"nodes.sink.params.path={tmp_path}/s.npz", *common)
+    robot.communicate(timeout=60)
+    text = follower.stdout + follower.stderr
+    assert follower.returncode == 1, text
+    assert "ticks at 1000 Hz" in text or "ticks at 99" in text or "ticks at 100" in text, text
+    assert "this graph at 800 Hz" in text, text
