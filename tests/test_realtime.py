@@ -585,3 +585,37 @@ def test_a_robot_clocked_side_at_another_rate_than_its_clock_stops_with_a_fault(
     assert follower.returncode == 1, text
     assert "ticks at 1000 Hz" in text or "ticks at 99" in text or "ticks at 100" in text, text
     assert "this graph at 800 Hz" in text, text
+
+
+def test_a_peer_s_start_an_hour_ahead_is_not_taken(tmp_path):
+    """A peer whose clock was an hour ahead proposed its start there, and the robot side waited
+    for it (an hour, with no output). A proposal more than 2 s beyond the start delay is now
+    not taken, and said."""
+    import threading
+    import time
+    from secact.scheduler import SYNC_CHANNEL
+    prefix = f"rt_skew_{os.getpid()}/"
+    lc = lcm.LCM(UDPM_URL)
+    stop = threading.Event()
+
+    def peer():
+        while not stop.is_set():
+            m = node_status_t()
+            m.tick, m.graph, m.node, m.process = -1, "demo_pipeline", "sink", "skewed:1"
+            m.state, m.message = node_status_t.READY, "sink"
+            m.utime = int((time.time() + 3600) * 1e6)
+            lc.publish(prefix + SYNC_CHANNEL, m.encode())
+            time.sleep(0.05)
+    th = threading.Thread(target=peer, daemon=True)
+    th.start()
+    t0 = time.time()
+    try:
+        res = run_cli_process("run", str(DEMO), "--only", "source", "filter", "--mode",
+                              "realtime", "--duration", "0.5", "--no-record", "--no-progress",
+                              "--bus", UDPM_URL, "--set", f"channel_prefix={prefix}",
+                              timeout=60)
+    finally:
+        stop.set()
+    assert res.returncode == 0, res.stderr
+    assert "ahead of this machine's clock: not taken" in res.stderr, res.stderr
+    assert time.time() - t0 < 30
