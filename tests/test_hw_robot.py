@@ -686,3 +686,24 @@ def test_a_sender_that_cannot_drive_the_robot_does_not_lock_the_valid_one_out():
     c = drv.ctx.counters
     assert drv.session == 0x600D and c.get("foreign_session", 0) == 0, dict(c)
     assert drv.ticks_by_mode["track"] >= 49 and c["malformed"] >= 60
+
+
+def test_a_watchdog_hold_after_the_driver_itself_stalled_says_so():
+    """`watchdog held the robot 1001.5 ms after the last valid command (watchdog 20 ms)` was
+    printed when the robot-side process itself had been stopped for a second, and read as a
+    watchdog that failed."""
+    from secact.msgtools import joint_command
+    drv, state = _bare_driver()
+    for k in list(range(20)) + list(range(1020, 1030)):   # ticks 20..1019 never ran
+        cmd = joint_command(NAMES, np.zeros(MODEL.dof))
+        cmd.session, cmd.seq, cmd.tick = 5, k + 1, k
+        drv.tick(k, {"robot_state": state(k), "command": cmd if k < 20 else None})
+    (line,) = [ln for ln in drv.summary() if ln.startswith("watchdog held")]
+    assert "this process itself did not tick" in line, line
+    drv, state = _bare_driver()
+    for k in range(60):    # a source that stops: held in time, nothing more said
+        cmd = joint_command(NAMES, np.zeros(MODEL.dof))
+        cmd.session, cmd.seq, cmd.tick = 5, k + 1, k
+        drv.tick(k, {"robot_state": state(k), "command": cmd if k < 20 else None})
+    (line,) = [ln for ln in drv.summary() if ln.startswith("watchdog held")]
+    assert "did not tick" not in line and ("20.0 ms" in line or "21.0 ms" in line), line

@@ -830,9 +830,16 @@ class RobotDriver(Node):
                          f"output fell up to {value} behind its command ({self.names[j]}): "
                          f"the command moved faster than the velocity and acceleration limits "
                          f"allow, and the robot followed it more slowly")
+        wd = self.params["watchdog_s"]
         for lat in self.watchdog_latency:
+            # held at its first tick past the watchdog time: far past it, the driver's own
+            # loop did not run in between (the robot-side process was stopped or stalled)
+            stalled = lat > wd + 2 * self.ctx.dt + 0.005
             lines.append(f"watchdog held the robot {1e3 * lat:.1f} ms after the last valid "
-                         f"command (watchdog {1e3 * self.params['watchdog_s']:.0f} ms)")
+                         f"command (watchdog {1e3 * wd:.0f} ms"
+                         + (f"; this process itself did not tick for about "
+                            f"{1e3 * (lat - wd):.0f} ms of it: stopped or stalled, so it held "
+                            f"at its first tick after" if stalled else "") + ")")
         if self.mode == HOLD:
             lines.append(f"ended holding: {self.hold_reason}")
         return lines
