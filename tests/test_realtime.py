@@ -162,19 +162,29 @@ def test_robot_clocked_process_ticks_on_the_clock_channel(tmp_path):
     assert len(ticks) >= 300 and 1490 <= ticks[-1] - ticks[0] <= 1499, (ticks[0], ticks[-1])
 
 
+def _clock_and_follower(prefix: str, clock_s: float, follower_s: float, tmp_path: Path,
+                        *follower_sets: str):
+    """The demo's source and filter in realtime (the clock) and its sink robot-clocked on
+    FILTERED, started together on the udpm bus; (the clock's finished process, the
+    follower's completed one)."""
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
+              "--no-record"]
+    robot = _popen("run", str(DEMO), "--only", "source", "filter", "--mode", "realtime",
+                   "--duration", str(clock_s), *common)
+    sets = [x for kv in follower_sets for x in ("--set", kv)]
+    follower = run_cli_process("run", str(DEMO), "--only", "sink", "--mode", "robot",
+                               "--clock-channel", "FILTERED", "--duration", str(follower_s),
+                               *sets, "--set", f"nodes.sink.params.path={tmp_path}/s.npz",
+                               *common)
+    robot.communicate(timeout=60)
+    return robot, follower
+
+
 def test_a_robot_clocked_process_whose_clock_stops_first_ends_as_a_fault(tmp_path):
     """The technique side started after the robot side, which then stopped at its duration:
     the rest of the motion never ran, and the run ended with exit 0. Now it is a fault naming
     the clock's process, the ticks run and what to start how."""
-    prefix = f"rt_cut_{os.getpid()}/"
-    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
-              "--no-record"]
-    robot = _popen("run", str(DEMO), "--only", "source", "filter", "--mode", "realtime",
-                   "--duration", "1.0", *common)
-    follower = run_cli_process("run", str(DEMO), "--only", "sink", "--mode", "robot",
-                               "--clock-channel", "FILTERED", "--duration", "2.0", "--set",
-                               f"nodes.sink.params.path={tmp_path}/s.npz", *common)
-    robot.communicate(timeout=60)
+    robot, follower = _clock_and_follower(f"rt_cut_{os.getpid()}/", 1.0, 2.0, tmp_path)
     assert robot.returncode == 0
     assert follower.returncode == 1, follower.stdout + follower.stderr
     text = follower.stdout + follower.stderr
@@ -571,16 +581,8 @@ def test_a_realtime_log_is_on_the_wall_clock_from_its_first_event(tmp_path):
 def test_a_robot_clocked_side_at_another_rate_than_its_clock_stops_with_a_fault(tmp_path):
     """A technique side at clock.rate_hz=800 against a 1 kHz robot played its motion 1.25x
     too fast, and nothing said so: the clock's own time stamps now give its rate."""
-    prefix = f"rt_rate_{os.getpid()}/"
-    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
-              "--no-record"]
-    robot = _popen("run", str(DEMO), "--only", "source", "filter", "--mode", "realtime",
-                   "--duration", "4", *common)
-    follower = run_cli_process("run", str(DEMO), "--only", "sink", "--mode", "robot",
-                               "--clock-channel", "FILTERED", "--duration", "2", "--set",
-                               "clock.rate_hz=800", "--set",
-                               f"nodes.sink.params.path={tmp_path}/s.npz", *common)
-    robot.communicate(timeout=60)
+    _, follower = _clock_and_follower(f"rt_rate_{os.getpid()}/", 4.0, 2.0, tmp_path,
+                                      "clock.rate_hz=800")
     text = follower.stdout + follower.stderr
     assert follower.returncode == 1, text
     assert "ticks at 1000 Hz" in text or "ticks at 99" in text or "ticks at 100" in text, text
