@@ -573,7 +573,7 @@ class Runner:
                 + "; a second graph or robot on the same channels (give each its own "
                   "channel_prefix), or a stale process of this graph still running")
             result.origins["bus"] = self.bus_url
-        if getattr(self, "_clock_cut", ""):
+        if self._clock_cut:
             result.faults.setdefault("clock", []).append(self._clock_cut)
             result.origins["clock"] = "the robot-clocked loop"
         if self._trace is not None:
