@@ -802,7 +802,26 @@ def test_the_limit_hint_names_every_joint_held_on_a_limit_with_one_rest_that_fre
         assert name in line, line
     rest = json.loads(line.split("rest='")[1].split("'")[0])
     assert rest["OTHER"] == 0.3 and "ARM" not in rest   # a moved joint: the file's to change
+    # off the limit by more than the margin the design holds every command to (else the rest
+    # pose would still fail the design's limit rule)
+    from secact.plugins.design.evaluate import limit_margins
+    margin = limit_margins(model)
     for name in ("R_SH", "L_SH", "KNEE"):
         i = model.joint_names.index(name)
-        assert model.lower[i] + 0.05 < rest[name] < model.upper[i] - 0.05
+        assert model.lower[i] + margin[i] < rest[name] < model.upper[i] - margin[i]
     assert "motion file" in line
+
+
+def test_the_suggested_pose_is_farther_off_a_limit_than_the_design_margin_on_any_range():
+    """The motion sources' suggestion (which the design's limit hint uses) sits off both ends
+    by more than the margin the design keeps, from a 1 mrad range to a full turn."""
+    from types import SimpleNamespace
+    from secact.plugins.design.evaluate import limit_margins
+    from secact.plugins.sources.motion import pose_inside
+    ranges = np.geomspace(1e-3, 2 * np.pi, 40)
+    margin = limit_margins(SimpleNamespace(lower=-ranges / 2, upper=ranges / 2))
+    for r, m in zip(ranges, margin):
+        lo, hi = -r / 2, r / 2
+        # (by more than the 4 significant digits the hint prints a pose with)
+        assert pose_inside(lo - 1.0, lo, hi) - lo > m + 1e-3 * r
+        assert hi - pose_inside(hi + 1.0, lo, hi) > m + 1e-3 * r

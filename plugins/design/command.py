@@ -236,9 +236,9 @@ def _infeasible(log, baseline: Path, fails: list, model, an, bound: float,
 def _on_limit_hint(log, model, an, mparams: dict) -> None:
     """Name every joint the primary motion holds on (or beyond) a limit, where no command can
     keep a margin, with the rest pose that lifts off it each one the motion does not move
-    (off the limit by a tenth of the range, at most 0.1 rad, and at least the limit margin),
+    (the motion sources' :func:`pose_inside`, farther off than the limit margin a command keeps),
     all in one ``--motion-param rest=...``."""
-    from .evaluate import limit_margins
+    from secact.plugins.sources.motion import pose_inside
     lo, hi = np.asarray(model.lower, float), np.asarray(model.upper, float)
     q = np.asarray(an.traj.q, float)
     with np.errstate(invalid="ignore"):   # (infinite limits: continuous joints)
@@ -250,15 +250,13 @@ def _on_limit_hint(log, model, an, mparams: dict) -> None:
     # a joint the motion moves onto a limit needs another motion; one it holds there (a joint
     # the file leaves out sits at its rest value) a rest pose off it
     moved = {names[i] for i in on if np.ptp(q[:, i]) > 1e-6}
-    # off the limit by more than the margin a command keeps (a tenth of the range, at most
-    # 0.1 rad, as the motion sources suggest)
-    margin = np.maximum(limit_margins(model), np.minimum(0.1, 0.1 * (hi - lo)))
     rest = dict(mparams.get("rest") or {})
     held = []
     for i in on:
         if names[i] in moved:
             continue
-        rest[names[i]] = float(f"{(lo[i] + margin[i]) if low[i] else (hi[i] - margin[i]):.4g}")
+        # the motion sources' own suggestion (off the limit by more than the design's margin)
+        rest[names[i]] = float(f"{pose_inside(lo[i] if low[i] else hi[i], lo[i], hi[i]):.4g}")
         held.append(names[i])
     said = ", ".join(f"{names[i]} ({'lower' if low[i] else 'upper'} limit "
                      f"{lo[i] if low[i] else hi[i]:.4g})" for i in on)
@@ -441,19 +439,21 @@ def _design(args, registry, loaded: dict) -> int:
         raised = ", ".join(f"{n} x{m:g}" for n, m, sec in zip(d.names, c.mult, scope)
                            if sec and m != 1.0) or "none"
         what = "passive damping" if tech == "sil" else "secondary gains"
-        lines.append(f"chosen: amplification x{c.amplification:g}; {what} the stability-lowest, "
-                     f"raised on: {raised}; {c.figures.check_line}")
+        # the choice and its figures: in the graph's header and on the screen
+        shown = [f"chosen: amplification x{c.amplification:g}; {what} the stability-lowest, "
+                 f"raised on: {raised}; {c.figures.check_line}"]
         first = d.amp_ladder[0]
         for label, x in ((f"at x{first:g}", c1), (f"at x{c.amplification:g}", None if c1 is c else c)):
             if x is not None:
-                lines.append(f"{label}: primary RMS {x.figures.primary_rms:.4f} rad, clamps "
+                shown.append(f"{label}: primary RMS {x.figures.primary_rms:.4f} rad, clamps "
                              f"{x.figures.clamps}; secondary p-p [deg]: "
                              f"{_fmt_top(x.figures, d.judged, d.names)}")
         gain = _beyond_baseline(c.figures, bfig, d.judged, d.names)
         if gain is not None:
-            lines.append(gain)
-        for ln in lines[-((2 if c1 is c else 3) + (gain is not None)):]:
+            shown.append(gain)
+        for ln in shown:
             log(f"    {ln}")
+        lines += shown
         lines += ["", "  source --PRIMARY--> technique --TECH_COMMAND--> driver --ROBOT_COMMAND--> "
                   "emulator --ROBOT_STATE--> driver"]
         if scenario is not None and scenario.estimator:

@@ -212,10 +212,11 @@ LIMIT_TOLERANCE = 0.05
 LIMIT_TOLERANCE_M = 0.01
 
 
-def _inside(value: float, lo: float, hi: float) -> float:
-    """``value`` moved into ``[lo, hi]`` and off its ends by a tenth of the range (at most 0.1
-    rad): a pose to suggest, which no limit margin of the driver or the design sits on."""
-    m = min(0.1, 0.1 * (hi - lo)) if math.isfinite(hi - lo) else 0.1
+def pose_inside(value: float, lo: float, hi: float) -> float:
+    """``value`` moved into ``[lo, hi]`` and off its ends by 15 % of the range (at most 0.1
+    rad): a pose to suggest, which no limit margin of the driver or the design (10 % of the
+    range, at most 5 deg) sits on or inside."""
+    m = min(0.1, 0.15 * (hi - lo)) if math.isfinite(hi - lo) else 0.1
     return float(np.clip(value, lo + m, hi - m))
 
 
@@ -257,13 +258,13 @@ def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, un
                          f"{min(abs(r - lower[j]), abs(r - upper[j])):.3g} {unit(name)} outside "
                          f"its range [{lower[j]:.4g}, {upper[j]:.4g}] (the driver clamps it on "
                          f"every tick): give it a rest value inside (rest: "
-                         f"{{{name}: {_inside(0.0, lower[j], upper[j]):.4g}}})")
+                         f"{{{name}: {pose_inside(0.0, lower[j], upper[j]):.4g}}})")
     if outside:
         j, name, r = outside[0]
         held = ("is not in the file and is held at its rest value" if name not in fnames
                 else "has a rest value (the ramps' pose)")
         fix = dict(rest)
-        fix.update({n: float(f"{_inside(0.0, lower[i], upper[i]):.4g}") for i, n, _ in outside})
+        fix.update({n: float(f"{pose_inside(0.0, lower[i], upper[i]):.4g}") for i, n, _ in outside})
         fix_text = "{" + ", ".join(f"{n}: {v:g}" for n, v in fix.items()) + "}"
         more = (f"; so are {', '.join(f'{n} ({v:g} {unit(n)}, range [{lower[i]:.4g}, {upper[i]:.4g}])' for i, n, v in outside[1:])}"
                 if len(outside) > 1 else "")

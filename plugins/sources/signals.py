@@ -106,7 +106,7 @@ class HoldSource(Node):
 def held_pose(pose: dict, robot, names) -> np.ndarray:
     """The hold source's pose over ``names``: ``pose``'s values, else 0 moved inside the
     joint's range of ``robot`` (when given) as a motion file's rest is suggested."""
-    from .motion import _inside
+    from .motion import pose_inside
     out = []
     index = {n: i for i, n in enumerate(robot.joint_names)} if robot is not None else {}
     for name in names:
@@ -117,14 +117,14 @@ def held_pose(pose: dict, robot, names) -> np.ndarray:
         if i is None or robot.lower[i] <= 0.0 <= robot.upper[i]:
             out.append(0.0)
         else:
-            out.append(_inside(0.0, float(robot.lower[i]), float(robot.upper[i])))
+            out.append(pose_inside(0.0, float(robot.lower[i]), float(robot.upper[i])))
     return np.array(out)
 
 
 def _pose_range_errors(pose: dict, model) -> list:
     """``[(joint, message)]`` for ``pose`` values beyond the joints' ranges (by more than a
     motion file's tolerance), with the pose to use instead."""
-    from .motion import LIMIT_TOLERANCE, LIMIT_TOLERANCE_M, _inside
+    from .motion import LIMIT_TOLERANCE, LIMIT_TOLERANCE_M, pose_inside
     index = {n: i for i, n in enumerate(model.joint_names)}
     errors = []
     for name, v in pose.items():
@@ -138,14 +138,14 @@ def _pose_range_errors(pose: dict, model) -> list:
             continue
         if prismatic:
             errors.append((name, f"{name} = {v:g} m is outside its range [{lo:.4g}, {hi:.4g}] "
-                                 f"m: hold it inside, e.g. {name}: {_inside(v, lo, hi):.4g}"))
+                                 f"m: hold it inside, e.g. {name}: {pose_inside(v, lo, hi):.4g}"))
             continue
         hint = ""
         if abs(v) > 2 * math.pi and lo <= math.radians(v) <= hi:
             hint = f"; as degrees it fits: {math.radians(v):.4g} rad (a pose is in radians)"
         errors.append((name, f"{name} = {v:g} rad ({math.degrees(v):.4g} deg) is outside its "
                              f"range [{lo:.4g}, {hi:.4g}] rad: hold it inside, e.g. "
-                             f"{name}: {_inside(v, lo, hi):.4g}{hint}"))
+                             f"{name}: {pose_inside(v, lo, hi):.4g}{hint}"))
     return errors
 
 
