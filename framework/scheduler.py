@@ -44,6 +44,7 @@ from .errors import ConfigError
 from .host import Registry
 from .msgs import graph_info_t, node_status_t
 from .node import Node, NodeContext
+from .peers import FAULT_PREFIX, Peers, stamp as stamp_sync
 from .ticktrace import EXTRA_GC, EXTRA_PRUNE, EXTRA_STATUS, TickTrace, explain, format_explanation
 from .recorder import LogRecorder, RecordError, keep_earlier_recording
 from .timing import DurationStats, Lateness
@@ -403,6 +404,8 @@ class Runner:
         self.trace_ticks = trace_ticks
         self._trace: TickTrace | None = None
         self.label = "+".join(self.local) if self.remote else "main"
+        #: how this process is named on the sync channel (and told from its peers)
+        self._process_id = f"{socket.gethostname()}:{os.getpid()}"
         self._robot = None
         self._now_us = 0
         #: the run's recorder: its ``utime`` is set with ``_now_us`` (its tap reads it there)
@@ -539,10 +542,13 @@ class Runner:
             try:
                 self._loop(bus, nodes)
             finally:
-                self._loop_s = time.perf_counter() - loop_t0
+                self._loop_end = time.perf_counter()
+                self._loop_s = self._loop_end - loop_t0
                 self._flush_times()
         except RuntimeFault as exc:
             fault = exc
+            if self.remote:
+                self._publish_fault_sync(bus, str(exc))
         finally:
             rtsetup.restore_normal_scheduling()
             for name in reversed(started):
@@ -576,6 +582,11 @@ class Runner:
         if self._clock_cut:
             result.faults.setdefault("clock", []).append(self._clock_cut)
             result.origins["clock"] = "the robot-clocked loop"
+        if self.remote and getattr(self, "_peers", None) is not None:
+            peer_faults = self._peers.at_end(getattr(self, "_loop_end", time.perf_counter()))
+            if peer_faults:
+                result.faults.setdefault("peer", []).extend(peer_faults)
+                result.origins["peer"] = f"the other processes of graph '{g.name}'"
         if self._trace is not None:
             try:
                 path = self._trace.save(self.trace_ticks)
@@ -656,8 +667,10 @@ class Runner:
                 box.keep = max(box.keep, b.delay + 1)
         self.remote_done: dict[str, int] = {}
         self._foreign_graphs: set[str] = set()
-        #: nodes whose process has ended its loop (its last sync said so)
+        #: nodes whose process has ended its loop (its last sync said so, or that it faulted)
         self.remote_finished: set[str] = set()
+        #: the other processes as heard: their graph version, faults, silence (peers.py)
+        self._peers = Peers(g, (self._process_id, self.label))
         if self.remote:
             def on_sync(msg):
                 if msg.graph != g.name:
@@ -678,12 +691,17 @@ class Runner:
                     return
                 if names.startswith("@epoch "):
                     names = names.split(" ", 2)[2] if names.count(" ") >= 2 else ""
-                for n in names.split(","):
-                    if n and msg.tick >= self.remote_done.get(n, -2):
+                elif names.startswith(FAULT_PREFIX):   # "@fault <nodes> <reason>"
+                    names = names.split(" ", 2)[1] if names.count(" ") >= 1 else ""
+                listed = [n for n in names.split(",") if n]
+                self._peers.heard(msg, listed)
+                for n in listed:
+                    if msg.tick >= self.remote_done.get(n, -2):
                         self.remote_done[n] = msg.tick
-                    if n and msg.state == node_status_t.DONE:
+                    if msg.state in (node_status_t.DONE, node_status_t.FAULT):
                         self.remote_finished.add(n)
-                if msg.tick < 0 and msg.utime > 0:  # a realtime start proposal (wall time)
+                if msg.tick < 0 and msg.utime > 0 and msg.state == node_status_t.READY:
+                    # a realtime start proposal (wall time)
                     self._proposals[msg.process] = msg.utime * 1e-6
                 elif msg.state == node_status_t.RUNNING and msg.message.startswith("@epoch "):
                     # A realtime process already running: a joiner takes its epoch.
@@ -765,6 +783,13 @@ class Runner:
         deadline = start + self.graph.timeout_s
         asked = start
         while not ready():
+            self._check_peers()
+            faulted = self._peers.faulted()
+            if faulted:   # what this wait is for will not come
+                p = faulted[0]
+                raise RuntimeFault(f"waiting for {what}: the process {p.process} running "
+                                   f"node(s) {', '.join(p.nodes)} ended on a fault at its tick "
+                                   f"{p.tick}: {p.fault}")
             now = time.perf_counter()
             if self.remote and now - self._last_sync > SYNC_REPEAT_S:
                 self._publish_sync(bus, self._last_tick)
@@ -776,13 +801,31 @@ class Runner:
                 raise RuntimeFault(f"waited {self.graph.timeout_s:g} s for {what}")
 
     def _sync_message(self, tick: int, state: int, message: str) -> node_status_t:
-        """A message of this process on the sync channel (not recorded)."""
+        """A message of this process on the sync channel (not recorded), stamped with the
+        graph's rate and wiring, which every process of the graph must share."""
         msg = node_status_t()
         msg.tick, msg.graph, msg.node = tick, self.graph.name, self.label
-        msg.process = f"{socket.gethostname()}:{os.getpid()}"
+        msg.process = self._process_id
         msg.state, msg.message = state, message
         msg.utime = int(time.time() * 1e6)
-        return msg
+        return stamp_sync(msg, self.graph, self._peers.digest)
+
+    def _publish_fault_sync(self, bus: Bus, reason: str) -> None:
+        """Tell the other processes that this one's run ended on a fault, and why (a peer
+        waiting for its ticks stops at once, one running on reports it at its end)."""
+        one_line = " ".join(reason.split())
+        msg = self._sync_message(self._last_tick, node_status_t.FAULT,
+                                 f"{FAULT_PREFIX}{','.join(self.local)} {one_line}"[:2000])
+        try:
+            bus.lc.publish(bus.wire_name(SYNC_CHANNEL), msg.encode())
+        except Exception:  # telling the peers must not hide this process's own fault
+            log.exception("could not tell the other processes about the fault")
+
+    def _check_peers(self) -> None:
+        """Stop on a peer that runs another version of this graph (rate or wiring)."""
+        problem = self._peers.problem()
+        if problem:
+            raise RuntimeFault(problem)
 
     def _ask_resend(self, bus: Bus, channel: str, tick: int) -> None:
         msg = self._sync_message(self._last_tick, node_status_t.RUNNING,
@@ -846,6 +889,8 @@ class Runner:
                 self._loop_lockstep(bus, nodes)
             elif self.mode == "robot":
                 self._loop_robot(bus, nodes, self.clock_channel or clock.get("channel"))
+                if self.remote:   # the clock's process (and any other) sees this side end
+                    self._publish_sync(bus, self._last_tick, done=True)
             else:
                 self._loop_realtime(bus, nodes)
 
@@ -861,6 +906,7 @@ class Runner:
             self._wait(bus, lambda: all(n in self.remote_done for n in self.remote),
                        "the other processes of this graph to start (nodes " +
                        ", ".join(sorted(self.remote)) + ")")
+            self._check_peers()
             return
         if self.mode != "realtime":
             return
@@ -868,6 +914,7 @@ class Runner:
         self._publish_sync(bus, -1)
         warned: set = set()
         while True:
+            self._check_peers()   # a peer of another rate or wiring: before the first tick
             now = time.time()
             if self._running_epoch is not None:  # joining a running graph: its epoch, its ticks
                 if self._running_epoch <= now + MAX_CLOCK_SKEW_S:
@@ -1079,6 +1126,7 @@ class Runner:
                 trace.extra[k - t0k] |= EXTRA_GC
             if self.remote and k % SYNC_EVERY_TICKS == 0:  # a restarted peer sees us running
                 self._publish_sync(bus, k)
+                self._check_peers()
             spin = self._wait_until(bus, deadline, spin)
             k += 1
         if self.remote:  # tells robot-clocked processes that this clock has stopped
@@ -1176,6 +1224,11 @@ class Runner:
             last_k, last_t = k, arrived
             self._run_tick(bus, nodes, k, False)
             self._catching_up = False
+            if self.remote and (k - first) % SYNC_EVERY_TICKS == 0:
+                # announced as a realtime side does: the robot side tells this side's end
+                # from its death (and its graph version from another)
+                self._publish_sync(bus, k)
+                self._check_peers()
             # Late: the robot's next sample is already here (or due) before this tick is done.
             done = perf()
             if self._trace is not None:

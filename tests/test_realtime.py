@@ -580,13 +580,45 @@ def test_a_realtime_log_is_on_the_wall_clock_from_its_first_event(tmp_path):
 
 def test_a_robot_clocked_side_at_another_rate_than_its_clock_stops_with_a_fault(tmp_path):
     """A technique side at clock.rate_hz=800 against a 1 kHz robot played its motion 1.25x
-    too fast, and nothing said so: the clock's own time stamps now give its rate."""
+    too fast, and nothing said so. Against a secact robot side it hears the other rate on the
+    sync channel, before its first tick; against a bridge that announces nothing (a robot's
+    own), the clock's time stamps give the rate after RATE_CHECK_TICKS."""
     _, follower = _clock_and_follower(f"rt_rate_{os.getpid()}/", 4.0, 2.0, tmp_path,
                                       "clock.rate_hz=800")
     text = follower.stdout + follower.stderr
     assert follower.returncode == 1, text
-    assert "ticks at 1000 Hz" in text or "ticks at 99" in text or "ticks at 100" in text, text
-    assert "this graph at 800 Hz" in text, text
+    assert "at 1000 Hz, this process at 800 Hz" in text, text
+    # a bare bridge: 1 kHz ticks stamped with the wall clock, nothing on the sync channel
+    import threading
+    import time
+    from secact.msgtools import motion_sample
+    prefix = f"rt_rate_bare_{os.getpid()}/"
+    follower = _popen("run", str(DEMO), "--only", "sink", "--mode", "robot", "--clock-channel",
+                      "FILTERED", "--no-record", "--no-progress", "--duration", "3",
+                      "--set", "clock.rate_hz=800", "--bus", UDPM_URL, "--set",
+                      f"channel_prefix={prefix}", "--set",
+                      f"nodes.sink.params.path={tmp_path}/bare.npz")
+    lc = lcm.LCM(UDPM_URL)
+    msg = motion_sample(["j1", "j2", "j3"], [0.0, 0.0, 0.0])
+    stop = threading.Event()
+
+    def bridge():
+        time.sleep(3.0)   # the follower's start-up
+        t0 = time.perf_counter()
+        for k in range(8000):
+            if stop.is_set():
+                return
+            msg.tick, msg.utime = k, int(time.time() * 1e6)
+            lc.publish(prefix + "FILTERED", msg.encode())
+            while time.perf_counter() < t0 + (k + 1) * 1e-3:
+                pass
+    th = threading.Thread(target=bridge, daemon=True)
+    th.start()
+    out, err = follower.communicate(timeout=120)
+    stop.set()
+    th.join()
+    assert follower.returncode == 1, out + err
+    assert "this graph at 800 Hz" in out + err, out + err
 
 
 def test_a_peer_s_start_an_hour_ahead_is_not_taken(tmp_path):
@@ -621,3 +653,128 @@ def test_a_peer_s_start_an_hour_ahead_is_not_taken(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "ahead of this machine's clock: not taken" in res.stderr, res.stderr
     assert time.time() - t0 < 30
+
+
+def test_a_side_killed_mid_run_is_a_fault_of_the_side_that_outlives_it(tmp_path):
+    """The technique side killed (SIGKILL) in the middle of its motion: the robot side held the
+    robot on its driver's watchdog and exited 0, as if the motion had been played. It now ends
+    as a fault that names the silent process, its nodes and the tick it was last heard at. (A
+    side that ended its run is not one: the joining tests' first processes exit 0.)"""
+    import signal
+    import time
+    prefix = f"rt_killed_{os.getpid()}/"
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
+              "--no-record", "--mode", "realtime"]
+    outlives = _popen("run", str(DEMO), "--only", "filter", "sink", "--duration", "6",
+                      "--set", f"nodes.sink.params.path={tmp_path}/s.npz", *common)
+    killed = _popen("run", str(DEMO), "--only", "source", "--duration", "5", *common)
+    _wait_running(prefix)
+    killed.send_signal(signal.SIGKILL)
+    killed.wait(timeout=30)
+    out, err = outlives.communicate(timeout=60)
+    text = out + err
+    assert outlives.returncode == 1, text
+    assert "FAULT peer" in text, text
+    assert "running node(s) source went silent at its tick" in text, text
+    assert "without ending its run" in text, text
+
+
+def test_sides_at_two_rates_or_with_other_wiring_stop_before_they_run(tmp_path):
+    """Two realtime sides of one graph, one at 800 Hz: each played its part at its own rate,
+    undetected (a robot-clocked side detects its clock's rate; two realtime sides did not).
+    Every sync message now carries the graph's rate and wiring; a side that hears another
+    stops with a fault naming both rates."""
+    prefix = f"rt_rates_{os.getpid()}/"
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
+              "--no-record", "--mode", "realtime", "--duration", "3"]
+    a = _popen("run", str(DEMO), "--only", "source", "filter", *common)
+    b = run_cli_process("run", str(DEMO), "--only", "sink", "--set", "clock.rate_hz=800",
+                        "--set", f"nodes.sink.params.path={tmp_path}/s.npz", *common)
+    out, err = a.communicate(timeout=60)
+    for code, text in ((a.returncode, out + err), (b.returncode, b.stdout + b.stderr)):
+        assert code == 1, text
+        assert "at 800 Hz, this process at 1000 Hz" in text or \
+            "at 1000 Hz, this process at 800 Hz" in text, text
+
+
+def _sync(process, node, state=node_status_t.RUNNING, tick=10, message=None, **counters):
+    from secact.peers import stamp
+    m = node_status_t()
+    m.tick, m.graph, m.node, m.process, m.state = tick, "demo_pipeline", node, process, state
+    m.message = node if message is None else message
+    return m
+
+
+def test_peers_tell_a_silent_a_faulted_and_a_disagreeing_process(tmp_path):
+    """The rules of peers.py on messages as the sync channel carries them: its own messages
+    are not a peer; a peer that said DONE, or that was heard lately, is no fault; one silent
+    for PEER_SILENT_S without DONE is; a FAULT carries its reason; another rate or another
+    writer of a channel is a mismatch (parameters and durations are each side's own)."""
+    from secact.peers import PEER_SILENT_S, Peers, stamp, wiring_digest
+    reg = Host().registry
+    graph = load_graph(DEMO, reg)
+    peers = Peers(graph, ("me:1", "source"))
+    send = lambda m, names, now: peers.heard(stamp(m, graph, wiring_digest(graph)), names, now)
+    send(_sync("me:1", "source"), ["source"], 0.0)                       # our own echo
+    send(_sync("a:2", "filter"), ["filter"], 0.0)                        # goes silent
+    send(_sync("b:3", "sink"), ["sink"], 0.0)
+    send(_sync("b:3", "sink", node_status_t.DONE, 400), ["sink"], 0.1)   # ended its run
+    send(_sync("c:4", "sink"), ["sink"], 9.9)                            # still running
+    send(_sync("d:5", "sink", node_status_t.FAULT, 77,
+               "@fault sink node 'sink' failed at tick 77: boom"), ["sink"], 1.0)
+    faults = peers.at_end(10.0)
+    assert len(faults) == 2, faults
+    assert "a:2 running node(s) filter went silent at its tick 10, 10.0 s" in faults[0]
+    assert "d:5 running node(s) sink ended on a fault at its tick 77: node 'sink' failed at " \
+           "tick 77: boom" == faults[1].split("process ", 1)[1]
+    assert not [f for f in peers.at_end(PEER_SILENT_S * 0.9) if "silent" in f]
+    assert peers.problem() == ""
+    # same wiring with other parameters and duration: the same digest
+    other = load_graph(DEMO, reg, sets=["duration=9", "nodes.sink.params.path=/tmp/x.npz"])
+    assert wiring_digest(other) == wiring_digest(graph)
+    renamed = load_graph(DEMO, reg, sets=["nodes.filter.outputs.motion=SMOOTH",
+                                          "nodes.sink.inputs.motion=SMOOTH"])
+    assert wiring_digest(renamed) != wiring_digest(graph)
+    moved = load_graph(DEMO, reg, sets=["channel_prefix=x/"])
+    assert wiring_digest(moved) != wiring_digest(graph)
+    peers.heard(stamp(_sync("e:6", "sink"), moved, wiring_digest(moved)), ["sink"], 10.0)
+    assert "e:6 (node(s) sink) runs graph 'demo_pipeline' with other wiring" in peers.problem()
+    fast = load_graph(DEMO, reg, sets=["clock.rate_hz=500"])
+    p2 = Peers(graph, ("me:1", "source"))
+    p2.heard(stamp(_sync("f:7", "sink"), fast, wiring_digest(fast)), ["sink"], 0.0)
+    assert "runs graph 'demo_pipeline' at 500 Hz, this process at 1000 Hz" in p2.problem()
+    # a message without the stamp (an older secact) is heard, not judged
+    p3 = Peers(graph, ("me:1", "source"))
+    p3.heard(_sync("g:8", "sink"), ["sink"], 0.0)
+    assert p3.problem() == "" and p3.at_end(0.1) == []
+
+
+def test_a_lockstep_side_stops_at_once_with_its_peer_s_fault(tmp_path):
+    """A lockstep side whose peer raised waited the graph's whole timeout for ticks that could
+    not come, then said only that it had waited. It now stops on the peer's fault message,
+    with the peer's reason."""
+    import threading
+    registry = _registry()
+    prefix = f"ls_fault_{os.getpid()}/"
+    graph = load_graph(DEMO, registry, sets=[f"channel_prefix={prefix}",
+                                             "nodes.sink.type=raises", "nodes.sink.params={}",
+                                             "clock.timeout_s=60"])
+    source = Runner(graph, registry, only=["source", "filter"], bus_url=UDPM_URL, record="")
+    # another spelling of the bus: the two sides meet on the wire, as two processes do
+    sink = Runner(graph, registry, only=["sink"], record="",
+                  bus_url=UDPM_URL + "&recv_buf_size=2097152")
+    errors = {}
+
+    def side(name, runner):
+        try:
+            runner.run()
+        except RuntimeFault as exc:
+            errors[name] = str(exc)
+    th = threading.Thread(target=side, args=("source", source))
+    th.start()
+    side("sink", sink)
+    th.join(timeout=50)
+    assert not th.is_alive(), "the source side still waits for its faulted peer"
+    assert "ZeroDivisionError" in errors["sink"]
+    assert "running node(s) sink ended on a fault at its tick" in errors["source"], errors
+    assert "ZeroDivisionError: division by zero in the test node" in errors["source"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import threading
 import time
 
@@ -61,7 +62,13 @@ def test_killed_source_holds_with_a_controlled_stop_and_a_restart_is_followed(tm
     finally:
         _stop(robot, first, second)
         listener.stop()
-    assert robot.returncode == 0, err[-2000:]
+    # The killed source is the run's only fault (it went silent without ending its run; the
+    # restart, still running when the robot side ends, is not one)
+    assert robot.returncode == 1, err[-2000:]
+    faults = json.loads((tmp_path / "robot.json").read_text())["faults"]
+    assert set(faults) == {"peer"} and len(faults["peer"]) == 1, faults
+    assert f"process {socket.gethostname()}:{first.pid} running node(s) source went silent" in \
+        faults["peer"][0], faults
     # Two sessions on the command channel: the killed source's and the restart's. (Their
     # times as received here: a killed process's own log loses its unflushed tail.)
     sessions = listener.sessions()

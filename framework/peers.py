@@ -1,0 +1,142 @@
+"""The other processes of a split graph, as this process hears them on the sync channel.
+
+Each process announces itself on the sync channel (its nodes, its last tick, ``RUNNING`` /
+``DONE`` / ``FAULT``) and stamps every announcement with what both sides must agree on: the
+graph's rate and its wiring (which node writes which channel, with which message type). From
+that this module tells
+
+- a peer that runs another version of the graph (another rate, other wiring): a fault at
+  once, before it commands anything (two sides at 800 and 1000 Hz had both run, a motion
+  played 1.25x too fast);
+- a peer that ended on a fault, with its reason;
+- a peer that went silent without ending its run (killed, crashed or stopped): the robot side
+  had held the robot on its driver's watchdog and exited 0, as if the motion had been played.
+
+The scheduler feeds it every sync message of this graph (:meth:`Peers.heard`) and asks it for
+faults (:meth:`Peers.problem` while running, :meth:`Peers.at_end` after its loop).
+"""
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass, field
+
+from .msgs import node_status_t
+
+#: A peer not heard for this long before this process's loop ended, and which never said it
+#: ended, stopped without ending its run. A running process announces itself every 20 ticks
+#: (20 ms at 1 kHz): 25 announcements in a row lost is no datagram loss.
+PEER_SILENT_S = 0.5
+#: The counters every sync message carries (graph rate in mHz, wiring digest).
+RATE_KEY, WIRING_KEY = "rate_mhz", "wiring"
+#: The message of a process whose run ended on a fault: "@fault <its nodes> <reason>".
+FAULT_PREFIX = "@fault "
+
+
+def wiring_digest(graph) -> int:
+    """A number that differs when two graphs' wiring differs: every channel with its writer
+    node and message type (63 bits of a SHA-256). Parameters, durations and paths stay each
+    side's own (a robot side runs longer, the sides' files live in different folders)."""
+    items = sorted((ch, str(graph.writers.get(ch)), getattr(t, "__name__", str(t)))
+                   for ch, t in graph.channel_types.items())
+    h = hashlib.sha256(repr((graph.channel_prefix, items)).encode()).digest()
+    return int.from_bytes(h[:8], "big") >> 1
+
+
+def stamp(msg: node_status_t, graph, digest: int) -> node_status_t:
+    """Put this process's graph rate and wiring digest on a sync message."""
+    msg.counter_names = [RATE_KEY, WIRING_KEY]
+    msg.counter_values = [int(round(graph.rate_hz * 1000)), digest]
+    msg.n_counters = 2
+    return msg
+
+
+@dataclass
+class Peer:
+    """One other process of this graph: its nodes, when and at which tick it was last heard,
+    whether it said its run ended, and why if on a fault."""
+    process: str
+    nodes: tuple[str, ...]
+    heard_at: float
+    tick: int
+    ended: bool = False
+    fault: str = ""
+
+
+@dataclass
+class Peers:
+    """What this process has heard of the other processes of its graph."""
+    graph: object
+    #: this process's own (process, label) on the sync channel: its looped-back messages
+    own: tuple[str, str]
+    #: by (process, label): one process may run several parts (threads on one memq bus)
+    by_process: dict[tuple[str, str], Peer] = field(default_factory=dict)
+    #: the first disagreement heard (another rate or wiring), said as the run's fault
+    mismatch: str = ""
+
+    def __post_init__(self):
+        self.digest = wiring_digest(self.graph)
+        self.rate_mhz = int(round(self.graph.rate_hz * 1000))
+
+    def heard(self, msg: node_status_t, names: list[str], now: float | None = None) -> None:
+        """A sync message of this graph from the process running ``names``."""
+        key = (msg.process, msg.node)
+        if key == self.own:
+            return   # our own announcement, looped back by multicast
+        now = time.perf_counter() if now is None else now
+        peer = self.by_process.get(key)
+        if peer is None:
+            peer = self.by_process[key] = Peer(msg.process, tuple(names), now, int(msg.tick))
+        peer.heard_at = now
+        peer.tick = max(peer.tick, int(msg.tick))
+        if names:
+            peer.nodes = tuple(names)
+        if msg.state == node_status_t.DONE:
+            peer.ended = True
+        elif msg.state == node_status_t.FAULT:
+            peer.ended = True
+            if not peer.fault:   # "@fault <nodes> <reason>"
+                parts = msg.message.split(" ", 2)
+                peer.fault = parts[2] if len(parts) == 3 and parts[2] else "no reason given"
+        if not self.mismatch and msg.n_counters:
+            self._compare(peer, dict(zip(msg.counter_names, msg.counter_values)))
+
+    def _compare(self, peer: Peer, counters: dict) -> None:
+        who = f"the process {peer.process} (node(s) {', '.join(peer.nodes) or '?'})"
+        rate = counters.get(RATE_KEY)
+        if rate is not None and rate != self.rate_mhz:
+            self.mismatch = (f"{who} runs graph '{self.graph.name}' at {rate / 1000:g} Hz, this "
+                             f"process at {self.rate_mhz / 1000:g} Hz: every process of a graph "
+                             f"must run it at one rate (clock.rate_hz in the same graph file)")
+        elif counters.get(WIRING_KEY, self.digest) != self.digest:
+            self.mismatch = (f"{who} runs graph '{self.graph.name}' with other wiring (another "
+                             f"node writes a channel, or a channel carries another message "
+                             f"type): run the same graph file on every side (`secact check` it "
+                             f"on each machine and compare)")
+
+    def problem(self) -> str:
+        """The fault to stop on now, while running: a disagreeing peer, or ""."""
+        return self.mismatch
+
+    def faulted(self) -> list[Peer]:
+        """Peers whose run ended on a fault."""
+        return [p for p in self.by_process.values() if p.fault]
+
+    def at_end(self, loop_end: float) -> list[str]:
+        """The run's faults about its peers once this process's loop ended at ``loop_end``
+        (perf_counter): those that ended on a fault, and those silent for
+        :data:`PEER_SILENT_S` before it without having said that their run ended. A peer still
+        heard at the end is running on (a robot side runs longer than its technique side)."""
+        out = []
+        for p in self.by_process.values():
+            nodes = ", ".join(p.nodes) or "?"
+            if p.fault:
+                out.append(f"the process {p.process} running node(s) {nodes} ended on a fault "
+                           f"at its tick {p.tick}: {p.fault}")
+            elif not p.ended and loop_end - p.heard_at > PEER_SILENT_S:
+                out.append(f"the process {p.process} running node(s) {nodes} went silent at its "
+                           f"tick {p.tick}, {loop_end - p.heard_at:.1f} s before this process "
+                           f"ended, without ending its run: it was killed, crashed or stopped, "
+                           f"and what it sent this process stopped then (a driver held the "
+                           f"robot on its watchdog)")
+        return out
