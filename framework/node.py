@@ -48,6 +48,11 @@ class NodeContext:
         #: Set by the runner: the output ports whose messages someone takes (see
         #: :meth:`output_wanted`); ``None``: not known, every port is wanted.
         self.wanted_outputs: set[str] | None = None
+        #: Set by the runner before :meth:`Node.stop` when the run ends on a fault (a node raised,
+        #: a peer failed): its reason, else "". A node's own end-of-run verdicts can then say
+        #: they follow from it instead of guessing a cause (no command came because the
+        #: technique raised at tick 0, not because it was not running).
+        self.run_fault: str = ""
 
     def output_wanted(self, port: str) -> bool:
         """Whether anything takes what this node publishes on output ``port``: a node of the

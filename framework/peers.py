@@ -10,7 +10,10 @@ that this module tells
   played 1.25x too fast);
 - a peer that ended on a fault, with its reason;
 - a peer that went silent without ending its run (killed, crashed or stopped): the robot side
-  had held the robot on its driver's watchdog and exited 0, as if the motion had been played.
+  had held the robot on its driver's watchdog and exited 0, as if the motion had been played;
+- a node of a peer that reported a fault during the run (its node status said so): a robot
+  side's driver that held the robot on a following error had left the technique side, which
+  ends first, at exit 0.
 
 The scheduler feeds it every sync message of this graph (:meth:`Peers.heard`) and asks it for
 faults (:meth:`Peers.problem` while running, :meth:`Peers.at_end` after its loop).
@@ -73,6 +76,8 @@ class Peers:
     by_process: dict[tuple[str, str], Peer] = field(default_factory=dict)
     #: the first disagreement heard (another rate or wiring), said as the run's fault
     mismatch: str = ""
+    #: remote node -> (its process, the first fault its node status carried)
+    node_faults: dict[str, tuple[str, str]] = field(default_factory=dict)
 
     def __post_init__(self):
         self.digest = wiring_digest(self.graph)
@@ -100,6 +105,13 @@ class Peers:
                 peer.fault = parts[2] if len(parts) == 3 and parts[2] else "no reason given"
         if not self.mismatch and msg.n_counters:
             self._compare(peer, dict(zip(msg.counter_names, msg.counter_values)))
+
+    def heard_status(self, msg: node_status_t, remote: set) -> None:
+        """A node status message: a node of another process (in ``remote``) in state FAULT is
+        kept (its first fault) for the end of the run."""
+        if (msg.state == node_status_t.FAULT and msg.node in remote
+                and msg.node not in self.node_faults):
+            self.node_faults[msg.node] = (msg.process, msg.message or "no reason given")
 
     def _compare(self, peer: Peer, counters: dict) -> None:
         who = f"the process {peer.process} (node(s) {', '.join(peer.nodes) or '?'})"
@@ -139,4 +151,9 @@ class Peers:
                            f"ended, without ending its run: it was killed, crashed or stopped, "
                            f"and what it sent this process stopped then (a driver held the "
                            f"robot on its watchdog)")
+        ended_on_fault = {n for p in self.by_process.values() if p.fault for n in p.nodes}
+        for node, (process, why) in self.node_faults.items():
+            if node not in ended_on_fault:   # (said above, with the process's own reason)
+                out.append(f"node '{node}' in the process {process} reported a fault during "
+                           f"this run: {why}")
         return out

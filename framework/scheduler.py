@@ -552,6 +552,8 @@ class Runner:
         finally:
             rtsetup.restore_normal_scheduling()
             for name in reversed(started):
+                if fault is not None:
+                    nodes[name].ctx.run_fault = str(fault)
                 try:
                     final = nodes[name].stop()
                     if final:  # e.g. a driver's last hold command to the robot
@@ -707,6 +709,14 @@ class Runner:
                     # A realtime process already running: a joiner takes its epoch.
                     self._running_epoch = float(msg.message.split()[1]) * 1e-6
             bus.subscribe(SYNC_CHANNEL, node_status_t, on_sync)
+            remote = set(self.remote)
+
+            def on_status(msg):
+                # another process's node in FAULT (a driver holding on a following error):
+                # the run's fault here too, said at the end (that side may end after this one)
+                if msg.state == node_status_t.FAULT and msg.graph == g.name:
+                    self._peers.heard_status(msg, remote)
+            bus.subscribe(STATUS_CHANNEL, node_status_t, on_status)
         self._proposals: dict[str, float] = {}
         self._proposal = 0.0
         self._epoch_wall = None

@@ -20,7 +20,7 @@ from secact.model import load_robot
 from secact.msgs import external_force_t, joint_command_t, joint_state_t
 from secact.node import Node
 from secact.records import NodeType
-from secact.scheduler import Runner
+from secact.scheduler import Runner, RuntimeFault
 
 REPO = Path(__file__).resolve().parent.parent
 ROBOT = REPO / "configs" / "robots" / "simon.yaml"
@@ -367,6 +367,22 @@ def test_malformed_commands_longer_than_the_watchdog_hold(tmp_path):
     result, log = run(tmp_path, simon_graph({"faults": faults}, duration=0.2))
     c = result.counters["driver"]
     assert c["malformed"] == 50 and c["watchdog_hold"] == 1 and c["resumed"] == 1
+    assert not result.faults, result.faults   # the stream came back: a glitch, not a fault
+
+
+@pytest.mark.parametrize("kind", ["wrong_size", "wrong_names"])
+def test_a_command_stream_that_goes_bad_to_the_end_is_a_fault_not_a_watchdog_end(tmp_path,
+                                                                                     kind):
+    """A technique that dropped a joint from tick 50 on: every command after was ignored, the
+    watchdog held the robot, and the run ended with exit 0, as if its commands had stopped at
+    the end. Commands that keep coming and cannot be used are a fault."""
+    faults = [{"at": 0.05, "kind": kind, "ticks": 1000}]
+    result, log = run(tmp_path, simon_graph({"faults": faults}, duration=0.3))
+    c = result.counters["driver"]
+    assert c["malformed"] >= 240 and c["watchdog_hold"] == 1, c
+    (why,) = result.faults["driver"]
+    assert why.startswith("driver ended holding: the ") and "after the last valid one were " \
+        "ignored (the last: " in why and "robot 'simon' in the robot's order" in why, why
 
 
 def test_emulator_holds_on_a_bad_robot_command(tmp_path):
@@ -707,3 +723,35 @@ def test_a_watchdog_hold_after_the_driver_itself_stalled_says_so():
         drv.tick(k, {"robot_state": state(k), "command": cmd if k < 20 else None})
     (line,) = [ln for ln in drv.summary() if ln.startswith("watchdog held")]
     assert "did not tick" not in line and ("20.0 ms" in line or "21.0 ms" in line), line
+
+
+def test_a_run_ending_on_a_source_raising_at_tick_0_does_not_blame_the_missing_commands(
+        tmp_path):
+    """A command source that raised at tick 0: the driver's end-of-run verdict came first,
+    "the driver got no command in the whole run ... is the technique side running?", a wrong
+    lead (the real cause came last). With the run ending on a fault, the driver does not guess
+    why no command came."""
+    class RaisesAtOnce(Node):
+        def tick(self, k, inputs):
+            raise RuntimeError("the source broke")
+
+    reg = _registry_with("raises_at_once", RaisesAtOnce, outputs={"command": joint_command_t})
+    data = simon_graph(duration=0.1)
+    data["nodes"]["source"] = {"type": "raises_at_once", "outputs": {"command": "CMD"}}
+    path = tmp_path / "g.yaml"
+    path.write_text(yaml.safe_dump(data))
+    graph = load_graph(path, reg)
+    with pytest.raises(RuntimeFault) as caught:
+        Runner(graph, reg, record="").run()
+    assert "RuntimeError: the source broke" in str(caught.value)
+    assert "driver" not in caught.value.result.faults, caught.value.result.faults
+    # without the run's fault the same driver does say it (the verdict is kept, not dropped)
+    class Silent(Node):
+        def tick(self, k, inputs):
+            return None
+
+    reg = _registry_with("silent", Silent, outputs={"command": joint_command_t})
+    data["nodes"]["source"] = {"type": "silent", "outputs": {"command": "CMD"}}
+    path.write_text(yaml.safe_dump(data))
+    result = Runner(load_graph(path, reg), reg, record="").run()
+    assert any("got no command in the whole run" in f for f in result.faults["driver"])

@@ -778,3 +778,28 @@ def test_a_lockstep_side_stops_at_once_with_its_peer_s_fault(tmp_path):
     assert "ZeroDivisionError" in errors["sink"]
     assert "running node(s) sink ended on a fault at its tick" in errors["source"], errors
     assert "ZeroDivisionError: division by zero in the test node" in errors["source"]
+
+
+def test_a_fault_a_peer_s_node_reports_is_the_fault_of_every_side(tmp_path):
+    """A robot side's driver that held the robot on a following error (a fault it reports and
+    runs on with) left the technique side, which ends first, at exit 0. Every side now hears
+    the other processes' node status and ends with their nodes' faults, named."""
+    import threading
+    registry = _registry()
+    prefix = f"ls_status_fault_{os.getpid()}/"
+    graph = load_graph(DEMO, registry, sets=[f"channel_prefix={prefix}",
+                                             "nodes.sink.type=complains", "nodes.sink.params={}"])
+    source = Runner(graph, registry, only=["source", "filter"], bus_url=UDPM_URL, record="")
+    sink = Runner(graph, registry, only=["sink"], record="",
+                  bus_url=UDPM_URL + "&recv_buf_size=2097152")
+    results = {}
+    th = threading.Thread(target=lambda: results.setdefault("source", source.run()))
+    th.start()
+    results["sink"] = sink.run()
+    th.join(timeout=60)
+    assert results["sink"].faults == {"sink": ["rejected 12 commands: not finite"]}
+    faults = results["source"].faults
+    assert set(faults) == {"peer"} and len(faults["peer"]) == 1, faults
+    assert faults["peer"][0].startswith("node 'sink' in the process ") and faults["peer"][0] \
+        .endswith("reported a fault during this run: rejected 12 commands: not finite"), faults
+    assert not results["source"].ok

@@ -241,6 +241,10 @@ class RobotDriver(Node):
         self.last_estop_time = None
         self.reject_hold = False
         self.reject_reason = ""
+        #: commands of the followed stream ignored as malformed since its last valid one (the
+        #: stream went on, unusable: not a stream that stopped)
+        self.ignored_since_valid = 0
+        self.ignored_reason = ""
         self.state_untrusted = False  # latched: a second state stream (or a restart) seen
         self.state_reason = ""
         self.follow_since = None     # when the following error went over its bound
@@ -270,6 +274,11 @@ class RobotDriver(Node):
         c = self.ctx.counters
         for j in np.flatnonzero(mask):
             c[f"{what}:{self.names[j]}"] += 1
+
+    def _ignored(self, why: str) -> None:
+        """A command of the followed stream ignored as malformed (``why``)."""
+        self.ignored_since_valid += 1
+        self.ignored_reason = why
 
     def _warn(self, counter: str, fmt: str, *args) -> None:
         c = self.ctx.counters
@@ -444,8 +453,10 @@ class RobotDriver(Node):
             if int(msg.n) != 0 and msg.names != self.names:
                 # before the session rule: a sender that cannot drive this robot (a mis-wired
                 # one, another robot's) must not claim the session and lock the valid one out
-                self._warn("malformed", "command ignored: %s",
-                           check_names(msg, self.names) or "joint names differ")
+                why = check_names(msg, self.names) or "joint names differ"
+                self._warn("malformed", "command ignored: %s", why)
+                if self.session is not None and msg.session == self.session:
+                    self._ignored(why)   # the followed stream itself went bad
                 return
             if not self._accept_session(msg, now, k):
                 return
@@ -459,8 +470,9 @@ class RobotDriver(Node):
                 self.events.append((k, "released"))
                 return
         if msg.names != self.names:
-            self._warn("malformed", "command ignored: %s",
-                       check_names(msg, self.names) or "joint names differ")
+            why = check_names(msg, self.names) or "joint names differ"
+            self._warn("malformed", "command ignored: %s", why)
+            self._ignored(why)
             return
         q, qd = msg.q, msg.qd
         tau = self.zero_list if is_motion else msg.tau_ff
@@ -474,6 +486,7 @@ class RobotDriver(Node):
             return
         self.last_cmd_time = now
         self.reject_hold = False
+        self.ignored_since_valid = 0
         self.fresh = True
 
     def _inside_clamp_band(self, q, qd, tau) -> bool:
@@ -510,8 +523,9 @@ class RobotDriver(Node):
             else:
                 packed[2 * n:] = msg.tau_ff
         except (ValueError, TypeError):
-            self._warn("malformed", "command ignored: %s",
-                       check_names(msg, self.names) or "field lengths differ")
+            why = check_names(msg, self.names) or "field lengths differ"
+            self._warn("malformed", "command ignored: %s", why)
+            self._ignored(why)
             return False
         # One fused test: inside the reject band (NaN fails every comparison).
         if not (_all(packed >= self.reject_lo) and _all(packed <= self.reject_hi)):
@@ -748,7 +762,8 @@ class RobotDriver(Node):
                 f"{c['malformed_state']} refused as malformed): the robot's bridge or emulator "
                 f"stopped, or sends states the driver refuses")
         if getattr(self, "ticks_by_mode", None) is not None and self.last_cmd_msg is None \
-                and not self.ticks_by_mode[TRACK]:
+                and not self.ticks_by_mode[TRACK] and not self.ctx.run_fault:
+            # (a run ending on another node's fault: that is why no command came, said there)
             self.ctx.report_fault(
                 f"the driver got no command in the whole run ({sum(self.ticks_by_mode.values())}"
                 f" tick(s)): nothing came on its command input; is the technique side running, "
@@ -763,6 +778,14 @@ class RobotDriver(Node):
             self.ctx.report_fault(
                 f"driver ended holding: {self.hold_reason}; {c['nan_rejected']} NaN/inf and "
                 f"{c['out_of_range']} out-of-range command(s) rejected")
+        elif (getattr(self, "mode", None) == HOLD and self.hold_reason.startswith("watchdog")
+              and getattr(self, "ignored_since_valid", 0)):
+            # the commands did not stop: they came, and could not be used
+            self.ctx.report_fault(
+                f"driver ended holding: the {self.ignored_since_valid} command(s) that came "
+                f"after the last valid one were ignored (the last: {self.ignored_reason}), so "
+                f"the watchdog held the robot; what feeds the driver must give every joint "
+                f"of robot '{self.ctx.robot.name}' in the robot's order")
         if c["malformed"] and not getattr(self, "ticks_by_mode", {}).get(TRACK):
             # a few ignored commands are a glitch the watchdog covers; none ever followed is
             # a graph whose commands cannot drive this robot
