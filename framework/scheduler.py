@@ -440,6 +440,9 @@ class Runner:
             try:
                 nodes[name] = spec.node_type.cls(self._context(name), spec.params)
             except Exception as exc:
+                located = self._param_error(name, exc)
+                if located is not None:
+                    raise located from exc
                 raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed to start: "
                                    f"{type(exc).__name__}: {exc}", node=name) from exc
         first = _first_pose_provider(self.graph, nodes)
@@ -448,6 +451,21 @@ class Runner:
             node.ctx.ticks = self.ticks
             node.ctx.wanted_outputs = self._wanted_outputs(name)
         return nodes
+
+    def _param_error(self, name: str, exc: Exception) -> ConfigError | None:
+        """A node's constructor refusing one of its params (a ``ValueError`` or
+        ``ConfigError`` whose message starts with the param's name, as ``match_joints`` words
+        it: ``spring_joints: 'left_sholder_*' matches no joint ...``): the graph's error at
+        that param's line, not a runtime fault (``secact check`` and ``run`` exit 2)."""
+        if not isinstance(exc, (ValueError, ConfigError)):
+            return None
+        text = exc.message if isinstance(exc, ConfigError) else str(exc)
+        key = text.split(":", 1)[0].strip()
+        params = self.graph.nodes[name].params
+        if ":" not in text or key not in (params or {}):
+            return None
+        path = ("nodes", name, "params", key)
+        return self.graph.lines.error(path, text.split(":", 1)[1].strip())
 
     def _wanted_outputs(self, name: str) -> set[str]:
         """The output ports of node ``name`` whose channel someone takes: a reader in the graph

@@ -82,6 +82,52 @@ def test_run_graph_from_a_mapping_and_read_log(secact_registry, tmp_path):
     assert isinstance(read_log(tmp_path / "t.lcmlog")["M"][0], motion_sample_t)
 
 
+def _nan_filter_registry():
+    """A filter ``nan_after`` that passes its motion through, with NaN in q from tick 2 on."""
+    class NanAfter(Node):
+        """NaN from tick 2."""
+
+        def tick(self, k, inputs):
+            m = inputs["motion"]
+            return {"motion": motion_sample(m.names, [float("nan") if k >= 2 else v
+                                                      for v in m.q])}
+
+    @hookimpl
+    def secact_node_types():
+        port = PortSpec(motion_sample_t)
+        return [NodeType("nan_after", NanAfter, "filter", {"type": "object"},
+                         inputs={"motion": port}, outputs={"motion": port})]
+    return make_registry([("nan_after", types.SimpleNamespace(
+        secact_node_types=secact_node_types))])
+
+
+def test_the_harness_and_run_graph_fault_where_a_run_would(tmp_path):
+    """A node that put NaN in its output passed its harness tests (the scheduler counts and
+    faults it, the harness did not), and run_graph returned a faulted run quietly: a test
+    kit that lets through what `secact run` exits 1 on."""
+    reg = _nan_filter_registry()
+    h = harness(reg, "nan_after")
+    for k in range(4):
+        h.tick(motion=motion_sample(["a"], [0.5]))
+    assert h.faults == ["output 'motion' had NaN or infinite values from tick 2 on (counter "
+                        "nonfinite_outputs:motion)"]
+    assert h.ctx.counters["nonfinite_outputs:motion"] == 2
+    graph = {"name": "nan", "duration": 0.01,
+             "nodes": {"s": {"type": "sine", "params": {"joints": ["x"]},
+                             "outputs": {"motion": "M"}},
+                       "f": {"type": "nan_after", "inputs": {"motion": "M"},
+                             "outputs": {"motion": "N"}}}}
+    with pytest.raises(AssertionError, match=r"ended with faults \(secact run would exit 1\): "
+                       r"f: output 'motion' had NaN"):
+        run_graph(reg, graph, record=tmp_path / "a.lcmlog", base_dir=tmp_path)
+    run = run_graph(reg, graph, record=tmp_path / "b.lcmlog", base_dir=tmp_path,
+                    faults_ok=True)
+    assert not run.result.ok and list(run.result.faults) == ["f"]
+    # a misspelt param in a harness gets the graph's did-you-mean
+    with pytest.raises(ValueError, match="did you mean 'cutoff_hz'"):
+        harness(make_registry(), "lowpass", {"cutof_hz": 3.0})
+
+
 def test_extra_plugins_join_the_registry():
     class Twice(Node):
         """Twice the input."""

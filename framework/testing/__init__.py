@@ -79,7 +79,7 @@ class NodeHarness:
             jsonschema.Draft202012Validator(nt.params_schema).iter_errors(self.params))
         if err is not None:
             raise ValueError(f"node type '{node_type}' params {format_path(tuple(err.path))}: "
-                             f"{err.message}")
+                             f"{err.message}{_misspelt(err)}")
         self.base_dir = Path(base_dir).resolve()
         defaults = {k: v for k, v in (("robot", robot), ("simulator", simulator)) if v}
         for path, message in nt.cls.validate_params(self.params, self.base_dir, defaults) or []:
@@ -128,6 +128,14 @@ class NodeHarness:
                 raise KeyError(f"node type '{self.node_type.name}' returned undeclared output "
                                f"port '{port}'")
             _stamp(msg, self.k, self.rate_hz)
+            from secact.scheduler import _finite_check   # (the scheduler's own test)
+            if msg is not None and not _finite_check(type(msg))(msg):
+                # as the scheduler counts it (a run with it ends with exit 1)
+                key = f"nonfinite_outputs:{port}"
+                self.ctx.counters[key] += 1
+                if self.ctx.counters[key] == 1:
+                    self.ctx.report_fault(f"output '{port}' had NaN or infinite values from "
+                                          f"tick {self.k} on (counter {key})")
         self.outputs.append(out)
         self.k += 1
         return out
@@ -143,9 +151,26 @@ class NodeHarness:
             _stamp(msg, self.k, self.rate_hz)
         return final
 
+    @property
+    def faults(self) -> list[str]:
+        """The faults of the node so far, as a run would end with them: those it reported
+        (``ctx.report_fault``) and outputs with NaN or infinity (counted per port in
+        ``ctx.counters`` as ``nonfinite_outputs:PORT``)."""
+        return list(self.ctx.faults)
+
     def control_loops(self) -> list:
         """The loops the node declares for the stability check."""
         return list(self.node.control_loops())
+
+
+def _misspelt(err) -> str:
+    """A did-you-mean for a key the schema does not allow (as a graph file's errors give)."""
+    from secact.errors import did_you_mean
+    if err.validator != "additionalProperties" or not isinstance(err.instance, Mapping):
+        return ""
+    allowed = set((err.schema.get("properties") or {}))
+    extra = [k for k in err.instance if k not in allowed]
+    return did_you_mean(str(extra[0]), allowed) if extra else ""
 
 
 def harness(registry, node_type: str, params: Mapping[str, Any] | None = None,
@@ -200,10 +225,14 @@ class GraphRun:
 
 def run_graph(registry, graph: str | Path | Mapping[str, Any], *, record: str | Path | None = None,
               sets: Sequence[str] = (), duration: float | None = None, check: bool = True,
-              base_dir: str | Path | None = None) -> GraphRun:
+              base_dir: str | Path | None = None, faults_ok: bool = False) -> GraphRun:
     """Validate and run a graph in lockstep on ``memq://`` as ``secact run`` does (stability
     check first unless ``check=False``: a failing check raises ``AssertionError`` with the
     verdict), record it to ``record`` (default: a temporary file) and read the log back.
+
+    A run that ends with faults (``secact run`` would exit 1: a node reported one, an output
+    had NaN, the driver held the robot on refused commands) raises ``AssertionError`` naming
+    them, unless ``faults_ok=True`` (a test that looks at the faults: ``run.result.faults``).
 
     ``graph`` is a graph file, or a mapping written to a file in ``base_dir`` (default: a
     temporary folder) so that relative paths in it resolve from there."""
@@ -227,6 +256,11 @@ def run_graph(registry, graph: str | Path | Mapping[str, Any], *, record: str | 
     log_path = Path(record) if record is not None else tmp / f"{g.name}.lcmlog"
     result = Runner(g, registry, record=str(log_path), bus_url="memq://", mode="lockstep",
                     duration=duration).run()
+    if result.faults and not faults_ok:
+        raise AssertionError(
+            f"the run of {g.name} ended with faults (secact run would exit 1): " + "; ".join(
+                f"{node}: {why}" for node, whys in result.faults.items() for why in whys)
+            + " (run_graph(..., faults_ok=True) to look at them in run.result.faults)")
     data = log_path.read_bytes()
     return GraphRun(result, log_path, read_log(log_path, g.channel_types, g.channel_prefix),
                     hashlib.sha256(data).hexdigest())

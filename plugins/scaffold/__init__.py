@@ -105,6 +105,8 @@ def run(args, registry=None) -> int:
     for f in files:
         print(f"wrote {f}")
     print(f"next: cd {folder} && pip install -e . && python -m pytest")
+    print(f"      (install it into the Python that runs secact; then `python -m secact plugins "
+          f"{args.name}` lists it)")
     return 0
 
 

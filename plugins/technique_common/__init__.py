@@ -10,9 +10,11 @@ actuated, with which gains and which feedforward. See "Write a technique" in doc
 """
 from .api import (API_VERSION, TechniqueApiError, require_api, technique_node_type,
                   technique_schema)
-from .stage import (COMMON_PARAMS, SimulatedRobotStage, gain_params, gains_from_params, low_gains,
-                    joint_values, match_joints, technique_ports, trajectory_samples)
+from .stage import (COMMON_PARAMS, ControlOutputError, SimulatedRobotStage, gain_params,
+                    gains_from_params, low_gains, joint_values, match_joints, technique_ports,
+                    trajectory_samples)
 
-__all__ = ["API_VERSION", "COMMON_PARAMS", "SimulatedRobotStage", "TechniqueApiError",
+__all__ = ["API_VERSION", "COMMON_PARAMS", "ControlOutputError", "SimulatedRobotStage",
+           "TechniqueApiError",
            "gain_params", "gains_from_params", "joint_values", "low_gains", "match_joints", "require_api",
            "technique_node_type", "technique_ports", "technique_schema", "trajectory_samples"]

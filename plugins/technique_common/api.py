@@ -13,7 +13,9 @@ from .stage import COMMON_PARAMS, gain_params, technique_ports
 #: subclass written against ``(major, *)`` raises the major. Check it with :func:`require_api`.
 #: 1.1: ``trajectory_samples``, ``SimulatedRobotStage.motion_rows`` / ``motion_row`` and the
 #: tick argument of ``motion_arrays`` (a known trajectory's samples recognised per tick).
-API_VERSION = (1, 1)
+#: 1.2: ``ControlOutputError`` (what ``control()`` returned, named by joint and tick); own params
+#: or extra inputs that shadow the stage's, and a class that is no stage, refused at load.
+API_VERSION = (1, 2)
 
 
 class TechniqueApiError(ImportError):
@@ -39,10 +41,16 @@ def technique_schema(properties: Mapping[str, Any] | None = None, required: Sequ
     ``kd``: what ``secact tune`` prints), and the stage's params every technique accepts
     (:data:`COMMON_PARAMS`: scaling, virtual objects, limits, ``motion`` ...).
     ``additionalProperties`` is false, so a misspelled key gets a did-you-mean."""
+    shared = {**(gain_params(default_fraction) if gains else {}), **COMMON_PARAMS}
+    taken = sorted(set(properties or {}) & set(shared))
+    if taken:
+        # (merged, the shared one would silently win: a technique's own 'friction' number
+        # vanished behind the common 'friction' switch)
+        raise ValueError(f"param(s) {', '.join(map(repr, taken))} of the technique's own "
+                         f"properties are common technique params (see COMMON_PARAMS and "
+                         f"gain_params); name yours otherwise, or drop it to use the common one")
     schema = {"type": "object", "additionalProperties": False,
-              "properties": {**(properties or {}),
-                             **(gain_params(default_fraction) if gains else {}),
-                             **COMMON_PARAMS}}
+              "properties": {**(properties or {}), **shared}}
     if required:
         schema["required"] = list(required)
     return schema
@@ -54,6 +62,15 @@ def technique_node_type(name: str, cls: type, *, schema: Mapping[str, Any] | Non
     """The :class:`secact.records.NodeType` of a technique: kind ``technique``, the stage's ports
     (:func:`technique_ports`, plus ``extra_inputs``), ``schema`` (default ``cls.SCHEMA``) and
     ``doc`` (default the class docstring)."""
+    from .stage import SimulatedRobotStage
+    if not (isinstance(cls, type) and issubclass(cls, SimulatedRobotStage)):
+        raise TypeError(f"technique_node_type({name!r}, {getattr(cls, '__name__', cls)!r}): the "
+                        f"class must be a subclass of SimulatedRobotStage (from "
+                        f"secact.plugins.technique_common); a plain Node is registered with "
+                        f"secact.records.NodeType instead")
+    if schema is None and not hasattr(cls, "SCHEMA"):
+        raise TypeError(f"technique_node_type({name!r}, {cls.__name__}): give schema=..., or "
+                        f"set {cls.__name__}.SCHEMA (technique_schema(...) makes one)")
     inputs, outputs = technique_ports(extra_inputs)
     return NodeType(name, cls, "technique", schema if schema is not None else cls.SCHEMA,
                     inputs=inputs, outputs=outputs, doc=doc if doc is not None else (cls.__doc__ or ""))

@@ -19,7 +19,7 @@ from secact.msgs import external_force_t, joint_command_t, joint_state_t, motion
 from secact.msgtools import joint_command, joint_state
 from secact.node import Node
 from secact.records import PortSpec
-from secact.simulator import Payload, SimOverrides
+from secact.simulator import Payload, SimOverrides, SimulationDiverged
 from secact.simulator_base import SimulatorBase
 from secact.stability import GainParams
 from secact.plugins.sources.motion import MOTION_PARAMS, load_for_node
@@ -106,14 +106,25 @@ COMMON_PARAMS = {
 }
 
 
+class ControlOutputError(ValueError):
+    """What a stage's :meth:`SimulatedRobotStage.control` returned cannot drive its
+    simulation: not ``(q_target, qd_target, tau_ff)``, or not finite (named by joint)."""
+
+
 def technique_ports(extra_inputs: Mapping[str, PortSpec] | None = None):
-    """(inputs, outputs) port specs of a technique node."""
+    """(inputs, outputs) port specs of a technique node; ``extra_inputs`` may not reuse the
+    stage's own input names (``motion``, ``external``), which the stage reads itself."""
     inputs = {
         "motion": PortSpec(motion_sample_t, "primary motion (q, qd, qdd)"),
         "external": PortSpec(external_force_t, "external generalized force applied in the "
                              "simulation (e.g. an estimated push)", optional=True),
-        **(extra_inputs or {}),
     }
+    taken = sorted(set(extra_inputs or {}) & set(inputs))
+    if taken:
+        raise ValueError(f"extra input port(s) {', '.join(map(repr, taken))} would replace the "
+                         f"stage's own input of that name (which it reads itself); name yours "
+                         f"otherwise")
+    inputs.update(extra_inputs or {})
     outputs = {
         "command": PortSpec(joint_command_t, "simulated trajectory, to the driver"),
         "sim_state": PortSpec(joint_state_t, "simulated joint state (q, qd, applied torque)"),
@@ -500,7 +511,15 @@ class SimulatedRobotStage(Node):
             sim.set_generalized_force(self.tau_ext + 0.0)
             self._gext_set = True
             self._gext_held = sim._gext
-        qt, qdt, tau_ff = self.control(k, q, qd, qdd, inputs)
+        out = self.control(k, q, qd, qdd, inputs)
+        try:
+            qt, qdt, tau_ff = out
+        except (TypeError, ValueError):
+            raise ControlOutputError(
+                f"{type(self).__name__}.control() returned {type(out).__name__}"
+                f"{'' if out is None else f' of length {len(out)}' if hasattr(out, '__len__') else ''}"
+                f"; it must return (q_target, qd_target, tau_ff), each one value per joint "
+                f"({self.n})") from None
         sim.set_targets(qt, qdt)
         sim.set_feedforward(tau_ff)
         if first:
@@ -508,7 +527,14 @@ class SimulatedRobotStage(Node):
             # its initial accelerations at set_state (exudyn's generalized-alpha) would
             # otherwise take them from zero commands and whip light joints on the first step.
             sim.set_state(q0, qd0)
-        sim.step(self.ctx.dt)
+        try:
+            sim.step(self.ctx.dt)
+        except SimulationDiverged as exc:
+            # a non-finite command makes any backend diverge, and its message then names the
+            # joint it happened to blow up first: name the command instead
+            self._refuse_nonfinite(k, (("q_target", qt), ("qd_target", qdt), ("tau_ff", tau_ff),
+                                       ("external torque", self.tau_ext)), exc)
+            raise
         # (a secact.simulator_base backend's own arrays are never written in place: no copies)
         sq, sqd = (sim._q, sim._qd) if self._sim_base else (sim.q, sim.qd)
         n = self.n
@@ -538,6 +564,22 @@ class SimulatedRobotStage(Node):
         st.qd = cmd.qd[:]
         st.tau = sim.tau_applied.tolist()
         return {"command": cmd, "sim_state": st}
+
+    def _refuse_nonfinite(self, k: int, arrays, cause: Exception) -> None:
+        """Raise :class:`ControlOutputError` naming the first non-finite entry of ``arrays``
+        (``(what, values)`` pairs) by joint and tick, if there is one."""
+        for what, values in arrays:
+            v = np.asarray(values, dtype=float)
+            bad = np.flatnonzero(~np.isfinite(v))
+            if bad.size:
+                j = int(bad[0])
+                name = self.names[j] if j < len(self.names) else f"#{j}"
+                source = ("the external input (times external_scale)" if what ==
+                          "external torque" else f"{type(self).__name__}.control()")
+                raise ControlOutputError(
+                    f"{source} gave a non-finite {what} at tick {k}: {name} = {float(v[j])!r}"
+                    + (f" (and {bad.size - 1} more joint(s))" if bad.size > 1 else "")
+                    + "; the simulation diverged on it") from cause
 
     # ------------------------------------------------------------------ checks
     def trajectory(self):
