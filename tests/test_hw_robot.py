@@ -129,6 +129,10 @@ def test_commands_beyond_limits_never_reach_the_robot(tmp_path):
     c = result.counters["driver"]
     assert c["clamped_position"] == 450
     assert c["out_of_range"] == 5 and c["nan_rejected"] == 3
+    # held on them mid-run: the run's fault (it had ended tracking again, exit 0)
+    (why,) = result.faults["driver"]
+    assert why.startswith("the driver rejected 3 NaN/inf and 5 far-beyond-a-limit command(s) "
+                          "during the run (joints: left_elbow_x, torso_yaw;"), why
     assert c["gains_ignored"] == 2
     assert c["rate_limited"] > 100
     assert c.get("final_clip", 0) == 0

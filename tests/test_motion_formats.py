@@ -219,6 +219,22 @@ def test_keyframes_parsed_once_per_file_version(tmp_path):
      r"index.csv:1: column 1 has no name; its values count the rows .*to_csv\(index=False\)"),
     ("blank.csv", "time,,a\n0,3,0\n0.5,3,0.1\n1,3,0.2\n",
      r"blank.csv:1: column 2 has no name: give it the joint's name"),
+    # keyframe times: each refused at its own key (NaN had given a scipy traceback; a time
+    # before 0 was dropped unplayed; 1e7 s asked numpy for 7 GiB)
+    ("nantime.yaml", "joints: [a]\ntimes: [0, .nan, 1]\nframes: [[0], [1], [2]]\n",
+     r"nantime.yaml:2: times\[1\]: nan is not a finite number"),
+    ("negtime.yaml", "joints: [a]\ntimes: [-0.2, 0, 0.2]\nframes: [[0.3], [0.5], [0.2]]\n",
+     r"negtime.yaml:2: times\[0\]: -0.2: keyframe times start at 0 or later"),
+    ("backtime.yaml", "joints: [a]\ntimes: [0, 0.3, 0.2]\nframes: [[0], [1], [2]]\n",
+     r"backtime.yaml:2: times\[2\]: 0.2 after 0.3: keyframe times must increase strictly"),
+    ("hugetime.yaml", "joints: [a]\ntimes: [0, 1, 1e7]\nframes: [[0], [1], [2]]\n",
+     r"hugetime.yaml:2: times\[2\]: the motion would last 1e\+07 s \(at most 3600 s\)"),
+    # CSV: ms at 1 kHz under 'time' played 1000x slowly; '0_2' was 2.0 to float()
+    ("ms.csv", "time,a\n0,0.0000\n1,0.0005\n2,0.0010\n3,0.0015\n4,0.0020\n5,0.0025\n6,0.0030\n7,0.0035\n8,0.0040\n9,0.0045\n10,0.0050\n11,0.0055\n12,0.0060\n13,0.0065\n14,0.0070\n15,0.0075\n16,0.0080\n17,0.0085\n18,0.0090\n19,0.0095\n20,0.0100\n21,0.0105\n22,0.0110\n23,0.0115\n24,0.0120\n",
+     r"ms.csv: the sample times \(time\) are whole numbers stepping by 1 over 25 samples.*"
+     r"name the column time_ms"),
+    ("underscore.csv", "time,a\n0,0\n0.5,0_2\n1,0.1\n",
+     r"underscore.csv:3: column 'a': '0_2' is not a number"),
 ])
 def test_malformed_motion_names_the_line_and_the_value(tmp_path, name, text, expected):
     """A malformed motion file is refused on one line naming the file, the line (or sample)
@@ -227,6 +243,15 @@ def test_malformed_motion_names_the_line_and_the_value(tmp_path, name, text, exp
     path.write_text(text)
     with pytest.raises(MotionFileError, match=expected):
         load_motion(path, 1000.0)
+
+
+def test_whole_second_times_are_taken_when_the_column_says_seconds(tmp_path):
+    """The ms guard is for an ambiguous 'time' column: 'time_s' with the same whole numbers is
+    a slow motion in seconds, as written."""
+    path = tmp_path / "slow.csv"
+    path.write_text("time_s,a\n" + "".join(f"{k},{k / 2000:.4f}\n" for k in range(25)))
+    motion = load_motion(path, 10.0)
+    assert motion.t[-1] == pytest.approx(24.0)
 
 
 # ---------------------------------------------------------------- joint ranges

@@ -778,6 +778,19 @@ class RobotDriver(Node):
             self.ctx.report_fault(
                 f"driver ended holding: {self.hold_reason}; {c['nan_rejected']} NaN/inf and "
                 f"{c['out_of_range']} out-of-range command(s) rejected")
+        elif c["nan_rejected"] or c["out_of_range"]:
+            # held mid-run on commands that are never normal (NaN, or far beyond a limit:
+            # a motion 5x over a velocity limit was held half the run, with exit 0)
+            joints = sorted({k.split(":", 1)[1] for k in c if k.startswith(
+                ("nan_rejected:", "out_of_range:"))})
+            self.ctx.report_fault(
+                f"the driver rejected {c['nan_rejected']} NaN/inf and {c['out_of_range']} "
+                f"far-beyond-a-limit command(s) during the run (joints: "
+                f"{', '.join(joints[:6]) or '?'}{', ...' if len(joints) > 6 else ''}; the "
+                f"band is {self.params['reject_factor']:g}x the velocity and effort limits, "
+                f"{self.params['reject_margin']:g} beyond the position range) and held the "
+                f"robot on them: what feeds it must stay inside the robot's limits (a motion "
+                f"too fast for them: slow it, e.g. the source's time_scale)")
         elif (getattr(self, "mode", None) == HOLD and self.hold_reason.startswith("watchdog")
               and getattr(self, "ignored_since_valid", 0)):
             # the commands did not stop: they came, and could not be used

@@ -21,7 +21,7 @@ import numpy as np
 from secact.errors import ConfigError, did_you_mean
 from secact.yamlsrc import load_yaml, read_text
 
-from .recorded import MotionFileError, read_recorded
+from .recorded import MAX_SPAN_S, MotionFileError, read_recorded
 
 
 @dataclass
@@ -117,7 +117,19 @@ def _parse_keyframes(path: Path):
     scale = data.get("time_scale", 1.0)
     if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not scale > 0:
         raise bad(("time_scale",), f"a positive number, got {scale!r}")
+    for i, v in enumerate(times_in):
+        if not math.isfinite(v):
+            raise bad(("times", i), f"{v!r} is not a finite number (seconds)")
+        if i == 0 and v < 0:
+            raise bad(("times", 0), f"{v!r}: keyframe times start at 0 or later (a frame "
+                      f"before 0 would never play)")
+        if i and not v > times_in[i - 1]:
+            raise bad(("times", i), f"{v!r} after {times_in[i - 1]!r}: keyframe times must "
+                      f"increase strictly")
     times = np.asarray(times_in, dtype=float) * float(scale)
+    if times[-1] > MAX_SPAN_S:
+        raise bad(("times", len(times) - 1), f"the motion would last {times[-1]:.4g} s (at most "
+                  f"{MAX_SPAN_S:g} s): keyframe times are seconds, not milliseconds")
     frames = data.get("frames")
     if frames is None:
         raise bad((), "missing 'frames' (one row of joint values per time)")
@@ -376,8 +388,24 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
     times = np.asarray(times, dtype=float) * float(time_scale)
     if vel is not None:
         vel = vel / float(time_scale)
-    if len(times) < 2 or np.any(np.diff(times) <= 0):
+    if len(times) < 2:
         raise MotionFileError(f"{path}: needs >= 2 samples at strictly increasing times")
+    wrong = np.flatnonzero(~np.isfinite(times))
+    back = np.flatnonzero(~(np.diff(times) > 0))
+    if wrong.size or back.size:
+        i = int(wrong[0]) if wrong.size else int(back[0]) + 1
+        where = f"{path}:{rows[i]}" if rows is not None and i < len(rows) else f"{path}"
+        raise MotionFileError(
+            f"{where}: sample {i}: time {times[i]:g} s "
+            + ("is not finite" if wrong.size else f"after {times[i - 1]:g} s")
+            + ": sample times must be finite and increase strictly")
+    if times[-1] - min(times[0], 0.0) > MAX_SPAN_S:
+        # (also what would not fit in memory at 1 kHz: a bag whose first stamp was 0 spanned
+        # 1.7e9 s and asked for 1.24 TiB)
+        raise MotionFileError(
+            f"{path}: the samples span {times[-1] - min(times[0], 0.0):.4g} s (at most "
+            f"{MAX_SPAN_S:g} s): times in ms, us or ns read as seconds, or a stamp of 0 among "
+            f"wall-clock stamps (a recording's first message before its clock was set)")
     for arr, what in ((vals, "position"), (vel, "velocity")):
         if arr is not None and not np.all(np.isfinite(arr)):
             i, j = (int(x[0]) for x in np.nonzero(~np.isfinite(arr)))

@@ -44,6 +44,11 @@ TIME_KEYS = tuple(TIME_UNITS)
 #: the column names that say so (a longer motion would also not fit in memory at 1 kHz).
 MAX_STEP_S = 5.0
 MAX_SPAN_S = 3600.0
+#: Time column names that do not say their unit (read as seconds). Whole-number times under
+#: one of them, at least this many and stepping by 1 or more, are refused as ms or sample
+#: numbers (``time_s`` says seconds and is taken as it is).
+AMBIGUOUS_TIME_KEYS = ("time", "t", "timestamp", "timestamps")
+WHOLE_STEPS_MIN = 20
 _UNIT_NAMES = {1.0: "seconds", 1e-3: "milliseconds", 1e-6: "microseconds",
                1e-9: "nanoseconds"}
 NAME_KEYS = ("joint_names", "dof_names", "names")
@@ -82,8 +87,18 @@ def _times(path, n, t=None, fps=None, dt=None, frame_rate=None, rows=None,
             where = f"{path}:{rows[i]}" if rows is not None else f"{path}: sample {i}"
             raise MotionFileError(f"{where}: sample times must increase strictly: "
                                   f"{key or 'time'} {t[i]:g} after {t[i - 1]:g}")
+        whole = n >= WHOLE_STEPS_MIN and bool(np.all(t == np.round(t)))
         t = (t - t[0]) * TIME_UNITS.get(key or "time", 1.0)
         step = float(np.median(np.diff(t)))
+        if whole and step >= 1.0 and (key or "time") in AMBIGUOUS_TIME_KEYS:
+            # 0, 1, 2, ... under a plain 'time': milliseconds at 1 kHz (or sample numbers), which
+            # as seconds played a motion 1000x slower with exit 0
+            raise MotionFileError(
+                f"{path}: the sample times ({key or 'time'}) are whole numbers stepping by "
+                f"{step:g} over {n} samples: read as seconds, milliseconds would play the "
+                f"motion 1000x too slowly (sample numbers: by their rate); name the column "
+                f"time_ms (or t_ms), give the frame_rate param for sample numbers, or name it "
+                f"time_s if they are seconds")
         if step > MAX_STEP_S or t[-1] > MAX_SPAN_S:
             raise MotionFileError(
                 f"{path}: the sample times ({key or 'time'}, read as "
@@ -228,6 +243,10 @@ def _from_columns(path, cols, frame_rate, floating_base=None, rows=None) -> Reco
 
 
 def _is_number(text: str) -> bool:
+    """Whether a CSV cell is a number (Python's ``float`` also takes ``0_2``, digits with an
+    underscore separator, as 2.0: refused)."""
+    if "_" in text:
+        return False
     try:
         float(text)
     except ValueError:
@@ -297,6 +316,8 @@ def _csv(path, frame_rate, floating_base) -> Recording:
                                   f"{', ...' if len(header) > 6 else ''})")
         try:
             values.append([float(v) for v in r])
+            if "_" in "".join(r):   # '0_2' is 2.0 to float(), a typo to anyone else
+                raise ValueError
         except ValueError:
             col = next(i for i, v in enumerate(r) if not _is_number(v))
             raise MotionFileError(f"{path}:{line}: column {header[col]!r}: {r[col].strip()!r} "
