@@ -34,6 +34,8 @@ def _checked(problem, convert=str):
     """An argparse ``type`` that converts, then refuses with ``problem(value)``'s message."""
     def parse(text: str):
         try:
+            if "_" in text and convert is not str:   # float('1_0') is 10.0: a typo
+                raise ValueError
             value = convert(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
@@ -180,8 +182,11 @@ def _cmd_check(host: Host, args) -> int:
           f"{len(graph.writers)} channels, {graph.ticks} ticks at {graph.rate_hz:g} Hz "
           f"({graph.mode}); order: {' -> '.join(graph.order)}")
     check = precheck.stability_check(graph, host.registry)
+    for note in check.notes:
+        print(f"note: {note}")
     if check.report is None:
-        print("stability check: no feedback loops declared (or checks.stability.enabled: false)")
+        if not check.notes or "DISABLED" not in check.notes[0]:
+            print("stability check: no feedback loops declared")
     else:
         print(check.report.format_table())
     if args.json:
@@ -211,6 +216,8 @@ def _cmd_run(host: Host, args) -> int:
             raise ConfigError(f"--only: no node '{unknown[0]}' in the graph"
                               f"{did_you_mean(unknown[0], graph.nodes)}", graph.file)
     check = precheck.stability_check(graph, host.registry)
+    for note in check.notes:   # as loud as --skip-checks
+        print(f"secact: {note}", file=sys.stderr)
     if not check.ok:
         for f in check.failures():
             print(f, file=sys.stderr)
@@ -250,6 +257,7 @@ def _cmd_run(host: Host, args) -> int:
                     mode=mode, duration=args.duration, wire=args.wire,
                     clock_channel=clock_channel, trace_ticks=args.trace_ticks,
                     progress=not args.no_progress and sys.stderr.isatty())
+    _refuse_before_running(graph, runner, mode, clock_channel, args)
     if args.trace_ticks:
         from .ticktrace import TickTrace
         need = TickTrace.bytes_for(runner.ticks, len(runner.local))
@@ -291,6 +299,38 @@ def _write_summary(path: str | None, result) -> None:
                       fh, indent=2)
 
 
+def _refuse_before_running(graph, runner: Runner, mode: str, clock_channel, args) -> None:
+    """What ``secact run`` can tell is wrong before it starts anything (exit 2): a run of no
+    tick, a split run on a bus no other process can join, a robot clock written by this very
+    process, and outputs that would overwrite each other or an input."""
+    from .outputs import check_output_files, node_output_files
+    if runner.ticks < 1:
+        raise ConfigError(f"--duration {getattr(args, 'duration', None) or graph.duration:g} s "
+                          f"at {graph.rate_hz:g} Hz is not one "
+                          f"tick (at least {1.0 / graph.rate_hz:g} s)", graph.file)
+    if runner.remote and runner.bus_url.startswith("memq"):
+        raise ConfigError(f"--only runs {', '.join(runner.local)} and leaves "
+                          f"{', '.join(sorted(runner.remote))} to other processes, but the bus "
+                          f"{runner.bus_url} is this process's own: give a bus they share, "
+                          f"--bus 'udpm://239.255.76.67:7667?ttl=0' (this host) or ttl=1 "
+                          f"(the subnet)", graph.file)
+    writer = graph.writers.get(clock_channel) if mode == "robot" else None
+    if writer in runner.local:
+        raise ConfigError(f"clock mode robot: the clock channel '{clock_channel}' is written by "
+                          f"node '{writer}', which this process runs: a robot-clocked process "
+                          f"ticks on another process's messages (the robot's state); run "
+                          f"'{writer}' elsewhere (--only) or this process in realtime",
+                          graph.file)
+    record = runner.record
+    outputs = [("--record" if args.record else "the graph's record:", record),
+               ("--summary-json", getattr(args, "summary_json", None)),
+               ("--trace-ticks", getattr(args, "trace_ticks", None)),
+               *node_output_files(graph, runner.local)]
+    inputs = [("the graph file", graph.file), ("the robot file", graph.robot_path),
+              ("the replayed log", getattr(args, "log", None))]
+    check_output_files(outputs, inputs)
+
+
 def _cmd_replay(host: Host, args) -> int:
     graph = _load(host, args)
     replace = args.replace or [n for n, s in graph.nodes.items() if s.node_type.kind == "source"]
@@ -303,6 +343,7 @@ def _cmd_replay(host: Host, args) -> int:
         raise ConfigError("log file not found", args.log)
     runner = Runner(graph, host.registry, record=args.record or "", replay=(args.log, replace),
                     progress=not args.no_progress and sys.stderr.isatty())
+    _refuse_before_running(graph, runner, runner.mode, None, args)
     result = runner.run()
     print(result.format())
     return _exit_of(result)

@@ -257,6 +257,11 @@ def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: Line
     errors = []
     for err in sorted(validator.iter_errors(instance), key=lambda e: list(map(str, e.path))):
         path = base_path + tuple(err.path)
+        if err.validator in ("oneOf", "anyOf") and err.context:
+            # the branch meant for this kind of value, worded as its own error would be (an
+            # unknown key in an input's {channel, delay} mapping with its did-you-mean)
+            best = _best_branch_error(validator, err)
+            path, err = path + tuple(best.path), best
         if err.validator == "additionalProperties":
             allowed = err.schema.get("properties", {}).keys()
             extra = [k for k in err.instance if k not in allowed]
@@ -268,10 +273,6 @@ def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: Line
             missing = re.findall(r"'([^']+)' is a required property", err.message)
             name = missing[0] if missing else err.message
             errors.append(lines.error(path, f"missing required key '{name}'"))
-            continue
-        if err.validator in ("oneOf", "anyOf") and err.context:
-            best = _best_branch_error(validator, err)
-            errors.append(lines.error(path + tuple(best.path), best.message))
             continue
         errors.append(lines.error(path, err.message))
     return errors
@@ -312,33 +313,34 @@ def fill_defaults(schema: Mapping, params: dict) -> dict:
 # ---------------------------------------------------------------- validation
 
 def _find_cycle(nodes: Iterable[str], edges: dict[str, set[str]]) -> list[str] | None:
+    """The first cycle of ``edges`` a depth-first search (neighbours in sorted order) meets,
+    as ``[a, ..., a]``, or ``None``. Iterative: a chain of 1000 nodes had overflowed Python's
+    recursion limit."""
     color: dict[str, int] = {}
-    stack: list[str] = []
-
-    def visit(n: str) -> list[str] | None:
-        color[n] = 1
-        stack.append(n)
-        for m in sorted(edges.get(n, ())):
+    for root in nodes:
+        if root in color:
+            continue
+        color[root] = 1
+        path = [root]
+        todo = [iter(sorted(edges.get(root, ())))]
+        while todo:
+            m = next(todo[-1], None)
+            if m is None:
+                color[path.pop()] = 2
+                todo.pop()
+                continue
             if color.get(m) == 1:
-                return stack[stack.index(m):] + [m]
+                return path[path.index(m):] + [m]
             if m not in color:
-                found = visit(m)
-                if found:
-                    return found
-        stack.pop()
-        color[n] = 2
-        return None
-
-    for n in nodes:
-        if n not in color:
-            found = visit(n)
-            if found:
-                return found
+                color[m] = 1
+                path.append(m)
+                todo.append(iter(sorted(edges.get(m, ()))))
     return None
 
 
 def _topological_order(names: list[str], edges: dict[str, set[str]]) -> list[str]:
     indeg = {n: 0 for n in names}
+    at = {n: i for i, n in enumerate(names)}
     for n in names:
         for m in edges.get(n, ()):
             indeg[m] += 1
@@ -346,11 +348,11 @@ def _topological_order(names: list[str], edges: dict[str, set[str]]) -> list[str
     while ready:
         n = ready.pop(0)
         order.append(n)
-        for m in sorted(edges.get(n, ()), key=names.index):
+        for m in sorted(edges.get(n, ()), key=at.__getitem__):
             indeg[m] -= 1
             if indeg[m] == 0:
                 ready.append(m)
-        ready.sort(key=names.index)  # file order among the ready: deterministic
+        ready.sort(key=at.__getitem__)  # file order among the ready: deterministic
     return order
 
 
@@ -606,6 +608,12 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
                                         f"{{channel: {nodes[reader].inputs[port].channel}, "
                                         f"delay: 1}}")])
 
+    rate = float(clock.get("rate_hz", 1000.0))
+    if int(round(float(data["duration"]) * rate)) < 1:
+        # (0 ticks ran, exit 0, and replaced the recording and the sink's data with empty ones)
+        raise ConfigErrors([lines.error(("duration",), f"{float(data['duration']):g} s at "
+                                        f"{rate:g} Hz is not one tick: a run needs at least one "
+                                        f"period, {1.0 / rate:g} s")])
     checks = data.get("checks", {}) or {}
     return Graph(
         name=data.get("name") or Path(file).stem,

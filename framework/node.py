@@ -154,6 +154,13 @@ class Node:
         return []
 
     @classmethod
+    def output_files(cls, params: Mapping[str, Any], base_dir: Path) -> list:
+        """The files this node writes (a sink's ``.npz``), as paths: the run refuses to start
+        when two outputs of it, or an output and one of its inputs (the graph file, the robot
+        file, a log it replays), are one file, before anything is written. Default: none."""
+        return []
+
+    @classmethod
     def validate_wiring(cls, inputs: Mapping[str, str], outputs: Mapping[str, str],
                         params: Mapping[str, Any] | None = None) -> list:
         """Checks of how the node is bound, run when the graph loads: ``inputs`` and ``outputs``

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .errors import ConfigError
 from .graph import Graph
@@ -21,6 +21,9 @@ class PreCheck:
     """The outcome of the pre-run checks of a graph."""
 
     report: CheckReport | None
+    #: what the check could not judge, said beside its verdict: checking switched off by the
+    #: graph, a technique node that declares no loop (its simulation unchecked)
+    notes: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -86,11 +89,18 @@ def stability_check(graph: Graph, registry: Registry) -> PreCheck:
     """Run the stability check of the graph's loops (skipped when ``enabled: false``)."""
     th = thresholds(graph)
     if not th.enabled:
-        return PreCheck(None)
-    loops, runner = collect_loops(graph, registry)
+        line = graph.lines.line(("checks", "stability", "enabled"))
+        return PreCheck(None, [f"stability check DISABLED by the graph ({graph.file}"
+                               f"{f':{line}' if line else ''}: checks.stability.enabled: false): "
+                               f"no loop of it is checked"])
+    loops, runner, nodes = collect_loops_and_nodes(graph, registry)
+    declaring = {lp.node for lp in loops}
+    notes = [f"node '{n}' is a technique but declares no feedback loop (control_loops()): "
+             f"the check cannot judge its simulation's stability" for n, node in nodes.items()
+             if graph.nodes[n].node_type.kind == "technique" and n not in declaring]
     if not loops:
-        return PreCheck(None)
-    return PreCheck(check_loops(loops, th, runner._make_simulator))
+        return PreCheck(None, notes)
+    return PreCheck(check_loops(loops, th, runner._make_simulator), notes)
 
 
 def tune_plan(loops: list, nodes: dict, primary=None) -> tuple[list, dict, dict]:

@@ -38,6 +38,10 @@ EXPECTED = {
     "unknown_param.yaml": (5, "nodes.source.params.amplitud", "did you mean 'amplitude'"),
     "unknown_simulator.yaml": (3, "defaults.simulator", "unknown simulator backend 'exudin'"),
     "unknown_top_key.yaml": (2, "clok", "did you mean 'clock'"),
+    # inside an input's {channel, delay} (a oneOf branch): worded as at any other level
+    "input_key_typo.yaml": (9, "nodes.filter.inputs.motion.dealy", "did you mean 'delay'"),
+    "input_without_channel.yaml": (9, "nodes.filter.inputs.motion",
+                                   "missing required key 'channel'"),
 }
 
 
@@ -140,3 +144,23 @@ def test_a_node_that_simulates_the_robot_needs_the_graph_s_simulator():
     assert "nodes.technique.type: node type 'ff' simulates the robot: set defaults.simulator " \
            "(installed: exudyn" in r.err
     assert "nodes.emulator.type: node type 'robot_emulator' simulates the robot" in r.err
+
+
+def test_a_long_chain_of_nodes_is_checked_and_its_cycle_found(tmp_path):
+    """A chain of 1000 filters had overflowed Python's recursion limit (a traceback)."""
+    import yaml
+    n = 2000
+    nodes = {"s": {"type": "sine", "params": {"joints": ["a"]}, "outputs": {"motion": "C0"}}}
+    for i in range(n):
+        nodes[f"f{i}"] = {"type": "lowpass", "inputs": {"motion": f"C{i}"},
+                          "outputs": {"motion": f"C{i + 1}"}}
+    path = tmp_path / "chain.yaml"
+    path.write_text(yaml.safe_dump({"duration": 0.01, "nodes": nodes}))
+    res = run_cli("check", str(path))
+    assert res.code == 0 and f"{n + 1} nodes" in res.out, res.err[-500:]
+    # the last filter feeds the first: a cycle through all of them, named at its closing input
+    nodes["s"] = {"type": "sine", "params": {"joints": ["a"]}, "outputs": {"motion": "UNUSED"}}
+    nodes["f0"]["inputs"] = {"motion": f"C{n}"}
+    path.write_text(yaml.safe_dump({"duration": 0.01, "nodes": nodes}))
+    res = run_cli("check", str(path))
+    assert res.code == 2 and "cycle with no delay: f0 -> f1 -> f2" in res.err, res.err[-500:]

@@ -52,9 +52,55 @@ def test_tune_prints_gains_that_paste_in_and_pass(tmp_path):
     assert "stability check: PASS" in check.out
 
 
-def test_disabled_stability_check_is_skipped():
+def test_disabled_stability_check_is_skipped_and_said_as_loudly_as_skip_checks(tmp_path):
+    """`checks: {stability: {enabled: false}}` ran a graph the check refuses with not one line
+    about it (--skip-checks is announced); `check` said "no loops (or disabled)"."""
     res = run_cli("check", TENNIS_FF, *TOO_LOW, "--set", "checks.stability.enabled=false")
-    assert res.code == 0 and "no feedback loops declared (or checks.stability.enabled" in res.out
+    assert res.code == 0, res.err
+    assert "note: stability check DISABLED by the graph" in res.out
+    assert "no feedback loops declared" not in res.out
+    res = run_cli("run", TENNIS_FF, *TOO_LOW, "--set", "checks.stability.enabled=false",
+                  "--no-record", "--duration", "0.02", "--set",
+                  f"nodes.log.params.path={tmp_path}/x.npz")
+    assert "secact: stability check DISABLED by the graph" in res.err, res.err
+
+
+def test_a_technique_that_declares_no_loop_is_said_unchecked(tmp_path):
+    """A technique node owning a simulation but declaring no loop passed the check (only the
+    driver's loop was judged) and diverged at tick 115."""
+    import types
+
+    from secact import hookimpl
+    from secact.host import Host
+    from secact.msgs import joint_command_t, motion_sample_t
+    from secact.node import Node
+    from secact.precheck import stability_check
+    from secact.records import NodeType, PortSpec
+    from secact.graph import load_graph
+
+    class Raw(Node):
+        """A technique without loops."""
+
+        def tick(self, k, inputs):
+            return None
+
+    mod = types.ModuleType("raw_technique")
+
+    @hookimpl
+    def secact_node_types():
+        return [NodeType("raw_technique", Raw, "technique", {"type": "object"},
+                         inputs={"motion": PortSpec(motion_sample_t)},
+                         outputs={"command": PortSpec(joint_command_t)})]
+    mod.secact_node_types = secact_node_types
+    reg = Host(extra_plugins=[("raw_technique", mod)]).registry
+    graph = load_graph(TENNIS_FF, reg, ["nodes.technique.type=raw_technique",
+                                        "nodes.technique.params={}",
+                                        "nodes.technique.outputs={command: TECH_COMMAND}"])
+    check = stability_check(graph, reg)
+    assert check.ok and check.notes == [
+        "node 'technique' is a technique but declares no feedback loop (control_loops()): the "
+        "check cannot judge its simulation's stability"], check.notes
+    assert stability_check(load_graph(TENNIS_FF, reg), reg).notes == []
 
 
 def test_hardware_loop_is_checked_along_the_source_motion_without_a_technique():

@@ -1,6 +1,7 @@
 """A sink that collects joint data per tick and writes a ``.npz`` file at the end."""
 from __future__ import annotations
 
+import os
 import struct
 from pathlib import Path
 
@@ -92,8 +93,39 @@ class NpzSink(Node):
         "properties": {"path": {"type": "string", "description": "output .npz file"}},
     }
 
+    @classmethod
+    def output_files(cls, params, base_dir):
+        """The ``.npz`` written (relative to the working directory)."""
+        return [Path(params["path"])] if params.get("path") else []
+
+    @classmethod
+    def validate_params(cls, params, base_dir, defaults):
+        """A path the sink can write, checked when the graph loads (a directory, "", or an
+        existing file that is not an ``.npz`` had ended with a traceback or with that file
+        replaced, and exit 0)."""
+        import zipfile
+        text = params.get("path", "")
+        if not text.strip():
+            return [(("path",), "an empty path: give the .npz file to write")]
+        path = Path(text)
+        if path.is_dir():
+            return [(("path",), f"{text} is a folder: give the .npz file to write in it, e.g. "
+                                f"{Path(text) / 'run.npz'}")]
+        if path.exists() and path.is_file() and path.stat().st_size and \
+                not zipfile.is_zipfile(path):
+            return [(("path",), f"{text} exists and is not an .npz: not overwritten (move it, "
+                                f"or give another path)")]
+        parent = path.parent
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
+        if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+            return [(("path",), f"cannot write {text}: {parent} is not a folder this process "
+                                f"may write in")]
+        return []
+
     def start(self):
         self.kept = None   # where stop() moved an earlier file at the path
+        self.written = False
         self.rows: dict[str, _PortRows] = {}
         self.pool = self._chunk_pool()
 
@@ -161,16 +193,29 @@ class NpzSink(Node):
                 out[f"{port}_{f}"] = np.ascontiguousarray(data[:, i])
             out[f"{port}_names"] = np.array(r.names)
         path = Path(self.params["path"])
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # a run on the clock (a robot's) cannot be made again, unlike a lockstep one: an
-        # earlier file at the path is kept beside it, not overwritten
-        self.kept = keep_earlier_recording(path) if self.ctx.mode != "lockstep" else None
-        # to the path as given: np.savez would add ".npz" to a name without it (/dev/null
-        # became a file /dev/null.npz)
-        with open(path, "wb") as fh:
-            np.savez(fh, **out)
+        if not out:
+            # nothing came in the whole run: an empty file would replace a good one
+            self.ctx.report_fault(f"received nothing in the whole run on its inputs: {path} "
+                                  f"not written (an earlier file there is left as it was); is "
+                                  f"a port bound to a channel some node writes every tick?")
+            return
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            # a run on the clock (a robot's) cannot be made again, unlike a lockstep one: an
+            # earlier file at the path is kept beside it, not overwritten
+            self.kept = keep_earlier_recording(path) if self.ctx.mode != "lockstep" else None
+            # to the path as given: np.savez would add ".npz" to a name without it
+            # (/dev/null became a file /dev/null.npz)
+            with open(path, "wb") as fh:
+                np.savez(fh, **out)
+        except OSError as exc:
+            self.ctx.report_fault(f"could not write {path}: {exc.strerror or exc}")
+            return
+        self.written = True
 
     def summary(self):
+        if not getattr(self, "written", False):
+            return [f"{self.params['path']} NOT written (see its fault)"]
         lines = [f"wrote {self.params['path']}"
                  + (f" (the earlier file there kept as {self.kept})" if self.kept else "")]
         bad = {k: v for k, v in self.ctx.counters.items() if k.endswith("_mismatched")}

@@ -24,6 +24,8 @@ def _add_arguments(p) -> None:
 
 
 def _run(args, registry) -> int:
+    from secact.outputs import check_output_files
+    check_output_files([("--mcap", args.mcap)], [("the log", args.log), ("--graph", args.graph)])
     try:
         summary = export_mcap(args.log, args.mcap, registry, args.graph)
     except OSError as exc:

@@ -57,7 +57,10 @@ def _run(args, registry) -> int:
     if ctl and len(ctl) not in (1, len(args.logs)):
         raise ConfigError(f"--control given {len(ctl)} times for {len(args.logs)} logs: give "
                           "it once for all, or once per log", None)
+    from secact.outputs import check_output_files
     from secact.plugins.report.logdata import load_log, merge_parts
+    check_output_files([("--json", args.json)], [("the log", log) for log in args.logs]
+                       + [(f"--control {c}", c) for c in ctl] + [("--graph", args.graph)])
     runs = [load_log(log, registry, args.graph) for log in args.logs]
     if not ctl:
         # the logs of a graph split over processes (each side records what it published) are
@@ -75,6 +78,8 @@ def _run(args, registry) -> int:
             print()
     if args.json:
         import json
+        from pathlib import Path
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)   # as report and export do
         with open(args.json, "w") as fh:
             json.dump({"runs": [m.as_dict() for m in out]}, fh, indent=1)
         print(f"metrics: wrote {args.json}")

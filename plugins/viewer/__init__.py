@@ -233,9 +233,12 @@ def _filmstrip(args, items) -> str:
 
 
 def _run(args, registry) -> int:
+    from secact.outputs import check_output_files
     for src in args.source:
         if not os.path.isfile(src):
             raise ConfigError("file not found", src)
+    check_output_files([("--export", args.export), ("--filmstrip", args.filmstrip)],
+                       [("the log", src) for src in args.source])
     if args.follow:
         if len(args.source) > 1:
             raise ConfigError("--follow draws one live run: give one log or graph", None)
