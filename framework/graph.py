@@ -213,7 +213,14 @@ def parse_set(expr: str) -> tuple[list, Any]:
             path.append(int(idx) if idx else name)
     try:
         value = safe_load(m.group(2), "<command line>") if m.group(2) != "" else ""
-    except ConfigError:
+    except ConfigError as exc:
+        text = m.group(2).strip()
+        if text[:1] in "[{":
+            # meant as a YAML list or mapping: taken as the string "[1,2" it was refused as
+            # "not an array" at a graph line that did not hold it
+            raise ConfigError(f"--set {expr}: the value is not YAML ({exc.message}); a list "
+                              f"or mapping must close, e.g. [1, 2] or {{a: 1}}",
+                              "<command line>") from None
         value = m.group(2)
     return path, value
 
@@ -246,7 +253,12 @@ def apply_sets(data: dict, sets: Sequence[str], lines: LineMap) -> None:
         elif isinstance(target, dict):
             target[last] = value
         else:
-            raise lines.error(path, f"--set {expr}: cannot set here")
+            raise lines.error(path, f"--set {expr}: cannot set here ("
+                              + (f"'{format_path(path[:-1])}' is a list of {len(target)}: "
+                                 f"index 0 to {len(target) - 1}" if isinstance(target, list)
+                                 else f"'{format_path(path[:-1])}' holds a "
+                                      f"{type(target).__name__}, not a mapping") + ")")
+        lines.override(tuple(path), expr)
 
 
 # ---------------------------------------------------------------- schema errors

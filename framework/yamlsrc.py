@@ -159,15 +159,18 @@ def _check_size(root: yaml.Node, file: str) -> None:
         size[nid] = total
 
 
-def compose(text: str, file: str):
+def compose(text: str, file: str, walk=None):
     """Parse ``text`` into ``(node, data)`` with :class:`Loader`, under the size limits;
     :class:`ConfigError` with the line of a syntax error (the message names the problem, not
-    the offending text)."""
+    the offending text). ``walk(node)`` sees the node tree before it is constructed (which
+    flattens merge keys ``<<`` into the mappings, their keys looking like duplicates)."""
     loader = Loader(text)
     try:
         root = loader.get_single_node()
         if root is not None:
             _check_size(root, file)
+            if walk is not None:
+                walk(root)
         data = loader.construct_document(root) if root is not None else None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
@@ -194,6 +197,13 @@ class LineMap:
     def __init__(self, file: str):
         self.file = file
         self._lines: dict[tuple, int] = {}
+        #: key paths set on the command line (``--set``), with the expression that set them
+        self._overrides: dict[tuple, str] = {}
+
+    def override(self, path: tuple, expr: str) -> None:
+        """Record that ``path`` was set by ``--set expr``: its errors point there, not at a
+        line of the file that does not hold the value."""
+        self._overrides[tuple(path)] = expr
 
     def set(self, path: tuple, line: int) -> None:
         """Record that ``path`` was written at ``line``."""
@@ -209,7 +219,19 @@ class LineMap:
         return self._lines.get((), None)
 
     def error(self, path, message: str) -> ConfigError:
-        """A :class:`ConfigError` located at ``path``."""
+        """A :class:`ConfigError` located at ``path`` (at the ``--set`` that set it or an
+        ancestor of it, if one did)."""
+        path = tuple(path)
+        if "--set" not in message:
+            expr = next((self._overrides[path[:i]] for i in range(len(path), 0, -1)
+                         if path[:i] in self._overrides), None)
+            if expr is None and path and path not in self._lines:
+                # a key the file does not have, made by a --set below it (--set clck.rate_hz=10)
+                expr = next((e for p, e in self._overrides.items() if p[:len(path)] == path),
+                            None)
+            if expr is not None:
+                return ConfigError(f"{message} (from --set {expr})", "<command line>", None,
+                                   path)
         return ConfigError(message, self.file, self.line(path), path)
 
 
@@ -245,10 +267,11 @@ def load_yaml(path: str | Path, text: str | None = None) -> tuple[Any, LineMap]:
     if text is None:
         text = read_text(path)
     lines = LineMap(path)
-    root, data = compose(text, path)
-    if root is not None:
+
+    def walk(root):
         lines.set((), root.start_mark.line + 1)
         _walk(root, lines)
+    _, data = compose(text, path, walk)
     return data, lines
 
 

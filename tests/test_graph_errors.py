@@ -164,3 +164,37 @@ def test_a_long_chain_of_nodes_is_checked_and_its_cycle_found(tmp_path):
     path.write_text(yaml.safe_dump({"duration": 0.01, "nodes": nodes}))
     res = run_cli("check", str(path))
     assert res.code == 2 and "cycle with no delay: f0 -> f1 -> f2" in res.err, res.err[-500:]
+
+
+@pytest.mark.parametrize("expr, words", [
+    ("duration=nan", "<command line>: duration: 'nan' is not of type 'number' (from --set "
+                     "duration=nan)"),
+    ("clck.rate_hz=10", "<command line>: clck: unknown key 'clck'; did you mean 'clock'? (from "
+                        "--set clck.rate_hz=10)"),
+    ("nodes.source.params.joints=[1,2", "<command line>: --set nodes.source.params.joints=[1,2: "
+                                        "the value is not YAML"),
+])
+def test_a_set_override_s_error_points_at_the_command_line(expr, words):
+    """`--set duration=nan` was reported at the graph's line 2, which said 1.0; an unclosed
+    list became the string '[1,2' and 'not an array'."""
+    res = run_cli("check", str(CONFIGS / "demo_pipeline.yaml"), "--set", expr)
+    assert res.code == 2 and res.err.strip() == res.err.strip().splitlines()[0]
+    assert res.err.startswith(words), res.err
+
+
+def test_a_merge_key_override_is_not_a_duplicate(tmp_path):
+    """`<<: *defaults` then `amplitude: 0.2` is what a merge key is for; it was refused as a
+    duplicate of the anchor's key. A real duplicate still is one."""
+    path = tmp_path / "merge.yaml"
+    path.write_text("duration: 0.01\nnodes:\n  a:\n    type: sine\n"
+                    "    params: &p {joints: [j], amplitude: 0.5}\n    outputs: {motion: A}\n"
+                    "  b:\n    type: sine\n    params:\n      <<: *p\n      amplitude: 0.2\n"
+                    "    outputs: {motion: B}\n")
+    assert run_cli("check", str(path)).code == 0
+    from secact.yamlsrc import load_yaml
+    data, _ = load_yaml(path)
+    assert data["nodes"]["b"]["params"] == {"joints": ["j"], "amplitude": 0.2}
+    path.write_text(path.read_text().replace("      amplitude: 0.2\n",
+                                             "      amplitude: 0.2\n      amplitude: 0.3\n"))
+    res = run_cli("check", str(path))
+    assert res.code == 2 and "duplicate key 'amplitude' (first written on line 11)" in res.err

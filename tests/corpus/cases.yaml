@@ -209,7 +209,7 @@
   cmd: check
   args: []
   code: 2
-  fragment: unhashable key
+  fragment: a key must be a plain value
 - id: yaml_huge
   file: yaml_huge.yaml
   cmd: check
@@ -1523,4 +1523,4 @@
   - --set
   - nodes.filter.params.cutoff_hz=[1, 2
   code: 2
-  fragment: not of type 'number'
+  fragment: a list or mapping must close

@@ -198,7 +198,7 @@ def build() -> None:
     case("yaml_top_list.yaml", "- a\n- b\n", "a graph file must be a mapping")
     case("yaml_top_scalar.yaml", "42\n", "a graph file must be a mapping")
     case("yaml_two_docs.yaml", PIPE + "---\nname: second\n", "invalid YAML")
-    case("yaml_complex_key.yaml", PIPE + "? [a, b]\n: 1\n", "unhashable key")
+    case("yaml_complex_key.yaml", PIPE + "? [a, b]\n: 1\n", "a key must be a plain value")
     case("yaml_huge.yaml", PIPE + "description: [" + ", ".join(["1"] * 2_500_000) + "]\n",
          "the limit is")
     # ---------------------------------------------------------------- keys that are not names
@@ -505,7 +505,7 @@ def build() -> None:
             (["--set", "bus=garbage"], "unsupported LCM URL"),
             (["--set", "record=/etc/passwd"], "refusing to overwrite"),
             (["--set", "not an expression"], "bad override"),
-            (["--set", "nodes.filter.params.cutoff_hz=[1, 2"], "not of type 'number'")]):
+            (["--set", "nodes.filter.params.cutoff_hz=[1, 2"], "a list or mapping must close")]):
         CASES.append({"name": good, "content": PIPE, "fragment": frag, "code": 2,
                       "args": args, "cmd": "run", "extra": {}, "id": f"cli_{i}"})
 
