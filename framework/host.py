@@ -138,6 +138,19 @@ def import_location(exc: BaseException) -> str:
     return f"{frames[-1].filename}:{frames[-1].lineno}" if frames else ""
 
 
+def _plugin_line(exc: BaseException, plugin: Any) -> str:
+    """``file:line`` of the deepest frame of ``exc``'s traceback in the plugin's own folder
+    (where its hook called a helper that raised: the plugin's call, not the helper's line);
+    ``""`` when no frame is there."""
+    file = getattr(plugin, "__file__", None)
+    if not file:
+        return ""
+    folder = os.path.dirname(os.path.abspath(file)) + os.sep
+    frames = [f for f in traceback.extract_tb(exc.__traceback__)
+              if os.path.abspath(f.filename).startswith(folder)]
+    return f"{frames[-1].filename}:{frames[-1].lineno}" if frames else ""
+
+
 def _one_line(exc: BaseException) -> str:
     """The exception's message without the source excerpt a SyntaxError carries."""
     if isinstance(exc, SyntaxError):
@@ -251,7 +264,7 @@ class Host:
             try:
                 records = list(impl.function() or [])
             except Exception as exc:  # e.g. a NodeType with a bad kind: name the plugin's line
-                where = import_location(exc)
+                where = _plugin_line(exc, impl.plugin) or import_location(exc)
                 raise PluginError(f"plugin '{impl.plugin_name}': {hook_name}() raised"
                                   f"{' at ' + where if where else ''}: {type(exc).__name__}: "
                                   f"{_one_line(exc)}") from exc

@@ -122,6 +122,8 @@ class RunResult:
     ticks: int
     wall_s: float
     late_ticks: int = 0
+    #: the simulator backend of the graph's nodes (``defaults.simulator``), "" for none
+    simulator: str = ""
     late_inputs: dict[str, int] = field(default_factory=dict)
     decode_errors: dict[str, int] = field(default_factory=dict)
     #: calls of the bus's handle that left messages waiting (a flood, secact.bus.MAX_PER_HANDLE)
@@ -171,7 +173,8 @@ class RunResult:
 
     def format(self) -> str:
         """A one-screen summary."""
-        lines = [f"graph {self.graph}: {self.ticks} ticks ({self.mode}) in {self.wall_s:.2f} s "
+        sim = f", simulator {self.simulator}" if self.simulator else ""
+        lines = [f"graph {self.graph}: {self.ticks} ticks ({self.mode}{sim}) in {self.wall_s:.2f} s "
                  f"wall, {self.realtime_factor:.2f}x real time, CPU {100 * self.cpu_share:.0f} %"]
         lines += [f"  {line}" for line in self.realtime_setup]
         if self.mode != "lockstep":
@@ -659,7 +662,8 @@ class Runner:
                          loop_s=getattr(self, "_loop_s", 0.0),
                          resends={"asked": getattr(self, "_resend_requests", 0),
                                   "sent": getattr(self, "_resent", 0)},
-                         cpu_share=cpu / wall if wall > 0 else 0.0)
+                         cpu_share=cpu / wall if wall > 0 else 0.0,
+                         simulator=str(g.defaults.get("simulator") or ""))
 
     def _graph_info(self) -> graph_info_t:
         g = self.graph

@@ -3,6 +3,7 @@ author can trace at load time (file:line, the path into a schema, the oneOf bran
 `secact plugins` / `secact plugins NAME`."""
 from __future__ import annotations
 
+import re
 import sys
 import textwrap
 import types
@@ -226,6 +227,27 @@ def test_hook_that_raises_names_the_plugin_and_line():
                                           rf"kind 'filterr' is not one of"):
         Host(extra_plugins=[("hk", types.SimpleNamespace(secact_node_types=secact_node_types))],
              load_entry_points=False)
+
+
+def test_a_hook_whose_helper_raises_names_the_plugin_s_call_not_the_helper(tmp_path):
+    """technique_node_type() given a plain class raised inside the technique API, and the error
+    pointed at secact's api.py:58; the plugin's own line that called it is what to fix."""
+    import importlib.util
+    src = tmp_path / "my_tech_plugin.py"
+    src.write_text("from secact import hookimpl\n"
+                   "from secact.node import Node\n"
+                   "from secact.plugins.technique_common import technique_node_type\n\n"
+                   "class Plain(Node):\n    pass\n\n"
+                   "@hookimpl\n"
+                   "def secact_node_types():\n"
+                   "    return [technique_node_type('plain', Plain)]\n")
+    spec = importlib.util.spec_from_file_location("my_tech_plugin", src)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with pytest.raises(PluginError, match=rf"raised at {re.escape(str(src))}:10: TypeError: "
+                                          rf"technique_node_type\('plain', 'Plain'\): the class "
+                                          rf"must be a subclass of SimulatedRobotStage"):
+        Host(extra_plugins=[("mine", mod)], load_entry_points=False)
 
 
 @pytest.mark.parametrize("schema, where", [

@@ -600,3 +600,15 @@ def test_a_bus_takes_a_bounded_number_of_datagrams_per_call():
         pass
     bus.close()
     assert len(got) > MAX_PER_HANDLE
+
+
+@pytest.mark.parametrize("backend", ["exudyn", "mujoco"])
+def test_the_summary_names_the_simulator_backend(tmp_path, backend):
+    """With `--set defaults.simulator=mujoco` nothing in the output said which backend ran."""
+    res = run_cli("run", str(CONFIGS / "tennis_ff.yaml"), "--duration", "0.02", "--no-record",
+                  "--set", f"defaults.simulator={backend}", "--set",
+                  f"nodes.log.params.path={tmp_path}/x.npz", "--summary-json",
+                  str(tmp_path / "s.json"))
+    assert res.code == 0, res.err
+    assert f"ticks (lockstep, simulator {backend})" in res.out.splitlines()[0]
+    assert json.loads((tmp_path / "s.json").read_text())["simulator"] == backend

@@ -71,7 +71,7 @@ def test_technique_schema_merges_own_gain_and_common_params():
 
 # ---------------------------------------------------------------- mistakes a subclass makes
 
-def _probe_registry(control=None, own=None):
+def _probe_registry(control=None, configured=None):
     """A registry with technique ``probe``: hardware gains everywhere, ``spring_joints`` read
     with match_joints in configure(), and ``control`` (the test's) as its control()."""
     import types
@@ -92,6 +92,8 @@ def _probe_registry(control=None, own=None):
                                         "spring_joints")
             self.kp, self.kd = self.model.hw_kp.copy(), self.model.hw_kd.copy()
             self.passive = np.zeros(self.n, bool)
+            if configured:
+                configured(self)
 
         def control(self, k, q, qd, qdd, inputs):
             return control(self, k, q, qd) if control else (q, qd, np.zeros(self.n))
@@ -195,3 +197,20 @@ def test_shadowing_the_stage_s_params_or_ports_and_a_class_that_is_no_stage_are_
         """A node."""
     with pytest.raises(TypeError, match="must be a subclass of SimulatedRobotStage"):
         technique_node_type("x", NotAStage)
+
+
+@pytest.mark.parametrize("configured, words", [
+    (lambda st: setattr(st, "kp", st.kp[:-1]),
+     "Probe.configure() set self.kp of shape (15,): one value per joint of robot 'simon' (16"),
+    (lambda st: st.kd.__setitem__(3, -1.0), "Probe.configure() set self.kd[left_shoulder_y] = "
+                                            "-1.0: gains must be finite and >= 0"),
+])
+def test_what_configure_sets_is_checked_where_it_is_set(tmp_path, configured, words):
+    """A gain list one short surfaced as a traceback of the stability check (loops.py), a
+    negative gain not at all."""
+    from secact.plugins.technique_common import ControlOutputError
+    from secact.testing import harness
+    with pytest.raises(ControlOutputError) as caught:
+        harness(_probe_registry(configured=configured), "probe", {}, robot=ROBOT,
+                simulator="exudyn", base_dir=tmp_path)
+    assert str(caught.value).startswith(words), str(caught.value)

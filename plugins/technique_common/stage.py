@@ -259,6 +259,26 @@ class SimulatedRobotStage(Node):
         self.kp = np.zeros(self.n)
         self.kd = np.zeros(self.n)
         self.configure()
+        self._check_configured()
+
+    def _check_configured(self) -> None:
+        """What :meth:`configure` set: one finite, non-negative gain per joint and a bool
+        mask (a gain list one short had surfaced as a traceback of the stability check; a
+        negative gain makes a simulation that pushes away from its target)."""
+        who = f"{type(self).__name__}.configure()"
+        for attr in ("kp", "kd", "passive"):
+            v = np.asarray(getattr(self, attr, None))
+            if v.shape != (self.n,):
+                raise ControlOutputError(f"{who} set self.{attr} of shape {v.shape}: one value "
+                                         f"per joint of robot '{self.model.name}' ({self.n}, "
+                                         f"in the model's order: self.names)")
+        for attr in ("kp", "kd"):
+            v = np.asarray(getattr(self, attr), dtype=float)
+            bad = np.flatnonzero(~(np.isfinite(v) & (v >= 0)))
+            if bad.size:
+                j = int(bad[0])
+                raise ControlOutputError(f"{who} set self.{attr}[{self.names[j]}] = "
+                                         f"{float(v[j])!r}: gains must be finite and >= 0")
 
     def sim_overrides(self) -> SimOverrides:
         """The simulated robot's overrides from the params."""
