@@ -201,7 +201,20 @@ def test_replay_of_a_cut_log_runs_the_log_s_length_and_of_a_non_log_is_refused(t
     assert 0 < len(ticks) < full / 2 and list(ticks) == list(range(len(ticks)))
     (tmp_path / "junk.lcmlog").write_bytes(b"\xed\xa1\xda\x01" + b"\x00" * 7 + b"garbage" * 50)
     res = run_cli("replay", str(tmp_path / "junk.lcmlog"), str(DEMO), "--no-progress")
-    assert res.code in (1, 2) and "Traceback" not in res.err and "junk.lcmlog" in res.err
+    assert res.code == 2 and "Traceback" not in res.err and "junk.lcmlog" in res.err, res.err
+
+
+def test_a_log_of_another_graph_is_not_replayed_into_this_one(tmp_path):
+    """A one-joint demo log replayed into tennis_ff ran (200 unknown joints) with exit 0, and
+    overwrote tennis_ff's npz."""
+    log = tmp_path / "demo.lcmlog"
+    assert run_cli("run", str(DEMO), "--record", str(log), "--set",
+                   f"nodes.sink.params.path={tmp_path}/o.npz", "--no-progress").code == 0
+    res = run_cli("replay", str(log), str(CONFIGS / "tennis_ff.yaml"), "--no-progress",
+                  "--set", f"nodes.log.params.path={tmp_path}/t.npz")
+    assert res.code == 2, res.out + res.err
+    assert "the log was recorded from graph 'demo_pipeline', this is graph 'tennis_ff'" in res.err
+    assert not (tmp_path / "t.npz").exists()
 
 
 class _Fails(Node):
