@@ -154,8 +154,11 @@ def _check_size(root: yaml.Node, file: str) -> None:
         on_path.discard(nid)
         total = 1 + sum(size.get(id(c), 1) for c in children)
         if total > MAX_NODES:
-            raise ConfigError(f"document expands to more than {MAX_NODES} nodes (aliases "
-                              f"repeated inside aliases?)", file, node.start_mark.line + 1)
+            raise ConfigError(f"the document holds more than {MAX_NODES:,} values (YAML nodes, "
+                              f"aliases expanded), the most a secact YAML file may: a long "
+                              f"recorded motion belongs in a .csv or .npz file (any length), "
+                              f"or aliases are repeated inside aliases", file,
+                              node.start_mark.line + 1)
         size[nid] = total
 
 

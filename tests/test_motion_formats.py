@@ -539,3 +539,31 @@ def test_the_summary_says_what_of_the_motion_the_run_covered(tmp_path, times, du
     assert r.code == 0, r.err
     line = next(ln for ln in r.out.splitlines() if "m.yaml: " in ln and " joints, " in ln)
     assert (note in line) if note else (" -- " not in line), line
+
+
+def test_npz_mistakes_are_named_for_what_they_are(tmp_path):
+    """A .npy renamed .npz gave a traceback; a text file got "pickled data, load it with
+    allow_pickle" (unsafe, and wrong); bytes names became "b'j1'"; NaN velocities a garbled
+    RMS; fps 0 "no sample times" beside its fps; a column file with fps "different lengths"."""
+    q = np.linspace(0, 0.3, 40)[:, None] * np.ones((1, 2))
+    np.save(tmp_path / "a.npy", q)
+    (tmp_path / "a.npy").rename(tmp_path / "npy.npz")
+    (tmp_path / "text.npz").write_text("time,a\n0,0\n")
+    np.savez(tmp_path / "bytes.npz", joint_pos=q, joint_names=np.array([b"a", b"b"]), fps=100.0)
+    qd = np.zeros_like(q)
+    qd[3, 0] = np.nan
+    np.savez(tmp_path / "velnan.npz", joint_pos=q, joint_vel=qd,
+             joint_names=np.array(["a", "b"]), fps=100.0)
+    np.savez(tmp_path / "fps0.npz", joint_pos=q, joint_names=np.array(["a", "b"]), fps=0.0)
+    np.savez(tmp_path / "cols.npz", a=q[:, 0], b=q[:, 1], fps=100.0)
+    cases = {"npy.npz": "not an .npz archive: a single .npy array",
+             "text.npz": "not an .npz archive (an .npz is a zip of .npy arrays",
+             "velnan.npz": "'joint_vel' holds NaN or infinity (sample 3, column 0: a)",
+             "fps0.npz": "'fps' is 0.0: a sample rate must be a positive number"}
+    for name, words in cases.items():
+        with pytest.raises(MotionFileError) as caught:
+            load_motion(tmp_path / name, 100.0)
+        assert words in str(caught.value), (name, str(caught.value))
+    assert load_motion(tmp_path / "bytes.npz", 100.0).names == ["a", "b"]
+    cols = load_motion(tmp_path / "cols.npz", 100.0)
+    assert cols.names == ["a", "b"] and cols.t[-1] == pytest.approx(0.39)

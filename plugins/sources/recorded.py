@@ -21,6 +21,7 @@ Every problem is one :class:`MotionFileError` line naming the file and what was 
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -110,9 +111,15 @@ def _times(path, n, t=None, fps=None, dt=None, frame_rate=None, rows=None,
     rate = None
     if fps is not None:
         rate = float(np.asarray(fps).reshape(-1)[0])
+        if not (math.isfinite(rate) and rate > 0):
+            raise MotionFileError(f"{path}: 'fps' is {rate!r}: a sample rate must be a positive "
+                                  f"number of samples per second")
     elif dt is not None:
         d = float(np.asarray(dt).reshape(-1)[0])
-        rate = 1.0 / d if d > 0 else None
+        if not (math.isfinite(d) and d > 0):
+            raise MotionFileError(f"{path}: 'dt' is {d!r}: a sample period must be a positive "
+                                  f"number of seconds")
+        rate = 1.0 / d
     elif frame_rate:
         rate = float(frame_rate)
     if not rate or not np.isfinite(rate) or rate <= 0:
@@ -160,7 +167,8 @@ def _matrix_npz(path, z, frame_rate, floating_base) -> Recording:
     if nk is None:
         raise MotionFileError(f"{path}: '{pk}' but no joint names (expected an array "
                               f"{' / '.join(repr(k) for k in NAME_KEYS)} beside it)")
-    names = [str(s) for s in np.asarray(z[nk]).reshape(-1)]
+    names = [s.decode("utf-8", "replace") if isinstance(s, bytes) else str(s)
+             for s in np.asarray(z[nk]).reshape(-1).tolist()]   # (bytes names: b'x' was a name)
     try:
         q = np.asarray(z[pk], dtype=float)
     except ValueError:
@@ -172,6 +180,11 @@ def _matrix_npz(path, z, frame_rate, floating_base) -> Recording:
     qd = np.asarray(z[vk], dtype=float) if vk else None
     if qd is not None and qd.ndim != 2:
         raise MotionFileError(f"{path}: '{vk}' has shape {qd.shape} (expected T x n)")
+    for arr, key in ((q, pk), (qd, vk)):
+        if arr is not None and not np.all(np.isfinite(arr)):
+            i, j = (int(x[0]) for x in np.nonzero(~np.isfinite(arr)))
+            raise MotionFileError(f"{path}: '{key}' holds NaN or infinity (sample {i}, column "
+                                  f"{j}{f': {names[j]}' if j < len(names) else ''})")
     q, qd = _strip_base(path, names, q, qd, floating_base, notes)
     tk = next((k for k in TIME_KEYS if k in z.files), None)
     t = _times(path, len(q), t=z[tk] if tk else None, key=tk,
@@ -210,17 +223,22 @@ def _check_velocities(path, key: str, t, q, qd) -> None:
 
 def _column_npz(path, z, frame_rate) -> Recording:
     cols = {}
+    fps = z["fps"] if "fps" in z.files else None
+    dt = z["dt"] if "dt" in z.files else None
     for k in z.files:
+        if k in ("fps", "dt"):   # the rate, not a joint's column
+            continue
         a = np.asarray(z[k])
         if a.dtype.kind not in "biuf":
             raise MotionFileError(f"{path}: array '{k}' is not numeric (expected one number "
                                   f"array per joint, or a 'joint_pos' matrix with "
                                   f"'joint_names')")
         cols[k] = a.astype(float).reshape(-1)
-    return _from_columns(path, cols, frame_rate)
+    return _from_columns(path, cols, frame_rate, fps=fps, dt=dt)
 
 
-def _from_columns(path, cols, frame_rate, floating_base=None, rows=None) -> Recording:
+def _from_columns(path, cols, frame_rate, floating_base=None, rows=None, fps=None,
+                  dt=None) -> Recording:
     tk = next((c for c in TIME_KEYS if c in cols), None)
     names = [c for c in cols if c != tk]
     if not names:
@@ -238,7 +256,7 @@ def _from_columns(path, cols, frame_rate, floating_base=None, rows=None) -> Reco
                      f"({', '.join(names[:BASE_POS])}) for a fixed-base run")
         names, q = names[BASE_POS:], q[:, BASE_POS:]
     t = _times(path, len(q), t=cols[tk] if tk else None, frame_rate=frame_rate, rows=rows,
-               key=tk)
+               key=tk, fps=fps, dt=dt)
     return Recording(names, t, q, None, notes, rows)
 
 
@@ -409,6 +427,16 @@ def read_recorded(path: Path, frame_rate: float | None = None,
     drops the first 7 non-time columns); ``False`` forbids one."""
     path = Path(path)
     if path.suffix.lower() == ".npz":
+        import zipfile
+        if path.is_file() and not zipfile.is_zipfile(path):
+            # np.load would read a .npy as one array (a traceback further on) and call a text
+            # file "pickled data, load it with allow_pickle" (unsafe, and wrong)
+            with open(path, "rb") as fh:
+                npy = fh.read(6) == b"\x93NUMPY"
+            raise MotionFileError(f"{path}: not an .npz archive"
+                                  + (": a single .npy array; save it with np.savez(path, "
+                                     "joint_pos=..., joint_names=..., fps=...)" if npy else
+                                     " (an .npz is a zip of .npy arrays, np.savez writes one)"))
         try:
             z = np.load(path, allow_pickle=False)
         except Exception as exc:  # a truncated or non-NPZ file

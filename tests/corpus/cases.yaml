@@ -149,13 +149,13 @@
   cmd: check
   args: []
   code: 2
-  fragment: expands to more than
+  fragment: aliases are repeated inside aliases
 - id: yaml_billion_laughs_in_graph
   file: yaml_billion_laughs_in_graph.yaml
   cmd: check
   args: []
   code: 2
-  fragment: expands to more than
+  fragment: aliases are repeated inside aliases
 - id: yaml_deep_flow
   file: yaml_deep_flow.yaml
   cmd: check

@@ -185,9 +185,9 @@ def build() -> None:
     laughs = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{chr(98 + i)}: &{chr(98 + i)} [" + ", ".join([f"*{chr(97 + i)}"] * 10) + "]\n"
         for i in range(9))
-    case("yaml_billion_laughs.yaml", laughs, "expands to more than")
+    case("yaml_billion_laughs.yaml", laughs, "aliases are repeated inside aliases")
     case("yaml_billion_laughs_in_graph.yaml", PIPE + "description: " + "&z [" +
-         ", ".join(["zz"] * 10) + "]\n" + laughs.replace("a: &a", "q0: &a"), "expands to more than")
+         ", ".join(["zz"] * 10) + "]\n" + laughs.replace("a: &a", "q0: &a"), "aliases are repeated inside aliases")
     case("yaml_deep_flow.yaml", "x: " + "[" * 5000 + "]" * 5000 + "\n", "nesting deeper than")
     case("yaml_deep_map.yaml", "x: " + "{a: " * 3000 + "1" + "}" * 3000 + "\n",
          "nesting deeper than")
