@@ -825,3 +825,29 @@ def test_the_suggested_pose_is_farther_off_a_limit_than_the_design_margin_on_any
         # (by more than the 4 significant digits the hint prints a pose with)
         assert pose_inside(lo - 1.0, lo, hi) - lo > m + 1e-3 * r
         assert hi - pose_inside(hi + 1.0, lo, hi) > m + 1e-3 * r
+
+
+def test_motion_params_take_the_form_the_hints_print_and_refuse_an_unknown_rest_joint():
+    """The design's suggestion `rest: {right_elbow_x: 0.01273}` pasted as --motion-param was
+    refused ("not of type 'object' (give one --motion-param per KEY=VALUE)"); a rest for a
+    joint the robot lacks was refused only after the analysis, at a deleted file's line."""
+    from types import SimpleNamespace
+    from secact.errors import ConfigError
+    from secact.plugins.design.command import (_check_rest_joints, _motion_param_hint,
+                                               motion_params)
+    assert motion_params(["rest={right_wrist_x: 0.1}"]) == {"rest": {"right_wrist_x": 0.1}}
+    assert motion_params(['rest={"a": 0.2}', "time_scale=2"]) == {"rest": {"a": 0.2},
+                                                                  "time_scale": 2}
+    with pytest.raises(ConfigError) as caught:
+        motion_params(["rest=5"])
+    assert "give one --motion-param per" not in str(caught.value)
+    with pytest.raises(ConfigError, match="give one --motion-param per KEY=VALUE"):
+        motion_params(["time_scale=2,rest=3"])
+    hint = _motion_param_hint("outside its range (rest: {right_elbow_x: 0.01273, b: -0.5})")
+    assert hint == """--motion-param rest='{"right_elbow_x": 0.01273, "b": -0.5}'"""
+    assert json.loads(hint.split("'")[1]) == {"right_elbow_x": 0.01273, "b": -0.5}
+    model = SimpleNamespace(name="r", joint_names=["right_elbow_x", "b"])
+    _check_rest_joints({"rest": {"b": 0.1}}, model)
+    with pytest.raises(ConfigError, match="rest: 'right_elbo_x' is not a joint of robot 'r'; "
+                                          "did you mean 'right_elbow_x'"):
+        _check_rest_joints({"rest": {"right_elbo_x": 0.1}}, model)

@@ -84,14 +84,48 @@ def motion_params(items) -> dict:
         try:
             out[key] = json.loads(val)
         except json.JSONDecodeError:
-            out[key] = val
+            # YAML's flow form too ({a: 0.1}), as a graph file and the sources' hints write it
+            from secact.yamlsrc import safe_load
+            try:
+                out[key] = safe_load(val, "--motion-param")
+            except ConfigError:
+                out[key] = val
         schema = {k: v for k, v in MOTION_PARAMS[key].items() if not k.startswith("x-")}
         try:
             jsonschema.validate(out[key], schema)
         except jsonschema.ValidationError as exc:
-            raise ConfigError(f"--motion-param {item!r}: {exc.message} (give one "
-                              f"--motion-param per KEY=VALUE)", "secact design") from None
+            several = "=" in val   # several KEY=VALUE in one item
+            raise ConfigError(f"--motion-param {item!r}: {exc.message}"
+                              + (" (give one --motion-param per KEY=VALUE)" if several else ""),
+                              "secact design") from None
     return out
+
+
+def _motion_param_hint(text: str) -> str:
+    """The motion sources' suggested fix ``rest: {a: 0.1, b: 0.2}`` (a graph param) as the
+    ``--motion-param`` that gives it here, or the general form."""
+    import re
+    m = re.search(r"rest: \{([^{}]*)\}", text)
+    if m:
+        pairs = [p.split(":", 1) for p in m.group(1).split(",") if ":" in p]
+        try:
+            rest = {k.strip(): float(v) for k, v in pairs}
+        except ValueError:
+            rest = None
+        if rest:
+            return f"--motion-param rest='{json.dumps(rest)}'"
+    return "--motion-param KEY=JSON, e.g. --motion-param rest='{\"joint\": 0.1}'"
+
+
+def _check_rest_joints(mparams: dict, model) -> None:
+    """A ``rest`` for a joint the robot does not have is refused now, naming the option (it
+    was refused after the motion analysis, at a candidate graph's line in a deleted file)."""
+    from secact.errors import did_you_mean
+    for name in (mparams.get("rest") or {}):
+        if name not in model.joint_names:
+            raise ConfigError(f"--motion-param rest: '{name}' is not a joint of robot "
+                              f"'{model.name}'{did_you_mean(name, model.joint_names)}",
+                              "secact design")
 
 
 def inputs_digest(robot: Path, motion: Path, extra=()) -> str:
@@ -305,6 +339,7 @@ def _design(args, registry, loaded: dict) -> int:
     techs = TECHNIQUES if args.technique == "all" else (args.technique,)
     make_sim = registry.simulator_backend("exudyn").create
     mparams = motion_params(args.motion_param)
+    _check_rest_joints(mparams, model)
     scenario = None
     if getattr(args, "scenario", None):  # read first: a bad file is refused before any work
         from .scenario import load_scenario
@@ -314,12 +349,13 @@ def _design(args, registry, loaded: dict) -> int:
         ramps, ramp_note = primary_ramps(model, motion, mparams)
         mparams.update(ramps)
         an = analyse_motion(model, motion, make_sim, args.primary, motion_params=mparams)
-    except MotionFileError as exc:
+    except (MotionFileError, ConfigError) as exc:
         # the sources speak of their graph params (``rest: {...}``); here those are given on
-        # the command line
-        raise MotionFileError(f"{exc}\n  (with `secact design`, a motion param is given as "
-                              f"--motion-param KEY=JSON, e.g. --motion-param "
-                              f"rest='{{\"joint\": 0.1}}')") from None
+        # the command line (primary_ramps words a motion error as a ConfigError of its file)
+        if isinstance(exc, ConfigError) and "rest" not in str(exc):
+            raise
+        raise MotionFileError(f"{exc}\n  (with `secact design`, a motion param is given on the "
+                              f"command line: {_motion_param_hint(str(exc))})") from None
     pushed = scenario is not None and scenario.pushes
     ladder = (_floats(args.amplification, "--amplification") if args.amplification
               else PUSH_AMPLIFICATION if pushed else AMPLIFICATION)
