@@ -166,9 +166,31 @@ def schema_problem(schema: Any) -> str | None:
         err = jsonschema.exceptions.best_match(meta.iter_errors(schema))
     except Exception as exc:  # a schema the meta-validator cannot even walk (not a mapping ...)
         return str(exc)
-    if err is None:
+    if err is not None:
+        return f"at {format_path(tuple(err.path))}: {err.message}"
+    return _default_problem(schema, ())
+
+
+def _default_problem(schema: Any, path: tuple) -> str | None:
+    """A ``default`` that its own property's schema refuses (``minimum: 0, default: -1``: a
+    node got -1 unasked), with the path to it; the properties of nested objects too."""
+    if not isinstance(schema, dict):
         return None
-    return f"at {format_path(tuple(err.path))}: {err.message}"
+    for key, sub in (schema.get("properties") or {}).items():
+        if not isinstance(sub, dict):
+            continue
+        where = path + ("properties", key)
+        if "default" in sub:
+            rest = {k: v for k, v in sub.items() if k != "default"}
+            err = jsonschema.exceptions.best_match(
+                jsonschema.Draft202012Validator(rest).iter_errors(sub["default"]))
+            if err is not None:
+                return (f"at {format_path(where + ('default',))}: the default "
+                        f"{sub['default']!r} fails its own schema: {err.message}")
+        deeper = _default_problem(sub, where)
+        if deeper:
+            return deeper
+    return None
 
 
 def _check_port(plugin: str, node: str, port: str, spec: Any) -> None:

@@ -256,6 +256,15 @@ def test_a_hook_whose_helper_raises_names_the_plugin_s_call_not_the_helper(tmp_p
     ({"type": "object", "properties": {"mode": {"enum": "fast"}}},
      "at properties.mode.enum: 'fast' is not of type 'array'"),
     ({"type": "objekt"}, "at type: 'objekt' is not valid under any of the given schemas"),
+    # a default its own property refuses: the node had got -1 unasked
+    ({"type": "object", "properties": {"gain": {"type": "number", "minimum": 0,
+                                                "default": -1}}},
+     "at properties.gain.default: the default -1 fails its own schema: -1 is less than the "
+     "minimum of 0"),
+    ({"type": "object", "properties": {"inner": {"type": "object", "properties": {
+        "mode": {"enum": ["a", "b"], "default": "c"}}}}},
+     "at properties.inner.properties.mode.default: the default 'c' fails its own schema: 'c' "
+     "is not one of ['a', 'b']"),
 ])
 def test_invalid_params_schema_gives_the_path_into_it(schema, where):
     @hookimpl
