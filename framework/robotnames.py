@@ -7,8 +7,9 @@ Schema annotations (on any sub-schema of a node type's ``params_schema``):
   (``"left_*"``); ``"keys"``: an object whose keys are; ``"values"``: an object whose values are.
 * ``"x-links": "items" | "keys" | "values"``: the same for link names (merged links included).
 
-A name that is not the robot's, or a pattern that matches nothing, is a validation error at its
-key path with a did-you-mean (exit 2), instead of a failure when the node starts.
+A name that is not the robot's, or a pattern that matches nothing, or a name an ``items`` list
+holds twice, is a validation error at its key path with a did-you-mean (exit 2), instead of a
+failure when the node starts.
 
 A node class may also declare ``ROBOT_NEEDS``: names of per-joint robot-model arrays that must
 be finite and positive for every joint (e.g. ``("velocity_limit", "acceleration_limit")`` for a
@@ -93,6 +94,14 @@ def name_errors(schema: Mapping, value: Any, model, path: tuple = ()) -> list:
         where = schema.get(ann)
         if where == "items" and isinstance(value, list):
             out += [(path + (i,), m) for i, v in enumerate(value) if (m := _check(v, kind, model))]
+            # a name listed twice: a joint list the driver refuses every tick (its commands
+            # name a joint twice), found only at run time
+            seen: dict = {}
+            for i, v in enumerate(value):
+                if isinstance(v, str) and v in seen:
+                    out.append((path + (i,), f"{kind} '{v}' listed twice (at [{seen[v]}] and "
+                                             f"[{i}])"))
+                seen.setdefault(v, i)
         elif where == "keys" and isinstance(value, dict):
             out += [(path + (k,), m) for k in value if (m := _check(k, kind, model))]
         elif where == "values" and isinstance(value, dict):

@@ -198,3 +198,14 @@ def test_a_merge_key_override_is_not_a_duplicate(tmp_path):
                                              "      amplitude: 0.2\n      amplitude: 0.3\n"))
     res = run_cli("check", str(path))
     assert res.code == 2 and "duplicate key 'amplitude' (first written on line 11)" in res.err
+
+
+def test_a_joint_listed_twice_is_refused_where_it_is_listed():
+    """A source's `joints: [torso_yaw, torso_yaw]` was accepted, and the driver refused every
+    command it sent, at run time."""
+    res = run_cli("check", str(CONFIGS / "tennis_ff.yaml"), "--set",
+                  "nodes.technique.params.primary_joints=[right_shoulder_x, right_elbow_x, "
+                  "right_shoulder_x]")
+    assert res.code == 2, res.err
+    assert "nodes.technique.params.primary_joints[2]: joint 'right_shoulder_x' listed twice " \
+           "(at [0] and [2])" in res.err, res.err
