@@ -274,6 +274,14 @@ def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: Line
             # unknown key in an input's {channel, delay} mapping with its did-you-mean)
             best = _best_branch_error(validator, err)
             path, err = path + tuple(best.path), best
+        if err.validator == "pattern" and "propertyNames" in err.absolute_schema_path \
+                and isinstance(err.instance, str):
+            # propertyNames: a node name (the error sits on the mapping, the key is the value)
+            key = err.instance
+            errors.append(lines.error(path + (key,), f"'{key}' is not a node name: a name starts "
+                                      f"with a letter or _ and holds letters, digits, _ and -, "
+                                      f"e.g. '{_as_name(key)}'"))
+            continue
         if err.validator == "additionalProperties":
             allowed = err.schema.get("properties", {}).keys()
             extra = [k for k in err.instance if k not in allowed]
@@ -288,6 +296,12 @@ def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: Line
             continue
         errors.append(lines.error(path, err.message))
     return errors
+
+
+def _as_name(text: str) -> str:
+    """``text`` made a valid name (for a suggestion)."""
+    name = re.sub(r"[^A-Za-z0-9_-]", "_", text) or "n"
+    return name if re.match(r"[A-Za-z_]", name) else "n" + name
 
 
 def _best_branch_error(validator, err):

@@ -238,6 +238,19 @@ class LineMap:
         return ConfigError(message, self.file, self.line(path), path)
 
 
+def _not_a_name(key: Any) -> str:
+    """Why a key that YAML read as a number, a bool or null is not a name, with a fix."""
+    if key is None:
+        return "an empty key (null) is not a name: write the name before the ':'"
+    if isinstance(key, bool):
+        spelt = "true" if key else "false"
+        return f"key {spelt} is a yes/no value to YAML, not a name: quote it ('{spelt}')"
+    if isinstance(key, (int, float)):
+        return (f"key {key} is a number, not a name: write a name, e.g. "
+                f"'n{str(key).replace('.', '_').replace('-', '_')}'")
+    return f"key {key!r} is not a name: write a name"
+
+
 def _walk(root: yaml.Node, lines: LineMap) -> None:
     # Iterative (a file must not be able to exhaust the Python stack); depth is bounded by
     # _check_size already.
@@ -299,8 +312,7 @@ def bad_values(value: Any, path: tuple = ()):
         elif isinstance(v, dict):
             for k, sub in v.items():
                 if not isinstance(k, str):
-                    yield p + (k,), (f"key {k!r} is not a name (a {type(k).__name__}); quote "
-                                     f"it or rename it, e.g. 'n{k}'")
+                    yield p + (k,), _not_a_name(k)
                     continue
                 stack.append((sub, p + (k,)))
         elif isinstance(v, list):

@@ -18,7 +18,7 @@ EXPECTED = {
     "bad_delay.yaml": (9, "nodes.filter.inputs.motion.delay", "minimum of 0"),
     "bad_stability_threshold.yaml": (4, "checks.stability.min_phase_margn_deg",
                                      "did you mean 'min_phase_margin_deg'"),
-    "bad_node_name.yaml": (2, "nodes", "does not match"),
+    "bad_node_name.yaml": (3, "nodes.my source", "is not a node name"),
     "channel_never_written.yaml": (9, "nodes.filter.inputs.motion", "did you mean 'PRIMARY'"),
     "cycle_without_delay.yaml": (5, "nodes.f1.inputs.motion", "cycle with no delay"),
     "duplicate_key.yaml": (6, "nodes.source", "duplicate key 'source'"),

@@ -221,25 +221,25 @@
   cmd: check
   args: []
   code: 2
-  fragment: key 123 is not a name
+  fragment: key 123 is a number, not a name
 - id: name_key_1
   file: name_key_1.yaml
   cmd: check
   args: []
   code: 2
-  fragment: key None is not a name
+  fragment: an empty key (null) is not a name
 - id: name_key_2
   file: name_key_2.yaml
   cmd: check
   args: []
   code: 2
-  fragment: key True is not a name
+  fragment: key true is a yes/no value to YAML
 - id: name_key_3
   file: name_key_3.yaml
   cmd: check
   args: []
   code: 2
-  fragment: key 1.5 is not a name
+  fragment: key 1.5 is a number, not a name
 - id: name_key_4
   file: name_key_4.yaml
   cmd: check
@@ -251,37 +251,37 @@
   cmd: check
   args: []
   code: 2
-  fragment: does not match
+  fragment: is not a node name
 - id: name_pattern_1
   file: name_pattern_1.yaml
   cmd: check
   args: []
   code: 2
-  fragment: does not match
+  fragment: is not a node name
 - id: name_pattern_2
   file: name_pattern_2.yaml
   cmd: check
   args: []
   code: 2
-  fragment: does not match
+  fragment: is not a node name
 - id: name_pattern_3
   file: name_pattern_3.yaml
   cmd: check
   args: []
   code: 2
-  fragment: does not match
+  fragment: is not a node name
 - id: name_pattern_4
   file: name_pattern_4.yaml
   cmd: check
   args: []
   code: 2
-  fragment: does not match
+  fragment: is not a node name
 - id: name_pattern_5
   file: name_pattern_5.yaml
   cmd: check
   args: []
   code: 2
-  fragment: does not match
+  fragment: is not a node name
 - id: name_graph
   file: name_graph.yaml
   cmd: check

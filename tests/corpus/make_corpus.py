@@ -202,14 +202,14 @@ def build() -> None:
     case("yaml_huge.yaml", PIPE + "description: [" + ", ".join(["1"] * 2_500_000) + "]\n",
          "the limit is")
     # ---------------------------------------------------------------- keys that are not names
-    for i, (key, frag) in enumerate([("123", "key 123 is not a name"),
-                                     ("~", "key None is not a name"),
-                                     ("true", "key True is not a name"),
-                                     ("1.5", "key 1.5 is not a name"),
+    for i, (key, frag) in enumerate([("123", "key 123 is a number, not a name"),
+                                     ("~", "an empty key (null) is not a name"),
+                                     ("true", "key true is a yes/no value to YAML"),
+                                     ("1.5", "key 1.5 is a number, not a name"),
                                      ("2026-01-01", "is not a name")]):
         case(f"name_key_{i}.yaml", PIPE.replace("  sink:", f"  {key}:"), frag)
     for i, key in enumerate(["'bad name'", "'-x'", "'a.b'", "'x/y'", "''", "'é'"]):
-        case(f"name_pattern_{i}.yaml", PIPE.replace("  sink:", f"  {key}:"), "does not match")
+        case(f"name_pattern_{i}.yaml", PIPE.replace("  sink:", f"  {key}:"), "is not a node name")
     case("name_graph.yaml", PIPE.replace("name: corpus_pipe", "name: 'two words'"),
          "does not match")
     # ---------------------------------------------------------------- durations and numbers
