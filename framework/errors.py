@@ -8,7 +8,8 @@ from typing import Iterable, Sequence
 def did_you_mean(word: str, choices: Iterable[str]) -> str:
     """A ``"; did you mean 'x'?"`` suffix for the closest choice, or a list of valid choices."""
     choices = sorted(set(choices))
-    close = difflib.get_close_matches(word, choices, n=1, cutoff=0.6)
+    same = [c for c in choices if c.lower() == word.lower()]   # 'Right_Shoulder_X'
+    close = same[:1] or difflib.get_close_matches(word, choices, n=1, cutoff=0.6)
     if close:
         return f"; did you mean '{close[0]}'?"
     if choices and len(choices) <= 12:

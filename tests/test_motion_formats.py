@@ -204,7 +204,7 @@ def test_keyframes_parsed_once_per_file_version(tmp_path):
      r"ragged.csv:4: 2 value\(s\) for the 3 columns of the header \(time, a, b\)"),
     ("word.csv", "time,a,b\n0,0,0\n0.5,0.1,abc\n", r"word.csv:3: column 'b': 'abc' is not a number"),
     ("nan.csv", "time,a,b\n0,0,0\n0.5,nan,0\n1,0,0\n",
-     r"nan.csv: NaN or infinite position of a in sample 1 \(t = 0.5 s\)"),
+     r"nan.csv:3: NaN or infinite position of a in sample 1 \(t = 0.5 s\)"),
     ("short.yaml", "joints: [a, b]\ntimes: [0, 1]\nframes:\n  - [0, 0]\n  - [0.5]\n",
      r"short.yaml:5: frames\[1\]: 1 value\(s\) for 2 joint\(s\) \(a, b\)"),
     ("nan.yaml", "joints: [a, b]\ntimes: [0, 1]\nframes: [[0, 0], [0.5, .nan]]\n",
@@ -235,6 +235,14 @@ def test_keyframes_parsed_once_per_file_version(tmp_path):
      r"name the column time_ms"),
     ("underscore.csv", "time,a\n0,0\n0.5,0_2\n1,0.1\n",
      r"underscore.csv:3: column 'a': '0_2' is not a number"),
+    # no header row had read as "column '0' appears twice"; an inf time as a 'times in ms?'
+    # step; a NaN cell had no line
+    ("noheader.csv", "0,0,0\n0.2,0.5,0.8\n0.4,0.1,0.1\n",
+     r"noheader.csv:1: the first row holds numbers, not column names"),
+    ("inftime.csv", "time,a\n0,0\n0.5,0.1\ninf,0.2\n",
+     r"inftime.csv:4: time inf is not a finite number"),
+    ("nancell.csv", "time,a\n0,0\n0.5,nan\n1,0.2\n",
+     r"nancell.csv:3: NaN or infinite position of a in sample 1"),
 ])
 def test_malformed_motion_names_the_line_and_the_value(tmp_path, name, text, expected):
     """A malformed motion file is refused on one line naming the file, the line (or sample)
@@ -567,3 +575,13 @@ def test_npz_mistakes_are_named_for_what_they_are(tmp_path):
     assert load_motion(tmp_path / "bytes.npz", 100.0).names == ["a", "b"]
     cols = load_motion(tmp_path / "cols.npz", 100.0)
     assert cols.names == ["a", "b"] and cols.t[-1] == pytest.approx(0.39)
+
+
+def test_a_capitalised_time_column_is_the_time_and_a_joint_s_case_is_suggested(tmp_path):
+    """'Time' was "no sample times" with no hint; 'Right_Shoulder_X' got 'right_shoulder_z'."""
+    path = tmp_path / "case.csv"
+    path.write_text("Time,a\n0,0\n0.5,0.1\n1,0.2\n")
+    assert load_motion(path, 100.0).t[-1] == pytest.approx(1.0)
+    from secact.errors import did_you_mean
+    assert did_you_mean("Right_Shoulder_X", ["right_shoulder_z", "right_shoulder_x"]) == \
+        "; did you mean 'right_shoulder_x'?"

@@ -409,7 +409,8 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
     for arr, what in ((vals, "position"), (vel, "velocity")):
         if arr is not None and not np.all(np.isfinite(arr)):
             i, j = (int(x[0]) for x in np.nonzero(~np.isfinite(arr)))
-            raise MotionFileError(f"{path}: NaN or infinite {what} of {fnames[j]} in sample {i} "
+            where = f"{path}:{rows[i]}" if rows is not None and i < len(rows) else f"{path}"
+            raise MotionFileError(f"{where}: NaN or infinite {what} of {fnames[j]} in sample {i} "
                                   f"(t = {times[i]:g} s)")
     robot_joints = list(robot_joints) if robot_joints is not None else None
     followers = followers or {}

@@ -82,6 +82,12 @@ def _times(path, n, t=None, fps=None, dt=None, frame_rate=None, rows=None,
         if len(t) != n:
             raise MotionFileError(f"{path}: the time array has {len(t)} samples, the positions "
                                   f"{n} (expected one time per sample)")
+        wrong = np.flatnonzero(~np.isfinite(t))
+        if wrong.size:
+            i = int(wrong[0])
+            where = f"{path}:{rows[i]}" if rows is not None else f"{path}: sample {i}"
+            raise MotionFileError(f"{where}: {key or 'time'} {float(t[i])!r} is not a "
+                                  f"finite number")
         back = np.flatnonzero(~(np.diff(t) > 0))
         if back.size:
             i = int(back[0]) + 1
@@ -240,6 +246,11 @@ def _column_npz(path, z, frame_rate) -> Recording:
 def _from_columns(path, cols, frame_rate, floating_base=None, rows=None, fps=None,
                   dt=None) -> Recording:
     tk = next((c for c in TIME_KEYS if c in cols), None)
+    if tk is None:   # 'Time', 'TIME': the time column, whatever its case
+        tk = next((c for c in cols if c.lower() in TIME_UNITS), None)
+        if tk is not None:
+            cols = {(tk.lower() if c == tk else c): v for c, v in cols.items()}
+            tk = tk.lower()
     names = [c for c in cols if c != tk]
     if not names:
         raise MotionFileError(f"{path}: no joint columns")
@@ -302,6 +313,10 @@ def _csv(path, frame_rate, floating_base) -> Recording:
     if sep == ";":   # a decimal comma goes with the semicolon
         numbered = [(n, [v.replace(",", ".") for v in r]) for n, r in numbered]
     header = [h.strip() for h in numbered[0][1]]
+    if header and all(_is_number(h) for h in header if h):
+        raise MotionFileError(f"{path}:{numbered[0][0]}: the first row holds numbers, not "
+                              f"column names: a CSV motion starts with a header row (the time "
+                              f"column, e.g. time, then the joints' names)")
     seen: dict = {}
     for i, h in enumerate(header):
         if h and h in seen:
