@@ -99,7 +99,7 @@ def divergence_message(t: float, joint: str, q, qd, div_q: float, div_qd: float,
     """The :class:`SimulationDiverged` message for ``joint`` at time ``t`` with state ``q``,
     ``qd`` against the limits (``why``: a backend's extra reason, with a leading space)."""
     return (f"simulation diverged at t = {t:.6f} s{why}: joint {joint!r} has "
-            f"q = {q!r}, qd = {qd!r} (limits |q| <= {div_q:g}, "
+            f"q = {float(q)!r}, qd = {float(qd)!r} (limits |q| <= {div_q:g}, "
             f"|qd| <= {div_qd:g}); check gains, time step and masses")
 
 

@@ -178,7 +178,7 @@ def compose(text: str, file: str, walk=None):
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else None
-        raise ConfigError(f"invalid YAML: {exc.problem or exc.context}", file, line) from None
+        raise ConfigError(f"invalid YAML: {_yaml_problem(exc, text, mark)}", file, line) from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"invalid YAML: {type(exc).__name__}", file) from None
     except RecursionError:
@@ -186,6 +186,21 @@ def compose(text: str, file: str, walk=None):
     finally:
         loader.dispose()
     return root, data
+
+
+def _yaml_problem(exc: yaml.MarkedYAMLError, text: str, mark) -> str:
+    """PyYAML's problem in words a user acts on: a tab where YAML wants spaces, a second
+    document (PyYAML: "but found another document")."""
+    problem = exc.problem or exc.context or "unreadable"
+    if mark is not None and "cannot start any token" in problem:
+        lines = text.splitlines()
+        row = lines[mark.line] if mark.line < len(lines) else ""
+        if mark.column < len(row) and row[mark.column] == "\t":
+            return "a tab (YAML indents and separates with spaces only; replace the tab)"
+    if "found another document" in problem:
+        return ("a second document ('---' again): a secact file holds one (remove the '---' "
+                "and what follows, or put it in a file of its own)")
+    return problem
 
 
 def safe_load(text: str, file: str = "<text>") -> Any:

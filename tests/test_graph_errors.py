@@ -209,3 +209,17 @@ def test_a_joint_listed_twice_is_refused_where_it_is_listed():
     assert res.code == 2, res.err
     assert "nodes.technique.params.primary_joints[2]: joint 'right_shoulder_x' listed twice " \
            "(at [0] and [2])" in res.err, res.err
+
+
+@pytest.mark.parametrize("text, words", [
+    ("duration: 1\nnodes:\n\tsrc: {type: sine}\n", ":3: invalid YAML: a tab (YAML indents "
+                                                   "and separates with spaces only"),
+    ("duration: 1\nnodes: {}\n---\nduration: 2\n", ":3: invalid YAML: a second document"),
+])
+def test_yaml_syntax_errors_are_said_in_words_a_user_acts_on(tmp_path, text, words):
+    """PyYAML's "found character that cannot start any token" for a tab, and "but found
+    another document" for a second document."""
+    path = tmp_path / "g.yaml"
+    path.write_text(text)
+    res = run_cli("check", str(path))
+    assert res.code == 2 and words in res.err, res.err

@@ -553,7 +553,7 @@ class ExudynSimulator(SimulatorBase):
             qt = self._mbs.systemData.GetODE2Coordinates()
             k = int(np.argmax(np.abs(np.nan_to_num(qt, nan=np.inf))))
             self._diverged = (f"simulation diverged at t = {t1:.6f} s ({err}); largest joint "
-                              f"{self._tree[k].name!r} at q = {qt[k]!r}")
+                              f"{self._tree[k].name!r} at q = {float(qt[k])!r}")
             raise SimulationDiverged(self._diverged)
         self._after_step()
 
