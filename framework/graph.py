@@ -524,8 +524,19 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
                                       f"not available: {be.why_unavailable}"))
     robot = defaults.get("robot")
     if robot is not None and not _resolve(base_dir, robot).is_file():
-        errors.append(lines.error(("defaults", "robot"), f"robot file not found: "
-                                  f"{_resolve(base_dir, robot)}"))
+        where = _resolve(base_dir, robot)
+        near = ""
+        if where.is_dir():
+            what = "a folder, not a robot file"
+            files = sorted(p.name for p in where.iterdir() if p.suffix in (".yaml", ".yml",
+                                                                           ".urdf"))
+            near = f"; in it: {', '.join(files[:6])}" if files else ""
+        else:
+            what = "robot file not found"
+            if where.parent.is_dir():
+                near = did_you_mean(where.name, [p.name for p in where.parent.iterdir()
+                                                 if p.suffix in (".yaml", ".yml", ".urdf")])
+        errors.append(lines.error(("defaults", "robot"), f"{what}: {where}{near}"))
     robot_file = _resolve(base_dir, robot) if robot is not None and _resolve(base_dir, robot).is_file() \
         else None
     if robot_file is not None:

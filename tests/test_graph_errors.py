@@ -223,3 +223,14 @@ def test_yaml_syntax_errors_are_said_in_words_a_user_acts_on(tmp_path, text, wor
     path.write_text(text)
     res = run_cli("check", str(path))
     assert res.code == 2 and words in res.err, res.err
+
+
+def test_a_misspelt_robot_file_gets_a_did_you_mean_and_a_folder_is_called_one(tmp_path):
+    """'robots/simn.yaml' had no suggestion; the robots folder itself was "not found"."""
+    robots = CONFIGS / "robots"
+    for robot, words in ((robots / "simn.yaml", "robot file not found: "
+                          f"{robots / 'simn.yaml'}; did you mean 'simon.yaml'?"),
+                         (robots, f"a folder, not a robot file: {robots}; in it: simon.yaml")):
+        res = run_cli("check", str(CONFIGS / "tennis_ff.yaml"), "--set",
+                      f"defaults.robot={robot}")
+        assert res.code == 2 and words in res.err, res.err

@@ -330,7 +330,8 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
 
     path = os.fspath(path)
     if not os.path.isfile(path):
-        raise ConfigError("log file not found", path)
+        raise ConfigError("a folder, not a log file" if os.path.isdir(path) else
+                          "log file not found", path)
     fps = _fingerprints()
     channels: dict[str, _Channel] = {}
     statuses: dict[str, list] = defaultdict(list)
