@@ -731,7 +731,7 @@
   cmd: check
   args: []
   code: 2
-  fragment: robot file not found
+  fragment: a folder, not a robot file
 - id: defaults_simulator
   file: defaults_simulator.yaml
   cmd: check

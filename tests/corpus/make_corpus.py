@@ -305,7 +305,7 @@ def build() -> None:
     case("defaults_robot_missing.yaml", PIPE.replace("nodes:", "defaults: {robot: nope.yaml}\nnodes:"),
          "robot file not found")
     case("defaults_robot_dir.yaml", PIPE.replace("nodes:", "defaults: {robot: /tmp}\nnodes:"),
-         "robot file not found")
+         "a folder, not a robot file")
     case("defaults_simulator.yaml", PIPE.replace("nodes:", "defaults: {simulator: exudin}\nnodes:"),
          "did you mean 'exudyn'")
     case("stability_key.yaml", PIPE + "checks: {stability: {min_phase_margn_deg: 30}}\n",
