@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import run_cli, run_cli_process
+from conftest import record_short_run, run_cli, run_cli_process
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 DEMO = CONFIGS / "demo_pipeline.yaml"
@@ -18,12 +18,7 @@ DEMO = CONFIGS / "demo_pipeline.yaml"
 @pytest.fixture(scope="module")
 def tennis_log(tmp_path_factory):
     """A short recorded tennis_ff run (a log every offline command reads)."""
-    folder = tmp_path_factory.mktemp("log")
-    log = folder / "t.lcmlog"
-    res = run_cli("run", str(CONFIGS / "tennis_ff.yaml"), "--duration", "0.2", "--record",
-                  str(log), "--no-progress", "--set", f"nodes.log.params.path={folder}/t.npz")
-    assert res.code == 0, res.err
-    return log
+    return record_short_run(tmp_path_factory.mktemp("log"), "tennis_ff")
 
 
 @pytest.mark.parametrize("args", [

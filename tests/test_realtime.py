@@ -26,7 +26,7 @@ from secact.node import Node
 from secact.records import NodeType, PortSpec
 from secact.scheduler import Runner, RuntimeFault
 
-from conftest import run_cli, run_cli_process
+from conftest import run_cli, run_cli_process, run_two_sides
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "configs" / "demo_pipeline.yaml"
@@ -753,53 +753,29 @@ def test_a_lockstep_side_stops_at_once_with_its_peer_s_fault(tmp_path):
     """A lockstep side whose peer raised waited the graph's whole timeout for ticks that could
     not come, then said only that it had waited. It now stops on the peer's fault message,
     with the peer's reason."""
-    import threading
     registry = _registry()
-    prefix = f"ls_fault_{os.getpid()}/"
-    graph = load_graph(DEMO, registry, sets=[f"channel_prefix={prefix}",
+    graph = load_graph(DEMO, registry, sets=[f"channel_prefix=ls_fault_{os.getpid()}/",
                                              "nodes.sink.type=raises", "nodes.sink.params={}",
                                              "clock.timeout_s=60"])
-    source = Runner(graph, registry, only=["source", "filter"], bus_url=UDPM_URL, record="")
-    # another spelling of the bus: the two sides meet on the wire, as two processes do
-    sink = Runner(graph, registry, only=["sink"], record="",
-                  bus_url=UDPM_URL + "&recv_buf_size=2097152")
-    errors = {}
-
-    def side(name, runner):
-        try:
-            runner.run()
-        except RuntimeFault as exc:
-            errors[name] = str(exc)
-    th = threading.Thread(target=side, args=("source", source))
-    th.start()
-    side("sink", sink)
-    th.join(timeout=50)
-    assert not th.is_alive(), "the source side still waits for its faulted peer"
-    assert "ZeroDivisionError" in errors["sink"]
-    assert "running node(s) sink ended on a fault at its tick" in errors["source"], errors
-    assert "ZeroDivisionError: division by zero in the test node" in errors["source"]
+    # (the timeout: 60 s, longer than the join waits, so a side that waits for it fails)
+    out = run_two_sides(graph, registry, ["source", "filter"], ["sink"])
+    assert "ZeroDivisionError" in str(out["second"])
+    first = str(out["first"])
+    assert "running node(s) sink ended on a fault at its tick" in first, first
+    assert "ZeroDivisionError: division by zero in the test node" in first
 
 
 def test_a_fault_a_peer_s_node_reports_is_the_fault_of_every_side(tmp_path):
     """A robot side's driver that held the robot on a following error (a fault it reports and
     runs on with) left the technique side, which ends first, at exit 0. Every side now hears
     the other processes' node status and ends with their nodes' faults, named."""
-    import threading
     registry = _registry()
-    prefix = f"ls_status_fault_{os.getpid()}/"
-    graph = load_graph(DEMO, registry, sets=[f"channel_prefix={prefix}",
+    graph = load_graph(DEMO, registry, sets=[f"channel_prefix=ls_status_fault_{os.getpid()}/",
                                              "nodes.sink.type=complains", "nodes.sink.params={}"])
-    source = Runner(graph, registry, only=["source", "filter"], bus_url=UDPM_URL, record="")
-    sink = Runner(graph, registry, only=["sink"], record="",
-                  bus_url=UDPM_URL + "&recv_buf_size=2097152")
-    results = {}
-    th = threading.Thread(target=lambda: results.setdefault("source", source.run()))
-    th.start()
-    results["sink"] = sink.run()
-    th.join(timeout=60)
-    assert results["sink"].faults == {"sink": ["rejected 12 commands: not finite"]}
-    faults = results["source"].faults
+    out = run_two_sides(graph, registry, ["source", "filter"], ["sink"])
+    assert out["second"].faults == {"sink": ["rejected 12 commands: not finite"]}
+    faults = out["first"].faults
     assert set(faults) == {"peer"} and len(faults["peer"]) == 1, faults
     assert faults["peer"][0].startswith("node 'sink' in the process ") and faults["peer"][0] \
         .endswith("reported a fault during this run: rejected 12 commands: not finite"), faults
-    assert not results["source"].ok
+    assert not out["first"].ok

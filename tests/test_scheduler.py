@@ -24,7 +24,7 @@ from secact.node import Node
 from secact.records import NodeType, PortSpec
 from secact.scheduler import Runner, RuntimeFault
 
-from conftest import CONFIGS, UDPM_URL, run_cli, run_cli_process
+from conftest import CONFIGS, UDPM_URL, run_cli, run_cli_process, run_two_sides
 
 DEMO = CONFIGS / "demo_pipeline.yaml"
 GRAPHS = Path(__file__).parent / "graphs"
@@ -336,7 +336,6 @@ def test_runs_in_one_process_do_not_see_each_others_messages(tmp_path, registry)
 def test_a_datagram_lost_in_a_lockstep_split_is_sent_again(tmp_path, monkeypatch):
     """udpm does not retransmit: the reader of a lost message asks its writer again, the writer
     sends it from memory (not recorded twice), and the split still equals one process."""
-    import threading
     import secact.bus as busmod
     import secact.scheduler as sched
     one = run_cli("run", str(DEMO), "--no-record", "--set",
@@ -359,17 +358,9 @@ def test_a_datagram_lost_in_a_lockstep_split_is_sent_again(tmp_path, monkeypatch
     reg = Host().registry
     graph = load_graph(DEMO, reg, sets=[f"channel_prefix={prefix}",
                                         f"nodes.sink.params.path={tmp_path}/two.npz"])
-    writer = Runner(graph, reg, only=["source"], bus_url=UDPM_URL,
-                    record=str(tmp_path / "p1.lcmlog"))
-    # Another spelling of the same bus: buses on one URL in a process share their local
-    # delivery, and the two sides must meet on the wire as two processes do.
-    reader = Runner(graph, reg, only=["filter", "sink"], record="",
-                    bus_url=UDPM_URL + "&recv_buf_size=2097152")
-    results = {}
-    thread = threading.Thread(target=lambda: results.setdefault("w", writer.run()))
-    thread.start()
-    results["r"] = reader.run()
-    thread.join(timeout=60)
+    out = run_two_sides(graph, reg, ["source"], ["filter", "sink"],
+                        record_first=str(tmp_path / "p1.lcmlog"))
+    writer, reader = out["runners"]
     assert sorted(dropped) == [40, 41]
     assert reader._resend_requests >= 2 and writer._resent >= 2
     a, b = np.load(tmp_path / "one.npz"), np.load(tmp_path / "two.npz")

@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import CONFIGS, REPO, UDPM_URL, run_cli
+from conftest import CONFIGS, REPO, UDPM_URL, record_short_run, run_cli
 
 viser = pytest.importorskip("viser", reason="secact view needs viser: pip install -e '.[view]'")
 
@@ -24,12 +24,7 @@ viser = pytest.importorskip("viser", reason="secact view needs viser: pip instal
 @pytest.fixture(scope="module")
 def log(tmp_path_factory):
     """A short tennis run with SIL: measured and simulated states both in the log."""
-    d = tmp_path_factory.mktemp("view")
-    path = d / "tennis_sil.lcmlog"
-    r = run_cli("run", str(CONFIGS / "tennis_sil.yaml"), "--duration", "0.3", "--record",
-                str(path), "--no-progress", "--set", f"nodes.log.params.path={d / 'x.npz'}")
-    assert r.code == 0, r.err
-    return path
+    return record_short_run(tmp_path_factory.mktemp("view"), "tennis_sil", 0.3)
 
 
 def _free_port() -> int:
