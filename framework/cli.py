@@ -270,9 +270,11 @@ def _cmd_run(host: Host, args) -> int:
         result = runner.run()
     except RuntimeFault as exc:
         if exc.result is not None:  # the summary of what ran, then the fault
+            exc.result.check_notes = list(check.notes)
             print(exc.result.format())
             _write_summary(args.summary_json, exc.result)
         raise
+    result.check_notes = list(check.notes)   # (a disabled check, a technique without loops)
     print(result.format())
     for lines in host.pm.hook.secact_run_finished(graph=graph, result=result,
                                                    registry=host.registry):

@@ -124,6 +124,9 @@ class RunResult:
     late_ticks: int = 0
     #: the simulator backend of the graph's nodes (``defaults.simulator``), "" for none
     simulator: str = ""
+    #: what the pre-run check could not judge (set by ``secact run``: a check the graph
+    #: disabled, a technique without loops), kept with the run's summary
+    check_notes: list = field(default_factory=list)
     late_inputs: dict[str, int] = field(default_factory=dict)
     decode_errors: dict[str, int] = field(default_factory=dict)
     #: calls of the bus's handle that left messages waiting (a flood, secact.bus.MAX_PER_HANDLE)

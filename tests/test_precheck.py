@@ -61,8 +61,11 @@ def test_disabled_stability_check_is_skipped_and_said_as_loudly_as_skip_checks(t
     assert "no feedback loops declared" not in res.out
     res = run_cli("run", TENNIS_FF, *TOO_LOW, "--set", "checks.stability.enabled=false",
                   "--no-record", "--duration", "0.02", "--set",
-                  f"nodes.log.params.path={tmp_path}/x.npz")
+                  f"nodes.log.params.path={tmp_path}/x.npz", "--summary-json",
+                  str(tmp_path / "s.json"))
     assert "secact: stability check DISABLED by the graph" in res.err, res.err
+    notes = json.loads((tmp_path / "s.json").read_text())["check_notes"]
+    assert len(notes) == 1 and "DISABLED" in notes[0], notes
 
 
 def test_a_technique_that_declares_no_loop_is_said_unchecked(tmp_path):
