@@ -585,3 +585,16 @@ def test_a_capitalised_time_column_is_the_time_and_a_joint_s_case_is_suggested(t
     from secact.errors import did_you_mean
     assert did_you_mean("Right_Shoulder_X", ["right_shoulder_z", "right_shoulder_x"]) == \
         "; did you mean 'right_shoulder_x'?"
+
+
+def test_a_motion_faster_than_a_velocity_limit_gets_a_note_with_the_time_scale_that_fits():
+    """A motion 5x over the elbow's velocity limit loaded with no word; the run then held the
+    robot half its length. The source's summary now says so, with the time_scale to use."""
+    from types import SimpleNamespace
+    from secact.plugins.sources.motion import speed_notes
+    model = SimpleNamespace(joint_names=["a", "b"], velocity_limit=np.array([2.0, np.inf]))
+    fast = SimpleNamespace(qd=np.array([[0.0, 50.0], [-5.0, 0.0]]))
+    (note,) = speed_notes(fast, model)
+    assert note.startswith("the motion moves a at 5 rad/s, 2.5x its velocity limit (2 rad/s)")
+    assert note.endswith("slow it with time_scale: 2.5"), note
+    assert speed_notes(SimpleNamespace(qd=np.array([[1.9, 50.0]])), model) == []

@@ -538,6 +538,27 @@ def graph_robot(base_dir, defaults):
     return load_graph_robot(Path(base_dir) / defaults["robot"])[0]
 
 
+def speed_notes(traj: "Trajectory", model) -> list[str]:
+    """A note when the motion moves a joint faster than its velocity limit: the driver rate-
+    limits such a command (the robot lags the motion) and refuses one far beyond (it holds the
+    robot, and the run ends as a fault); with the ``time_scale`` that brings it within."""
+    vmax = np.asarray(getattr(model, "velocity_limit", ()), dtype=float)
+    qd = np.asarray(traj.qd, dtype=float)
+    if qd.ndim != 2 or qd.shape[1] != len(vmax) or not len(qd):
+        return []
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(np.isfinite(vmax) & (vmax > 0), np.abs(qd).max(axis=0) / vmax, 0.0)
+    j = int(np.argmax(share))
+    if not share[j] > 1.0:
+        return []
+    over = [n for n, s in zip(model.joint_names, share) if s > 1.0]
+    return [f"the motion moves {model.joint_names[j]} at {np.abs(qd[:, j]).max():.3g} rad/s, "
+            f"{share[j]:.2g}x its velocity limit ({vmax[j]:g} rad/s)"
+            + (f"; {len(over) - 1} more joint(s) over theirs" if len(over) > 1 else "")
+            + f": the driver rate-limits it (the robot lags the motion) or, far beyond, holds "
+              f"the robot (a fault); slow it with time_scale: {math.ceil(10 * share[j]) / 10:g}"]
+
+
 def motion_file_errors(params, base_dir, defaults, path_key: str = "path") -> list:
     """``[(key path, message)]`` when the motion file of a node's params cannot be loaded (for
     ``validate_params``); robot joints from the graph's robot when it loads."""
@@ -560,6 +581,8 @@ def load_for_node(node, path_key: str = "path") -> Trajectory:
     traj = load_motion(node.ctx.resolve(p[path_key]), node.ctx.rate_hz, **_param_kwargs(p),
                        ramp_in_s=p.get("ramp_in_s", 0.0), ramp_out_s=p.get("ramp_out_s", 0.0),
                        notes=notes, **robot_motion_kwargs(robot))
+    if robot is not None:
+        notes.extend(speed_notes(traj, robot))
     traj.notes = list(notes)
     key = (str(traj.source), tuple(notes))
     if notes and key not in _NOTED:   # once per file per process (validation loads it too)
