@@ -13,7 +13,9 @@ that this module tells
   had held the robot on its driver's watchdog and exited 0, as if the motion had been played;
 - a node of a peer that reported a fault during the run (its node status said so): a robot
   side's driver that held the robot on a following error had left the technique side, which
-  ends first, at exit 0.
+  ends first, at exit 0;
+- a robot side (a peer whose ``driver`` node reads what this process writes) that ended its
+  run well before this process: the rest of this side's commands reached no robot.
 
 The scheduler feeds it every sync message of this graph (:meth:`Peers.heard`) and asks it for
 faults (:meth:`Peers.problem` while running, :meth:`Peers.at_end` after its loop).
@@ -63,6 +65,8 @@ class Peer:
     heard_at: float
     tick: int
     ended: bool = False
+    #: when it said its run ended (perf_counter), None while it runs
+    ended_at: float | None = None
     fault: str = ""
 
 
@@ -72,6 +76,8 @@ class Peers:
     graph: object
     #: this process's own (process, label) on the sync channel: its looped-back messages
     own: tuple[str, str]
+    #: the nodes this process runs (to tell a driver that reads what it writes)
+    local: tuple = ()
     #: by (process, label): one process may run several parts (threads on one memq bus)
     by_process: dict[tuple[str, str], Peer] = field(default_factory=dict)
     #: the first disagreement heard (another rate or wiring), said as the run's fault
@@ -96,6 +102,8 @@ class Peers:
         peer.tick = max(peer.tick, int(msg.tick))
         if names:
             peer.nodes = tuple(names)
+        if msg.state in (node_status_t.DONE, node_status_t.FAULT) and not peer.ended:
+            peer.ended_at = now
         if msg.state == node_status_t.DONE:
             peer.ended = True
         elif msg.state == node_status_t.FAULT:
@@ -105,6 +113,14 @@ class Peers:
                 peer.fault = parts[2] if len(parts) == 3 and parts[2] else "no reason given"
         if not self.mismatch and msg.n_counters:
             self._compare(peer, dict(zip(msg.counter_names, msg.counter_values)))
+
+    def _drivers_reading_here(self, nodes) -> list[str]:
+        """The nodes of kind ``driver`` among ``nodes`` that read a channel this process
+        writes (a robot side's driver, fed by this technique side)."""
+        g = self.graph
+        ours = {ch for ch, w in g.writers.items() if w in self.local}
+        return [n for n in nodes if n in g.nodes and g.nodes[n].node_type.kind == "driver"
+                and any(b.channel in ours for b in g.nodes[n].inputs.values())]
 
     def heard_status(self, msg: node_status_t, remote: set) -> None:
         """A node status message: a node of another process (in ``remote``) in state FAULT is
@@ -136,9 +152,12 @@ class Peers:
 
     def at_end(self, loop_end: float) -> list[str]:
         """The run's faults about its peers once this process's loop ended at ``loop_end``
-        (perf_counter): those that ended on a fault, and those silent for
-        :data:`PEER_SILENT_S` before it without having said that their run ended. A peer still
-        heard at the end is running on (a robot side runs longer than its technique side)."""
+        (perf_counter): those that ended on a fault; those silent for :data:`PEER_SILENT_S`
+        before it without having said that their run ended; those whose ``driver`` node reads
+        what this process writes and that ended their run that long before it (a robot side
+        that stopped before its technique side: the rest of the motion reached no robot). A
+        peer still heard at the end is running on (a robot side runs longer than its technique
+        side); a sink that ended early (one joining a running graph for a while) is no fault."""
         out = []
         for p in self.by_process.values():
             nodes = ", ".join(p.nodes) or "?"
@@ -151,6 +170,15 @@ class Peers:
                            f"ended, without ending its run: it was killed, crashed or stopped, "
                            f"and what it sent this process stopped then (a driver held the "
                            f"robot on its watchdog)")
+            elif p.ended and p.ended_at is not None and loop_end - p.ended_at > PEER_SILENT_S:
+                drivers = self._drivers_reading_here(p.nodes)
+                if drivers:
+                    out.append(f"the process {p.process} running node(s) {nodes} ended its run "
+                               f"at its tick {p.tick}, {loop_end - p.ended_at:.1f} s before this "
+                               f"process, and its driver node(s) {', '.join(drivers)} read what "
+                               f"this process sent: what it sent after that reached no robot; "
+                               f"start the robot side first, with a --duration longer than this "
+                               f"side's by at least the time between the two starts")
         ended_on_fault = {n for p in self.by_process.values() if p.fault for n in p.nodes}
         for node, (process, why) in self.node_faults.items():
             if node not in ended_on_fault:   # (said above, with the process's own reason)

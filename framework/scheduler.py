@@ -697,7 +697,7 @@ class Runner:
         #: nodes whose process has ended its loop (its last sync said so, or that it faulted)
         self.remote_finished: set[str] = set()
         #: the other processes as heard: their graph version, faults, silence (peers.py)
-        self._peers = Peers(g, (self._process_id, self.label))
+        self._peers = Peers(g, (self._process_id, self.label), tuple(self.local))
         if self.remote:
             def on_sync(msg):
                 if msg.graph != g.name:

@@ -779,3 +779,24 @@ def test_a_fault_a_peer_s_node_reports_is_the_fault_of_every_side(tmp_path):
     assert faults["peer"][0].startswith("node 'sink' in the process ") and faults["peer"][0] \
         .endswith("reported a fault during this run: rejected 12 commands: not finite"), faults
     assert not out["first"].ok
+
+
+def test_a_robot_side_that_ended_before_its_technique_side_is_the_technique_side_s_fault():
+    """A realtime technique side whose robot side ended first played the rest of its motion
+    to no robot, with exit 0. A peer whose driver reads this side's commands and that ended
+    its run well before this side is a fault now; a sink that ended early is none (a process
+    joining a running graph for a while)."""
+    from secact.peers import PEER_SILENT_S, Peers, stamp, wiring_digest
+    reg = Host().registry
+    graph = load_graph(ROOT / "configs" / "tennis_ff.yaml", reg)
+    tech = Peers(graph, ("w:1", "source+technique+log"), ("source", "technique", "log"))
+    done = _sync("r:2", "driver+emulator", node_status_t.DONE, 3000, "driver,emulator")
+    tech.heard(stamp(done, graph, wiring_digest(graph)), ["driver", "emulator"], 1.0)
+    assert tech.at_end(1.0 + PEER_SILENT_S * 0.5) == []
+    (fault,) = tech.at_end(4.0)
+    assert "running node(s) driver, emulator ended its run at its tick 3000, 3.0 s before this " \
+           "process, and its driver node(s) driver read what this process sent" in fault, fault
+    robot = Peers(graph, ("r:2", "driver+emulator"), ("driver", "emulator"))
+    log_done = _sync("w:1", "log", node_status_t.DONE, 500, "log")
+    robot.heard(stamp(log_done, graph, wiring_digest(graph)), ["log"], 1.0)
+    assert robot.at_end(9.0) == []
