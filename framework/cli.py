@@ -46,6 +46,14 @@ def _checked(problem, convert=str):
     return parse
 
 
+def _record_arg_problem(path: str) -> str | None:
+    """:func:`record_problem`, and an empty ``--record ""``, which had silently recorded
+    nothing."""
+    if path == "":
+        return "an empty path (--no-record records nothing)"
+    return record_problem(path)
+
+
 def _add_graph_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("graph", help="graph YAML file")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
@@ -67,7 +75,7 @@ def _parser(extra_commands=None) -> argparse.ArgumentParser:
     _add_graph_args(p)
     p.add_argument("--only", nargs="+", metavar="NODE",
                    help="run only these nodes here; the others run in other processes")
-    p.add_argument("--record", metavar="PATH", type=_checked(record_problem),
+    p.add_argument("--record", metavar="PATH", type=_checked(_record_arg_problem),
                    help="record to this LCM log (overrides record:)")
     p.add_argument("--no-record", action="store_true", help="do not record")
     p.add_argument("--bus", metavar="URL", type=_checked(bus_problem),
@@ -113,7 +121,7 @@ def _parser(extra_commands=None) -> argparse.ArgumentParser:
     _add_graph_args(p)
     p.add_argument("--replace", nargs="+", metavar="NODE",
                    help="nodes whose outputs come from the log (default: the source nodes)")
-    p.add_argument("--record", metavar="PATH", type=_checked(record_problem),
+    p.add_argument("--record", metavar="PATH", type=_checked(_record_arg_problem),
                    help="record the replayed run to this log")
     p.add_argument("--no-progress", action="store_true")
 

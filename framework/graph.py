@@ -294,8 +294,20 @@ def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: Line
             name = missing[0] if missing else err.message
             errors.append(lines.error(path, f"missing required key '{name}'"))
             continue
-        errors.append(lines.error(path, err.message))
+        errors.append(lines.error(path, _yaml_spelt(err)))
+    # in the order of the file, as an editor shows them (key order had listed line 9 first)
+    errors.sort(key=lambda e: (e.line is None, e.line or 0))
     return errors
+
+
+def _yaml_spelt(err) -> str:
+    """jsonschema's message with the value in YAML's spelling where Python's differs
+    (``True is not of type 'number'`` for ``true``, ``None`` for ``null``)."""
+    v = err.instance
+    spelt = {True: "true", False: "false", None: "null"}
+    if (v is None or isinstance(v, bool)) and err.message.startswith(repr(v) + " "):
+        return spelt[v] + err.message[len(repr(v)):]
+    return err.message
 
 
 def _as_name(text: str) -> str:

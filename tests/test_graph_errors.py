@@ -234,3 +234,23 @@ def test_a_misspelt_robot_file_gets_a_did_you_mean_and_a_folder_is_called_one(tm
         res = run_cli("check", str(CONFIGS / "tennis_ff.yaml"), "--set",
                       f"defaults.robot={robot}")
         assert res.code == 2 and words in res.err, res.err
+
+
+def test_type_errors_spell_values_as_yaml_does_and_come_in_file_order(tmp_path):
+    """`amplitude: null` was reported as "None is not of type 'number'", and errors came in
+    key order, not the file's."""
+    path = tmp_path / "g.yaml"
+    path.write_text("duration: 1\nnodes:\n  z:\n    type: sine\n    params: {joints: [a], "
+                    "amplitude: null}\n    outputs: {motion: P}\n  a:\n    type: sine\n"
+                    "    params: {joints: [b], frequency_hz: true}\n    outputs: {motion: Q}\n")
+    res = run_cli("check", str(path))
+    lines = res.err.strip().splitlines()
+    assert res.code == 2 and len(lines) == 2, res.err
+    assert lines[0].endswith(":5: nodes.z.params.amplitude: null is not of type 'number'")
+    assert lines[1].endswith(":9: nodes.a.params.frequency_hz: true is not of type 'number'")
+
+
+def test_an_empty_record_path_is_refused(tmp_path):
+    """`--record ""` had silently recorded nothing."""
+    res = run_cli_process("run", str(CONFIGS / "demo_pipeline.yaml"), "--record", "")
+    assert res.returncode == 2 and "an empty path (--no-record records nothing)" in res.stderr
