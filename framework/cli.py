@@ -193,7 +193,7 @@ def _cmd_check(host: Host, args) -> int:
     for note in check.notes:
         print(f"note: {note}")
     if check.report is None:
-        if not check.notes or "DISABLED" not in check.notes[0]:
+        if not check.disabled:
             print("stability check: no feedback loops declared")
     else:
         print(check.report.format_table())
@@ -341,29 +341,6 @@ def _refuse_before_running(graph, runner: Runner, mode: str, clock_channel, args
     check_output_files(outputs, inputs)
 
 
-def _refuse_another_graphs_log(graph, log: str) -> None:
-    """A log recorded from another graph (its first event names it) is not replayed into this
-    one: a one-joint demo log played into tennis_ff had run with exit 0."""
-    import lcm
-
-    from .msgs import graph_info_t
-    from .scheduler import GRAPH_CHANNEL
-    try:
-        events = lcm.EventLog(log, "r")
-        for i, ev in enumerate(events):
-            if ev.channel.endswith(GRAPH_CHANNEL):
-                name = graph_info_t.decode(ev.data).name
-                if name != graph.name:
-                    raise ConfigError(f"the log was recorded from graph '{name}', this is graph "
-                                      f"'{graph.name}' ({graph.file}): replay a log into the "
-                                      f"graph it was recorded from", log)
-                return
-            if i > 50:
-                return
-    except (OSError, ValueError):
-        return   # not readable as a log: the replay's own reading says how
-
-
 def _cmd_replay(host: Host, args) -> int:
     graph = _load(host, args)
     replace = args.replace or [n for n, s in graph.nodes.items() if s.node_type.kind == "source"]
@@ -377,9 +354,8 @@ def _cmd_replay(host: Host, args) -> int:
     runner = Runner(graph, host.registry, record=args.record or "", replay=(args.log, replace),
                     progress=not args.no_progress and sys.stderr.isatty())
     _refuse_before_running(graph, runner, runner.mode, None, args)
-    _refuse_another_graphs_log(graph, args.log)
     try:
-        runner._load_replay()   # what it would replay, read now: a bad log is exit 2
+        runner.load_replay()   # what it replays, read now (and once): a bad log is exit 2
     except RuntimeFault as exc:
         raise ConfigError(str(exc), args.log) from None
     result = runner.run()

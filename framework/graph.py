@@ -283,8 +283,7 @@ def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: Line
                                       f"e.g. '{_as_name(key)}'"))
             continue
         if err.validator == "additionalProperties":
-            allowed = err.schema.get("properties", {}).keys()
-            extra = [k for k in err.instance if k not in allowed]
+            extra, allowed = unknown_keys(err)
             for key in extra:
                 errors.append(lines.error(path + (key,), f"unknown key '{key}'"
                                           f"{did_you_mean(key, allowed)}"))
@@ -298,6 +297,13 @@ def _schema_errors(instance: Any, schema: Mapping, base_path: tuple, lines: Line
     # in the order of the file, as an editor shows them (key order had listed line 9 first)
     errors.sort(key=lambda e: (e.line is None, e.line or 0))
     return errors
+
+
+def unknown_keys(err) -> tuple[list, list]:
+    """For an ``additionalProperties`` error of an object schema: the keys the schema does not
+    allow, and those it does (for a did-you-mean)."""
+    allowed = list((err.schema.get("properties") or {}).keys())
+    return [k for k in err.instance if k not in allowed], allowed
 
 
 def _yaml_spelt(err) -> str:
@@ -538,16 +544,15 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
     if robot is not None and not _resolve(base_dir, robot).is_file():
         where = _resolve(base_dir, robot)
         near = ""
+        folder = where if where.is_dir() else where.parent
+        robots = (sorted(p.name for p in folder.iterdir() if p.suffix in (".yaml", ".yml", ".urdf"))
+                  if folder.is_dir() else [])
         if where.is_dir():
             what = "a folder, not a robot file"
-            files = sorted(p.name for p in where.iterdir() if p.suffix in (".yaml", ".yml",
-                                                                           ".urdf"))
-            near = f"; in it: {', '.join(files[:6])}" if files else ""
+            near = f"; in it: {', '.join(robots[:6])}" if robots else ""
         else:
             what = "robot file not found"
-            if where.parent.is_dir():
-                near = did_you_mean(where.name, [p.name for p in where.parent.iterdir()
-                                                 if p.suffix in (".yaml", ".yml", ".urdf")])
+            near = did_you_mean(where.name, robots) if robots else ""
         errors.append(lines.error(("defaults", "robot"), f"{what}: {where}{near}"))
     robot_file = _resolve(base_dir, robot) if robot is not None and _resolve(base_dir, robot).is_file() \
         else None
@@ -658,7 +663,7 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
                                         f"delay: 1}}")])
 
     rate = float(clock.get("rate_hz", 1000.0))
-    if int(round(float(data["duration"]) * rate)) < 1:
+    if int(round(float(data["duration"]) * rate)) < 1:   # (Graph.ticks)
         # (0 ticks ran, exit 0, and replaced the recording and the sink's data with empty ones)
         raise ConfigErrors([lines.error(("duration",), f"{float(data['duration']):g} s at "
                                         f"{rate:g} Hz is not one tick: a run needs at least one "
@@ -669,7 +674,7 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
         file=file, base_dir=base_dir, bus=bus,
         channel_prefix=data.get("channel_prefix", ""),
         mode=clock.get("mode", "lockstep"),
-        rate_hz=float(clock.get("rate_hz", 1000.0)),
+        rate_hz=rate,
         duration=float(data["duration"]),
         timeout_s=float(clock.get("timeout_s", 10.0)),
         status_hz=float(clock.get("status_hz", 10.0)),

@@ -48,10 +48,15 @@ def wiring_digest(graph) -> int:
     return int.from_bytes(h[:8], "big") >> 1
 
 
+def rate_mhz(graph) -> int:
+    """The graph's rate in mHz, as sync messages carry it (an integer counter)."""
+    return int(round(graph.rate_hz * 1000))
+
+
 def stamp(msg: node_status_t, graph, digest: int) -> node_status_t:
     """Put this process's graph rate and wiring digest on a sync message."""
     msg.counter_names = [RATE_KEY, WIRING_KEY]
-    msg.counter_values = [int(round(graph.rate_hz * 1000)), digest]
+    msg.counter_values = [rate_mhz(graph), digest]
     msg.n_counters = 2
     return msg
 
@@ -64,10 +69,14 @@ class Peer:
     nodes: tuple[str, ...]
     heard_at: float
     tick: int
-    ended: bool = False
     #: when it said its run ended (perf_counter), None while it runs
     ended_at: float | None = None
     fault: str = ""
+
+    @property
+    def ended(self) -> bool:
+        """Whether it said its run ended (DONE, or FAULT)."""
+        return self.ended_at is not None
 
 
 @dataclass
@@ -87,7 +96,7 @@ class Peers:
 
     def __post_init__(self):
         self.digest = wiring_digest(self.graph)
-        self.rate_mhz = int(round(self.graph.rate_hz * 1000))
+        self.rate_mhz = rate_mhz(self.graph)
 
     def heard(self, msg: node_status_t, names: list[str], now: float | None = None) -> None:
         """A sync message of this graph from the process running ``names``."""
@@ -104,13 +113,9 @@ class Peers:
             peer.nodes = tuple(names)
         if msg.state in (node_status_t.DONE, node_status_t.FAULT) and not peer.ended:
             peer.ended_at = now
-        if msg.state == node_status_t.DONE:
-            peer.ended = True
-        elif msg.state == node_status_t.FAULT:
-            peer.ended = True
-            if not peer.fault:   # "@fault <nodes> <reason>"
-                parts = msg.message.split(" ", 2)
-                peer.fault = parts[2] if len(parts) == 3 and parts[2] else "no reason given"
+        if msg.state == node_status_t.FAULT and not peer.fault:   # "@fault <nodes> <reason>"
+            parts = msg.message.split(" ", 2)
+            peer.fault = parts[2] if len(parts) == 3 and parts[2] else "no reason given"
         if not self.mismatch and msg.n_counters:
             self._compare(peer, dict(zip(msg.counter_names, msg.counter_values)))
 
@@ -170,7 +175,7 @@ class Peers:
                            f"ended, without ending its run: it was killed, crashed or stopped, "
                            f"and what it sent this process stopped then (a driver held the "
                            f"robot on its watchdog)")
-            elif p.ended and p.ended_at is not None and loop_end - p.ended_at > PEER_SILENT_S:
+            elif p.ended and loop_end - p.ended_at > PEER_SILENT_S:
                 drivers = self._drivers_reading_here(p.nodes)
                 if drivers:
                     out.append(f"the process {p.process} running node(s) {nodes} ended its run "

@@ -24,6 +24,8 @@ class PreCheck:
     #: what the check could not judge, said beside its verdict: checking switched off by the
     #: graph, a technique node that declares no loop (its simulation unchecked)
     notes: list = field(default_factory=list)
+    #: the graph switched the check off (checks.stability.enabled: false)
+    disabled: bool = False
 
     @property
     def ok(self) -> bool:
@@ -92,7 +94,7 @@ def stability_check(graph: Graph, registry: Registry) -> PreCheck:
         line = graph.lines.line(("checks", "stability", "enabled"))
         return PreCheck(None, [f"stability check DISABLED by the graph ({graph.file}"
                                f"{f':{line}' if line else ''}: checks.stability.enabled: false): "
-                               f"no loop of it is checked"])
+                               f"no loop of it is checked"], disabled=True)
     loops, runner, nodes = collect_loops_and_nodes(graph, registry)
     declaring = {lp.node for lp in loops}
     notes = [f"node '{n}' is a technique but declares no feedback loop (control_loops()): "

@@ -412,6 +412,10 @@ class Runner:
         self.label = "+".join(self.local) if self.remote else "main"
         #: how this process is named on the sync channel (and told from its peers)
         self._process_id = f"{socket.gethostname()}:{os.getpid()}"
+        #: the other processes as heard (peers.py), made when a run subscribes
+        self._peers: Peers | None = None
+        #: the replayed log's events by tick, read once (load_replay)
+        self._replay_events: dict | None = None
         self._robot = None
         self._now_us = 0
         #: the run's recorder: its ``utime`` is set with ``_now_us`` (its tap reads it there)
@@ -608,7 +612,7 @@ class Runner:
         if self._clock_cut:
             result.faults.setdefault("clock", []).append(self._clock_cut)
             result.origins["clock"] = "the robot-clocked loop"
-        if self.remote and getattr(self, "_peers", None) is not None:
+        if self.remote and self._peers is not None:
             peer_faults = self._peers.at_end(getattr(self, "_loop_end", time.perf_counter()))
             if peer_faults:
                 result.faults.setdefault("peer", []).extend(peer_faults)
@@ -747,13 +751,32 @@ class Runner:
         self._epoch_wall = None
         self._running_epoch = None
         self._last_tick = -1
-        self._replay = self._load_replay() if self.replay_path else {}
+        self._replay = self.load_replay() if self.replay_path else {}
         self._last_sync = 0.0
         self._last_seen: dict[tuple[str, str], Any] = {}
         self._resent = 0
         self._resend_requests = 0
         if self.remote and self.mode == "lockstep":
             bus.resend_memory = RESEND_MEMORY
+
+    def load_replay(self) -> dict[int, list[tuple[str, bytes]]]:
+        """What the run replays (:meth:`_load_replay`), read from the log once: ``secact
+        replay`` reads it before the run, to refuse a bad log with exit 2."""
+        if self._replay_events is None:
+            self._replay_events = self._load_replay()
+        return self._replay_events
+
+    def _refuse_another_graphs_log(self, data: bytes) -> None:
+        """A log recorded from another graph (its graph_info event names it) is not replayed
+        into this one: a one-joint demo log played into tennis_ff had run with exit 0."""
+        try:
+            name = graph_info_t.decode(data).name
+        except ValueError:
+            return   # not readable: the log's other events say what it is
+        if name != self.graph.name:
+            raise ConfigError(f"the log was recorded from graph '{name}', this is graph "
+                              f"'{self.graph.name}' ({self.graph.file}): replay a log into "
+                              f"the graph it was recorded from", str(self.replay_path))
 
     def _load_replay(self) -> dict[int, list[tuple[str, bytes]]]:
         """Log events of the replaced nodes' output channels, by tick (relative to the log)."""
@@ -763,8 +786,12 @@ class Runner:
         by_tick: dict[int, list[tuple[str, bytes]]] = defaultdict(list)
         first = None
         seen = set()
+        named = False   # the log's graph_info event looked at (its first event)
         try:
             for ev in lcm.EventLog(self.replay_path, "r"):
+                if not named and ev.channel.endswith(GRAPH_CHANNEL):
+                    named = True
+                    self._refuse_another_graphs_log(ev.data)
                 ch = wanted.get(ev.channel)
                 if ch is None:
                     continue

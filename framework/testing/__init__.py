@@ -166,10 +166,10 @@ class NodeHarness:
 def _misspelt(err) -> str:
     """A did-you-mean for a key the schema does not allow (as a graph file's errors give)."""
     from secact.errors import did_you_mean
+    from secact.graph import unknown_keys
     if err.validator != "additionalProperties" or not isinstance(err.instance, Mapping):
         return ""
-    allowed = set((err.schema.get("properties") or {}))
-    extra = [k for k in err.instance if k not in allowed]
+    extra, allowed = unknown_keys(err)
     return did_you_mean(str(extra[0]), allowed) if extra else ""
 
 

@@ -275,10 +275,13 @@ class RobotDriver(Node):
         for j in np.flatnonzero(mask):
             c[f"{what}:{self.names[j]}"] += 1
 
-    def _ignored(self, why: str) -> None:
-        """A command of the followed stream ignored as malformed (``why``)."""
-        self.ignored_since_valid += 1
-        self.ignored_reason = why
+    def _ignore_malformed(self, why: str, followed: bool = True) -> None:
+        """A command ignored as malformed (``why``): counted and said; one of the followed
+        stream is also counted against it (the stream went on, unusable)."""
+        self._warn("malformed", "command ignored: %s", why)
+        if followed:
+            self.ignored_since_valid += 1
+            self.ignored_reason = why
 
     def _warn(self, counter: str, fmt: str, *args) -> None:
         c = self.ctx.counters
@@ -453,10 +456,8 @@ class RobotDriver(Node):
             if int(msg.n) != 0 and msg.names != self.names:
                 # before the session rule: a sender that cannot drive this robot (a mis-wired
                 # one, another robot's) must not claim the session and lock the valid one out
-                why = check_names(msg, self.names) or "joint names differ"
-                self._warn("malformed", "command ignored: %s", why)
-                if self.session is not None and msg.session == self.session:
-                    self._ignored(why)   # the followed stream itself went bad
+                self._ignore_malformed(check_names(msg, self.names) or "joint names differ",
+                                       self.session is not None and msg.session == self.session)
                 return
             if not self._accept_session(msg, now, k):
                 return
@@ -470,9 +471,7 @@ class RobotDriver(Node):
                 self.events.append((k, "released"))
                 return
         if msg.names != self.names:
-            why = check_names(msg, self.names) or "joint names differ"
-            self._warn("malformed", "command ignored: %s", why)
-            self._ignored(why)
+            self._ignore_malformed(check_names(msg, self.names) or "joint names differ")
             return
         q, qd = msg.q, msg.qd
         tau = self.zero_list if is_motion else msg.tau_ff
@@ -523,9 +522,7 @@ class RobotDriver(Node):
             else:
                 packed[2 * n:] = msg.tau_ff
         except (ValueError, TypeError):
-            why = check_names(msg, self.names) or "field lengths differ"
-            self._warn("malformed", "command ignored: %s", why)
-            self._ignored(why)
+            self._ignore_malformed(check_names(msg, self.names) or "field lengths differ")
             return False
         # One fused test: inside the reject band (NaN fails every comparison).
         if not (_all(packed >= self.reject_lo) and _all(packed <= self.reject_hi)):
@@ -792,7 +789,7 @@ class RobotDriver(Node):
                 f"robot on them: what feeds it must stay inside the robot's limits (a motion "
                 f"too fast for them: slow it, e.g. the source's time_scale)")
         elif (getattr(self, "mode", None) == HOLD and self.hold_reason.startswith("watchdog")
-              and getattr(self, "ignored_since_valid", 0)):
+              and self.ignored_since_valid):
             # the commands did not stop: they came, and could not be used
             self.ctx.report_fault(
                 f"driver ended holding: the {self.ignored_since_valid} command(s) that came "

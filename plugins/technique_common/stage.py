@@ -535,11 +535,12 @@ class SimulatedRobotStage(Node):
         try:
             qt, qdt, tau_ff = out
         except (TypeError, ValueError):
+            what = type(out).__name__
+            if out is not None and hasattr(out, "__len__"):
+                what += f" of length {len(out)}"
             raise ControlOutputError(
-                f"{type(self).__name__}.control() returned {type(out).__name__}"
-                f"{'' if out is None else f' of length {len(out)}' if hasattr(out, '__len__') else ''}"
-                f"; it must return (q_target, qd_target, tau_ff), each one value per joint "
-                f"({self.n})") from None
+                f"{type(self).__name__}.control() returned {what}; it must return (q_target, "
+                f"qd_target, tau_ff), each one value per joint ({self.n})") from None
         sim.set_targets(qt, qdt)
         sim.set_feedforward(tau_ff)
         if first:
