@@ -30,10 +30,11 @@ def _device(path: Path) -> bool:
 
 def check_output_files(outputs: Iterable[tuple[str, str | Path | None]],
                        inputs: Iterable[tuple[str, str | Path | None]] = (),
-                       where: str | None = None) -> None:
+                       where: str | None = None, fix: str | None = None) -> None:
     """Raise :class:`ConfigError` when two of ``outputs`` (``(what, path)``; ``None`` or ``""``
     skipped) are one file, or an output is one of ``inputs``; ``where`` names the file the
-    error is reported against (the graph; default: the output's own path)."""
+    error is reported against (the graph; default: the output's own path); ``fix`` is the
+    suggestion that ends the message (default: give it another path)."""
     outs = [(what, Path(p)) for what, p in outputs if p]
     ins = [(what, Path(p)) for what, p in inputs if p]
     for i, (what, path) in enumerate(outs):
@@ -42,12 +43,12 @@ def check_output_files(outputs: Iterable[tuple[str, str | Path | None]],
         for other, opath in outs[:i]:
             if _same(path, opath):
                 raise ConfigError(f"{what} and {other} are one file: the one written last "
-                                  f"would replace the other; give each its own path",
+                                  f"would replace the other; {fix or 'give each its own path'}",
                                   where or str(path))
         for other, ipath in ins:
             if _same(path, ipath):
                 raise ConfigError(f"{what} would overwrite {other}, which this command reads: "
-                                  f"give it another path", where or str(path))
+                                  f"{fix or 'give it another path'}", where or str(path))
 
 
 def node_output_files(graph, local: Iterable[str]) -> list[tuple[str, Path]]:

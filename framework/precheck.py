@@ -111,16 +111,18 @@ def tune_plan(loops: list, nodes: dict, primary=None) -> tuple[list, dict, dict]
     (those the loop's poses, sampled along the primary motion, move by more than 1 degree, plus
     the fnmatch patterns ``primary``) and joints the node runs at (or above) the hardware gains.
     The others, the low-gain DOFs, are searched from the hardware gains down."""
-    import fnmatch
+    from .namematch import select
     refs, fixed, params = [], {}, {}
     for lp in loops:
         if lp.kind != "simulation":
             continue
         names = lp.joint_names
         hw_kp, hw_kd = np.asarray(lp.model.hw_kp, float), np.asarray(lp.model.hw_kd, float)
-        keep = moved_joints(lp.pose_array(50)) | lp.passive | (lp.kp >= hw_kp * (1 - 1e-9))
+        prismatic = np.array([j.is_prismatic for j in lp.model.joints], dtype=bool)
+        keep = moved_joints(lp.pose_array(50), prismatic=prismatic) | lp.passive | (lp.kp >= hw_kp * (1 - 1e-9))
         for pat in primary or ():
-            hit = np.array([fnmatch.fnmatchcase(n, pat) for n in names])
+            hit = np.zeros(len(names), dtype=bool)
+            hit[select(pat, names)] = True
             if not hit.any():
                 raise ConfigError(f"--primary: '{pat}' matches no joint of loop '{lp.name}'", None)
             keep |= hit

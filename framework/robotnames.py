@@ -18,7 +18,6 @@ validation error naming the joint.
 """
 from __future__ import annotations
 
-import fnmatch
 import math
 import os
 from typing import Any, Mapping
@@ -26,6 +25,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import did_you_mean
+from .namematch import select
 
 _ANNOTATIONS = {"x-joints": "joint", "x-links": "link"}
 _PATTERN_CHARS = "*?["
@@ -64,8 +64,10 @@ def _check(name: str, kind: str, model) -> str | None:
     choices = model.joint_names if kind == "joint" else list(model.frames)
     if not isinstance(name, str):
         return None   # the JSON schema reports a wrong type
+    if name in choices:
+        return None
     if any(c in name for c in _PATTERN_CHARS):
-        if any(fnmatch.fnmatchcase(c, name) for c in choices):
+        if select(name, choices):
             return None
         return (f"pattern '{name}' matches no {kind} of robot '{model.name}'"
                 f"{did_you_mean(name, choices)}")
@@ -129,13 +131,18 @@ def needs_errors(node_cls, model) -> list:
     out = []
     for need in getattr(node_cls, "ROBOT_NEEDS", ()) or ():
         arr = np.asarray(getattr(model, need), dtype=float)
-        bad = [n for n, v in zip(model.joint_names, arr) if not (math.isfinite(v) and v > 0)]
-        if bad:
+        none = [n for n, v in zip(model.joint_names, arr) if math.isinf(v) or math.isnan(v)]
+        zero = [f"{n} ({v:g})" for n, v in zip(model.joint_names, arr)
+                if math.isfinite(v) and v <= 0]
+        if none or zero:
             what = need.replace("_", " ").replace("hw ", "hardware ")
             art = "an" if what[0] in "aeiou" else "a"
-            out.append(f"needs {art} {what} for every joint; robot '{model.name}' ({model.source}) "
-                       f"has none for {', '.join(bad)}: give "
-                       f"{_NEED_HINTS.get(need, need)}")
+            has = "; ".join(part for part in (
+                f"has none for {', '.join(none)}" if none else "",
+                f"has {'a zero or negative one' if len(zero) == 1 else 'zero or negative ones'} "
+                f"for {', '.join(zero)}" if zero else "") if part)
+            out.append(f"needs {art} {what} for every joint; robot '{model.name}' "
+                       f"({model.source}) {has}: give {_NEED_HINTS.get(need, need)}")
     return out
 
 

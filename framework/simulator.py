@@ -15,7 +15,6 @@ of the mass matrix when ``overrides.rotor_inertia``.
 """
 from __future__ import annotations
 
-import fnmatch
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional, Sequence, Union
@@ -23,6 +22,7 @@ from typing import Any, Mapping, Optional, Sequence, Union
 import numpy as np
 
 from secact.model import RobotModel, RobotModelError
+from secact.namematch import select
 
 Scale = Union[float, Mapping[str, float]]
 
@@ -75,7 +75,7 @@ class SimOverrides:
             return {n: float(source) for n in link_names}
         out = {n: 1.0 for n in link_names}
         for pat, f in source.items():
-            hits = [n for n in link_names if fnmatch.fnmatchcase(n, pat)]
+            hits = [link_names[i] for i in select(pat, link_names)]
             if not hits:
                 raise RobotModelError(f"SimOverrides.{which}: pattern {pat!r} matches no link "
                                       f"(links: {', '.join(link_names)})")

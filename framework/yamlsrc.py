@@ -253,17 +253,18 @@ class LineMap:
         return ConfigError(message, self.file, self.line(path), path)
 
 
-def _not_a_name(key: Any) -> str:
-    """Why a key that YAML read as a number, a bool or null is not a name, with a fix."""
+def not_a_name(key: Any, what: str = "key") -> str:
+    """Why a ``what`` (a key, a list item) that YAML read as a number, a bool or null is not a
+    name, with a fix."""
     if key is None:
-        return "an empty key (null) is not a name: write the name before the ':'"
+        return f"an empty {what} (null) is not a name: write the name"
     if isinstance(key, bool):
-        spelt = "true" if key else "false"
-        return f"key {spelt} is a yes/no value to YAML, not a name: quote it ('{spelt}')"
+        return (f"{what} read as {'true' if key else 'false'}: unquoted, YAML reads "
+                f"on/off/yes/no/true/false as a yes/no value, not a name: quote it (\"on\")")
     if isinstance(key, (int, float)):
-        return (f"key {key} is a number, not a name: write a name, e.g. "
-                f"'n{str(key).replace('.', '_').replace('-', '_')}'")
-    return f"key {key!r} is not a name: write a name"
+        return (f"{what} {key} is a number, not a name: quote it (\"{key}\") or write a "
+                f"name, e.g. 'n{str(key).replace('.', '_').replace('-', '_')}'")
+    return f"{what} {key!r} is not a name: write a name"
 
 
 def _walk(root: yaml.Node, lines: LineMap) -> None:
@@ -327,7 +328,7 @@ def bad_values(value: Any, path: tuple = ()):
         elif isinstance(v, dict):
             for k, sub in v.items():
                 if not isinstance(k, str):
-                    yield p + (k,), _not_a_name(k)
+                    yield p + (k,), not_a_name(k)
                     continue
                 stack.append((sub, p + (k,)))
         elif isinstance(v, list):

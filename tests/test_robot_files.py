@@ -217,7 +217,7 @@ joints:
             "joint; robot 'plain_arm'") in r.err
     assert "has none for base_yaw, shoulder, elbow:" in r.err and "Traceback" not in r.err
     assert ("nodes.emulator.type: node type 'robot_emulator' needs a hardware kp for every "
-            "joint; robot 'plain_arm'") in r.err and "has none for elbow: give hardware.kp" in r.err
+            "joint; robot 'plain_arm'") in r.err and "has a zero or negative one for elbow (0): give hardware.kp" in r.err
 
 
 def test_bad_robot_file_is_reported_once_at_defaults_robot(tmp_path):

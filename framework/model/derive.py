@@ -246,9 +246,11 @@ def warn_derived(model: RobotModel, derived: Mapping[str, list], rule: DeriveRul
     """One warning (once per process and robot file) listing what was derived and the rule."""
     if not derived:
         return
-    # (one robot file named two ways -- from the design's folder and from a graph's -- is one)
-    key = (os.path.normpath(os.path.abspath(model.source)) if model.source else "",
-           model.fingerprint())
+    # (one robot file named two ways -- from the design's folder and from a graph's -- is one;
+    # the same quantities derived for the same joints are one warning, whatever the other
+    # joints' data: a design lowering a bare URDF's gains step by step had said it 21 times)
+    key = (os.path.normpath(os.path.abspath(model.source)) if model.source else model.name,
+           tuple((what, tuple(names)) for what, names in derived.items()))
     if key in _warned:
         return
     _warned.add(key)

@@ -26,6 +26,8 @@ from dataclasses import replace
 import numpy as np
 
 from secact.errors import did_you_mean
+from secact.yamlsrc import not_a_name
+from secact.namematch import select
 
 from .derive import DeriveRule, derive_hardware, warn_derived, warn_placeholder_limits
 from .errors import RobotModelError
@@ -94,6 +96,9 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
         raise ctx.err("joints: expected a mapping of joint names or patterns", doc, "joints")
     # (entry name, block) in merge order: defaults, patterns in file order, exact names
     blocks = [("defaults", "*", defaults)]
+    for key in jdoc:
+        if not isinstance(key, str):  # `on:` read as True would configure a joint "True"
+            raise ctx.err(f"joints: {not_a_name(key)}", jdoc, key)
     for key, block in jdoc.items():
         key = str(key)
         if any(c in key for c in "*?["):
@@ -113,7 +118,7 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
         _check_keys(ctx, block, {"hardware", "limits"}, what)
         hw = _hw_fields(ctx, block["hardware"], f"{what} hardware") if "hardware" in block else {}
         lim = _lim_fields(ctx, block["limits"], f"{what} limits") if "limits" in block else {}
-        hits = [n for n in names if fnmatch.fnmatchcase(n, pattern)]
+        hits = [names[i] for i in select(pattern, names)]
         if not hits and pattern != "*":
             raise ctx.err(f"joints: pattern {pattern!r} matches no joint of the URDF"
                           f"{did_you_mean(pattern, names)}", jdoc, pattern)

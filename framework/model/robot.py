@@ -16,7 +16,6 @@ Conventions
 """
 from __future__ import annotations
 
-import fnmatch
 import difflib
 import hashlib
 import json
@@ -26,6 +25,7 @@ from typing import Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ..namematch import select, selects
 from .errors import RobotModelError
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic")
@@ -286,7 +286,7 @@ class RobotModel:
             patterns = [patterns]
         out = set()
         for p in patterns:
-            hits = [i for i, n in enumerate(self.joint_names) if fnmatch.fnmatchcase(n, p)]
+            hits = select(p, self.joint_names)
             if not hits:
                 raise RobotModelError(self._unknown("joint", p, self.joint_names))
             out.update(hits)
@@ -305,7 +305,8 @@ class RobotModel:
             patterns = [patterns]
         out = []
         for p in patterns:
-            hits = [n for n in self.frames if fnmatch.fnmatchcase(n, p)]
+            frames = list(self.frames)
+            hits = [frames[i] for i in select(p, frames)]
             if not hits:
                 raise RobotModelError(self._unknown("link", p, list(self.frames)))
             out += [h for h in hits if h not in out]
@@ -355,7 +356,7 @@ class RobotModel:
                 if isinstance(v, Mapping):
                     for pat, val in v.items():
                         self.select_joints([pat])  # validates the pattern
-                        if fnmatch.fnmatchcase(j.name, pat):
+                        if selects(pat, j.name, self.joint_names):
                             setattr(hw, f, float(val))
                 else:
                     setattr(hw, f, float(v))

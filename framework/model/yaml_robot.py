@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..yamlsrc import Loader as _YAML12Loader
+from ..yamlsrc import Loader as _YAML12Loader, not_a_name
 from .errors import RobotModelError
 from .robot import JointHardware, Joint, Link, RawJoint, RobotModel, build_model, rpy_to_matrix
 
@@ -210,6 +210,10 @@ def load_yaml_robot(path: str) -> RobotModel:
         raise ctx.err("missing 'links:' mapping (or 'urdf:')", doc)
     if not isinstance(joints_doc, dict):
         raise ctx.err("missing 'joints:' mapping", doc)
+    for names, what in ((links_doc, "link"), (joints_doc, "joint")):
+        for key in names:
+            if not isinstance(key, str):  # `on:` read as True would be a joint named "True"
+                raise ctx.err(f"{what} name: {not_a_name(key)}", names, key)
     links = []
     for ln, ld in links_doc.items():
         ld = ld or {}

@@ -30,7 +30,6 @@ as they are.
 """
 from __future__ import annotations
 
-import fnmatch
 import math
 import time
 from dataclasses import dataclass
@@ -38,6 +37,7 @@ from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ..namematch import select
 from .loops import LoopSpec, Thresholds
 from .report import RHO_TOL, CheckReport, Linearizer, LoopResult, evaluate_loop, spectral_radius
 
@@ -82,11 +82,13 @@ def mode_damping(lin, kp, zeta: float, omega_min: float = 2 * math.pi * 0.5) -> 
     return 2.0 * zeta * np.sqrt(k_eff * m)
 
 
-def moved_joints(poses, threshold: float = math.radians(1.0)) -> np.ndarray:
-    """Mask of the joints whose range over ``poses`` (P x n) exceeds ``threshold`` [rad]: the
-    joints a primary motion moves."""
+def moved_joints(poses, threshold: float = math.radians(1.0), prismatic=None,
+                 threshold_m: float = 1e-3) -> np.ndarray:
+    """Mask of the joints whose range over ``poses`` (P x n) exceeds ``threshold`` [rad] (the
+    ``prismatic`` ones, a mask: ``threshold_m`` [m]): the joints a primary motion moves."""
     p = np.atleast_2d(np.asarray(poses, dtype=float))
-    return (p.max(axis=0) - p.min(axis=0)) > threshold
+    limit = threshold if prismatic is None else np.where(prismatic, threshold_m, threshold)
+    return (p.max(axis=0) - p.min(axis=0)) > limit
 
 
 @dataclass
@@ -230,10 +232,10 @@ def tune_loops(loops: Sequence[LoopSpec], thresholds: Optional[Thresholds] = Non
         if joints is not None:
             names = spec.joint_names
             for pat in joints:
-                if not any(fnmatch.fnmatchcase(nm, pat) for nm in names):
+                if not select(pat, names):
                     raise ValueError(f"tune_loops: joints pattern {pat!r} matches no joint of loop "
                                      f"'{spec.name}' (joints: {', '.join(names)})")
-            chosen = {i for i, nm in enumerate(names) if any(fnmatch.fnmatchcase(nm, pat) for pat in joints)}
+            chosen = {i for pat in joints for i in select(pat, names)}
             act = np.array([j for j in act if j in chosen], dtype=int)
 
         m_eff_all = 1.0 / np.diagonal(np.linalg.inv(lin.M), axis1=1, axis2=2)

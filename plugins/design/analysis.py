@@ -4,7 +4,7 @@ support them, and the eigen-analysis of its torque covariance (paper Sec. IV-3, 
 Rules (printed by ``secact design``):
 
 - **primary**: a joint the primary trajectory moves by more than ``MOVE_THRESHOLD`` (1 degree
-  peak to peak); ``--primary`` overrides. Every other joint is **secondary**.
+  peak to peak; a prismatic joint ``MOVE_THRESHOLD_M``, 1 mm); ``--primary`` overrides. Every other joint is **secondary**.
 - **reached**: a joint the primary motion can move through the body: connected to a primary
   joint by a chain of non-zero mass-matrix couplings (at any of a few poses along the motion).
   A joint with no such chain (the other arm of a robot on a fixed torso) cannot show
@@ -34,7 +34,6 @@ Rules (printed by ``secact design``):
 """
 from __future__ import annotations
 
-import fnmatch
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,9 +41,15 @@ from pathlib import Path
 import numpy as np
 
 from secact.errors import ConfigError, did_you_mean, located
+from secact.namematch import select
+
+from .evaluate import amount, prismatic_mask
 
 #: Peak-to-peak motion [rad] above which the primary trajectory "moves" a joint.
 MOVE_THRESHOLD = math.radians(1.0)
+#: The same for a prismatic joint [m]: a rail the motion moves by 1.5 cm is primary (judged
+#: against 1 degree read as metres, it was left at low gain and wandered 6 cm).
+MOVE_THRESHOLD_M = 1e-3
 #: Torque variance share (of the largest joint's) below which a joint is near-unactuated.
 NEAR_UNACTUATED = 0.01
 #: Speed [rad/s] at the motion's first or last sample above which it "starts/ends moving".
@@ -61,7 +66,7 @@ class MotionAnalysis:
 
     names: list
     traj: object                 # secact.plugins.sources.motion.Trajectory (robot order)
-    range_rad: np.ndarray        # peak-to-peak of each joint over the motion
+    range_rad: np.ndarray        # peak-to-peak of each joint over the motion [rad, m]
     primary: np.ndarray          # bool mask
     primary_rule: str            # "moved by the motion" or "--primary"
     supporting: np.ndarray       # secondary joints that carry a primary joint
@@ -78,6 +83,8 @@ class MotionAnalysis:
     #: carry (its load, :func:`secact.model.derive.carried_inertia_and_load`): the sine of how
     #: far its carried mass is off hanging at rest there (0 for a joint gravity does not load)
     rest_offset: np.ndarray = None
+    #: per joint whether it is prismatic (its range in m)
+    prismatic: np.ndarray = None
 
     @property
     def secondary(self) -> np.ndarray:
@@ -116,8 +123,13 @@ class MotionAnalysis:
     def lines(self) -> list:
         """The analysis as printed lines."""
         out = [f"primary DOFs ({self.primary_rule}): " + ", ".join(
-            f"{n} {math.degrees(r):.0f} deg" for n, r, p in zip(self.names, self.range_rad,
-                                                                   self.primary) if p)]
+            f"{n} {amount(r, pr, 0)}" for n, r, p, pr in
+            zip(self.names, self.range_rad, self.primary,
+                self.prismatic if self.prismatic is not None else [False] * len(self.names))
+            if p)]
+        # what the source will say when the graphs run (a mimic joint's column ignored, a
+        # sample read past a limit), said once here too
+        out += [f"motion: {n}" for n in getattr(self.traj, "notes", None) or ()]
         out.append("secondary DOFs supporting a primary one (actuated in SIL): "
                    + (", ".join(self.select(self.supporting)) or "none")
                    + "; carried by one: " + (", ".join(self.select(self.carried)) or "none"))
@@ -147,9 +159,12 @@ def load_on_robot(model, motion_path, rate_hz: float, limits: bool = True, **par
     dropped and (``limits``) its samples checked against the joint ranges, as a graph's source
     loads it; ``params`` are the source's motion-file params."""
     from secact.plugins.sources.motion import load_motion, mimic_followers
-    return load_motion(Path(motion_path), rate_hz, list(model.joint_names),
+    notes: list = []
+    traj = load_motion(Path(motion_path), rate_hz, list(model.joint_names),
                        limits=(model.lower, model.upper) if limits else None,
-                       followers=mimic_followers(model), **params)
+                       followers=mimic_followers(model), notes=notes, **params)
+    traj.notes = notes
+    return traj
 
 
 def primary_ramps(model, motion_path, motion_params: dict | None = None,
@@ -262,21 +277,25 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
         body = load_on_robot(model, motion_path, rate_hz, limits=False,
                              **{k: v for k, v in kw.items() if k not in ("ramp_in_s", "ramp_out_s")})
     rng = body.q.max(axis=0) - body.q.min(axis=0)
+    prismatic = prismatic_mask(model)
+    threshold = f"{math.degrees(MOVE_THRESHOLD):g} deg" + (
+        f" ({1e3 * MOVE_THRESHOLD_M:g} mm for a prismatic joint)" if prismatic.any() else "")
     if primary_patterns:
         primary = np.zeros(len(names), dtype=bool)
         for pat in primary_patterns:
-            hit = np.array([fnmatch.fnmatchcase(n, pat) for n in names])
+            hit = np.zeros(len(names), dtype=bool)
+            hit[select(pat, names)] = True
             if not hit.any():
                 raise ConfigError(f"--primary: '{pat}' matches no joint of robot '{model.name}'"
                                   f"{did_you_mean(pat, names)}", None)
             primary |= hit
         rule = "--primary"
     else:
-        primary = rng > MOVE_THRESHOLD
-        rule = f"moved > {math.degrees(MOVE_THRESHOLD):g} deg by the motion"
+        primary = rng > np.where(prismatic, MOVE_THRESHOLD_M, MOVE_THRESHOLD)
+        rule = f"moved > {threshold} by the motion"
     if not primary.any():
-        raise ConfigError(f"the motion moves no joint by more than "
-                          f"{math.degrees(MOVE_THRESHOLD):g} deg; give --primary", str(motion_path))
+        raise ConfigError(f"the motion moves no joint by more than {threshold}; give --primary",
+                          str(motion_path))
     if primary.all():
         raise ConfigError("every joint is primary: nothing is left for secondary action; give "
                           "--primary", str(motion_path))
@@ -301,4 +320,4 @@ def analyse_motion(model, motion_path, make_simulator, primary_patterns=None,
     poses = traj.q[np.linspace(0, len(traj.t) - 1, 5).round().astype(int)]
     reached = reached_joints(sim, poses, primary)
     return MotionAnalysis(names, traj, rng, primary, rule, sup, car, reached, tau, s, u, keep, act,
-                          grav, rest)
+                          grav, rest, prismatic)

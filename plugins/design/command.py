@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from secact.errors import ConfigError, located
+from secact.errors import ConfigError, ConfigErrors, located
 
 from .analysis import analyse_motion, primary_ramps
 from .evaluate import run_graph
@@ -144,7 +144,10 @@ def inputs_digest(robot: Path, motion: Path, extra=()) -> str:
 
 def _fmt_top(fig, mask, names, n=3) -> str:
     idx = [i for i in np.argsort(-fig.pp) if mask[i]][:n]
-    return ", ".join(f"{names[i]} {math.degrees(fig.pp[i]):.2f}" for i in idx)
+    pris = fig.prismatic if fig.prismatic is not None else np.zeros(len(names), bool)
+    # (the header says deg; a prismatic joint's figure carries its own unit)
+    return ", ".join(f"{names[i]} {1e3 * fig.pp[i]:.1f} mm" if pris[i] else
+                     f"{names[i]} {math.degrees(fig.pp[i]):.2f}" for i in idx)
 
 
 #: A technique whose most-moving judged joint swings less than this many times the baseline's
@@ -175,9 +178,9 @@ def _refused(log, robot: Path, baseline: Path, why: str, joints) -> int:
     from secact.cli import EXIT_REFUSED
     derived = robot.suffix.lower() == ".urdf"
     fix = (f"give {', '.join(joints) if joints else 'the failing joints'} hardware gains that "
-           f"pass (hardware.kp / hardware.kd) in a robot file beside the URDF"
-           + (" (the gains now are derived from the model: see the warning above)"
-              if derived else "")
+           f"pass (hardware.kp / hardware.kd) "
+           + (f"in a robot file beside the URDF (the gains now are derived from the model: see "
+              f"the warning above)" if derived else f"in {robot.name}")
            + f"; `secact check {baseline}` prints every joint's margins")
     log(f"secact design: nothing designed: {why}.")
     log(f"  to go on: {fix}; or name other primary joints with --primary.")
@@ -317,19 +320,76 @@ def run(args, registry) -> int:
             shutil.rmtree(loaded["work"], ignore_errors=True)
 
 
+def _check_robot_needs(registry, model, robot: Path) -> None:
+    """What the designed graphs' hardware nodes need of the robot (a velocity limit for every
+    joint, ...), refused at the robot file before any work: found later, in the first
+    candidate graph, it had named a hidden file that was gone by the time it was read."""
+    from secact.robotnames import needs_errors
+    errors = [f"the designed graphs' node type '{t}' {m}" for t in DESIGN_HARDWARE_NODES
+              for m in needs_errors(registry.node_type(t).cls, model)]
+    if errors:
+        raise ConfigErrors([ConfigError(m, str(robot)) for m in errors])
+
+
+#: The node types every designed graph runs the robot with (graphs.py).
+DESIGN_HARDWARE_NODES = ("robot_driver", "robot_emulator")
+
+
+def _check_options(args) -> None:
+    """Refuse option values no design can meet before any work (each had cost a full
+    analysis, then failed or designed nonsense)."""
+    if not (math.isfinite(args.bound) and args.bound > 0):
+        raise ConfigError(f"--bound {args.bound:g}: the primary joints' RMS tracking error bound "
+                          f"is a positive number of radians (default 0.05)", "<command line>")
+    if args.max_raises < 0:
+        raise ConfigError(f"--max-raises {args.max_raises}: how often a failing joint's gains "
+                          f"may be doubled is 0 or more (default {MAX_RAISES})", "<command line>")
+    if args.zeta is not None and not (math.isfinite(args.zeta) and 0 < args.zeta <= 1):
+        raise ConfigError(f"--zeta {args.zeta:g}: a damping ratio in (0, 1] (above 1 every mode "
+                          f"is overdamped: no secondary motion is left to see); leave it out "
+                          f"for the rule's smallest ratio that passes the check", "<command line>")
+
+
+def _check_design_outputs(out: Path, prefix: str, techs, robot: Path, motion: Path, model,
+                          scenario) -> None:
+    """Refuse, before any work, a design whose files would replace one of its inputs (the
+    motion file named ``PREFIX_baseline.yaml``, a robot file ``PREFIX_ff.yaml`` in the output
+    folder) or each other: the input would be lost and the graph written over it would name
+    itself as its robot or motion."""
+    from secact.outputs import check_output_files
+    outputs = [(f"the {t} graph", out / f"{prefix}_{t}.yaml") for t in ("baseline", *techs)]
+    outputs.append(("the design summary", out / f"{prefix}_design.json"))
+    if robot.suffix.lower() == ".urdf":  # where lowered derived gains would be written
+        outputs.append(("the lowered robot file", out / f"{prefix}_robot.yaml"))
+    inputs = [("the robot file", robot), ("the motion file", motion)]
+    source = Path(model.source) if getattr(model, "source", "") else None
+    if source is not None and source.is_file():
+        inputs.append(("the robot's URDF", source))
+    if scenario is not None:
+        inputs += [("the scenario's file", f) for f in scenario.files()]
+    check_output_files(outputs, inputs, fix=f"choose the graphs' names with --name PREFIX "
+                                            f"(now {prefix!r}) or their folder with -o DIR")
+
+
 def _design(args, registry, loaded: dict) -> int:
     """:func:`run`; the scenario, once read, and the work folder go into ``loaded``."""
     from secact.robotnames import load_graph_robot
     t0 = time.perf_counter()
+    _check_options(args)
     robot, motion = Path(args.robot).resolve(), Path(args.motion).resolve()
     for p, what in ((robot, "robot file"), (motion, "motion file")):
         if not p.exists():
             raise ConfigError(f"{what} not found", str(p))
     # as a graph loads it (a bare URDF's gains derived, one warning): the design's gains are
     # fractions of these, and the graphs it writes run with them
+    from secact.model.validate import check_robot_file
+    # the robot checked as a graph checks it (physics too), so a problem is the robot file's,
+    # said before any work, not the first candidate graph's
     model, why = load_graph_robot(robot)
-    if model is None:
+    why = why or check_robot_file(robot)
+    if why:
         raise located(why, robot)
+    _check_robot_needs(registry, model, robot)
     out = Path(args.output)
     if out.exists() and not out.is_dir():
         raise ConfigError("-o: a file, not a folder: give the folder the graphs are written to",
@@ -356,6 +416,7 @@ def _design(args, registry, loaded: dict) -> int:
             raise
         raise MotionFileError(f"{exc}\n  (with `secact design`, a motion param is given on the "
                               f"command line: {_motion_param_hint(str(exc))})") from None
+    _check_design_outputs(out, prefix, techs, robot, motion, model, scenario)
     pushed = scenario is not None and scenario.pushes
     ladder = (_floats(args.amplification, "--amplification") if args.amplification
               else PUSH_AMPLIFICATION if pushed else AMPLIFICATION)
@@ -410,7 +471,7 @@ def _design(args, registry, loaded: dict) -> int:
            "primary joints at the hardware gains, secondary joints at the lowest gains")
     rules = [
         f"rules: primary = {an.primary_rule}; F&F/eigen: {who} that pass the stability check, then run: the "
-        f"gains of a joint whose command comes nearer a limit than min(5 deg, 10 % of range) or "
+        f"gains of a joint whose command comes nearer a limit than min(5 deg{', 1 cm prismatic' if any(j.is_prismatic for j in model.joints) else ''}, 10 % of range) or "
         f"exceeds its velocity limit are doubled (all secondary joints' when the primary RMS "
         f"exceeds {args.bound:g} rad or the driver clamps), at most {d.max_raises} "
         f"times, until every requirement is met; weight: under a mass amplification a, a "
@@ -459,11 +520,16 @@ def _design(args, registry, loaded: dict) -> int:
         for n in td.notes:
             log(f"    {n}")
         if td.chosen is None:
-            log(f"    {tech}: no design meets every requirement (see the candidates above)")
+            log(f"    {tech}: no design meets every requirement ("
+                + ("see the candidates above)" if td.candidates else
+                   f"no candidate could be made: {td.stop.get('reason') or 'see above'})"))
             stale = out / f"{prefix}_{tech}.yaml"
             if stale.exists() and "written by `secact design" in stale.read_text()[:400]:
-                stale.unlink()  # an earlier design's graph would read as this one's
-                log(f"    removed the earlier design's {stale.name}")
+                # an earlier design's graph would read as this one's: moved aside, not lost
+                from secact.recorder import keep_earlier_recording
+                kept = keep_earlier_recording(stale)
+                log(f"    moved the earlier design's {stale.name} aside to {Path(kept).name} "
+                    f"(it would read as this design's)")
             status = 1
             continue
         pts = d.tradeoff(td)

@@ -13,6 +13,8 @@ CLAMPS = ("clamped_position", "clamped_velocity", "clamped_torque")
 #: Margin a command keeps from each position limit: 5 degrees or 10 % of the range if smaller,
 #: and at most half the primary motion's own distance to that limit.
 LIMIT_MARGIN_RAD = math.radians(5.0)
+#: The same for a prismatic joint: 1 cm, or 10 % of its stroke if smaller.
+LIMIT_MARGIN_M = 0.01
 LIMIT_MARGIN_FRACTION = 0.10
 #: Share of a run's ticks a joint of the (emulated) robot may spend torque-saturated or
 #: pressing a joint stop: a push's few ticks are the robot's to take, a motion held on its
@@ -20,10 +22,25 @@ LIMIT_MARGIN_FRACTION = 0.10
 SATURATION_SHARE = 0.05
 
 
+def prismatic_mask(model) -> np.ndarray:
+    """Per joint whether it is prismatic (its positions in m, not rad)."""
+    return np.array([j.is_prismatic for j in model.joints], dtype=bool)
+
+
+def amount(value: float, prismatic: bool, digits: int = 1, per_s: bool = False) -> str:
+    """A joint's position (or speed, ``per_s``) in the unit a person reads it in: degrees
+    (rad/s) for a revolute joint, millimetres (m/s) for a prismatic one."""
+    if per_s:
+        return f"{value:.{digits + 1}f} {'m/s' if prismatic else 'rad/s'}"
+    return (f"{1e3 * value:.{digits}f} mm" if prismatic else
+            f"{math.degrees(value):.{digits}f} deg")
+
+
 def limit_margins(model) -> np.ndarray:
-    """Per joint the margin [rad] a command must keep from its position limits."""
+    """Per joint the margin [rad, m] a command must keep from its position limits."""
     rng = np.asarray(model.upper, float) - np.asarray(model.lower, float)
-    return np.minimum(LIMIT_MARGIN_RAD, LIMIT_MARGIN_FRACTION * rng)
+    base = np.where(prismatic_mask(model), LIMIT_MARGIN_M, LIMIT_MARGIN_RAD)
+    return np.minimum(base, LIMIT_MARGIN_FRACTION * rng)
 
 
 @dataclass
@@ -65,6 +82,8 @@ class RunFigures:
     saturated: dict = field(default_factory=dict)
     #: share of the run's ticks the robot pressed a joint stop
     stop_share: float = 0.0
+    #: per joint whether it is prismatic (its figures in m, m/s)
+    prismatic: np.ndarray = None
 
     def window_pp(self, t0: float, t1: float) -> np.ndarray:
         """Per joint the peak to peak of :attr:`dev` between ``t0`` and ``t1`` [s]."""
@@ -97,15 +116,19 @@ class RunFigures:
             out.append(f"primary RMS {self.primary_rms:.4f} rad > {primary_bound:g}")
         if self.limit_slack is not None and np.any(self.limit_slack < 0):
             j = int(np.argmin(self.limit_slack))
-            out.append(f"{self.names[j]} command within {math.degrees(-self.limit_slack[j]):.1f} deg "
-                       f"of the limit margin")
+            out.append(f"{self.names[j]} command {amount(-self.limit_slack[j], self._prismatic(j))} "
+                       f"past its limit margin")
         if self.speed_slack is not None and np.any(self.speed_slack < 0):
             j = int(np.argmin(self.speed_slack))
-            out.append(f"{self.names[j]} commanded {-self.speed_slack[j]:.2f} rad/s over its "
+            out.append(f"{self.names[j]} commanded "
+                       f"{amount(-self.speed_slack[j], self._prismatic(j), per_s=True)} over its "
                        f"velocity limit")
         if self.clamps:
             out.append(f"driver clamped {self.clamps} tick(s)")
         return out
+
+    def _prismatic(self, j: int) -> bool:
+        return self.prismatic is not None and bool(self.prismatic[j])
 
     def offending(self) -> np.ndarray:
         """Mask of the joints whose command came too near a limit or too fast."""
@@ -117,9 +140,28 @@ class RunFigures:
         return bad
 
 
-def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigures:
+class _QuietNodes:
+    """The nodes' own log lines held back below CRITICAL while a candidate runs: a rejected
+    candidate's ``ERROR ... driver rejected`` read as the design's failure, and its figures
+    (faults included) already say what went wrong."""
+
+    def __enter__(self):
+        import logging
+        self.logger = logging.getLogger("secact.node")
+        self.level = self.logger.level
+        self.logger.setLevel(logging.CRITICAL)
+        return self
+
+    def __exit__(self, *exc):
+        self.logger.setLevel(self.level)
+        return False
+
+
+def run_graph(path: Path, registry, primary_mask, npz: Path, sets=(),
+              quiet: bool = False) -> RunFigures:
     """Load ``path`` (with ``--set`` style ``sets``), check it as ``secact run`` does, run it in
-    lockstep without recording, log to ``npz``, and return the figures."""
+    lockstep without recording, log to ``npz``, and return the figures (``quiet``: the nodes'
+    log lines below CRITICAL held back, as for a candidate whose figures say what failed)."""
     from secact import precheck
     from secact.graph import load_graph
     from secact.robotnames import load_graph_robot
@@ -131,7 +173,11 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigu
     if not check.ok:
         bad = list(dict.fromkeys(f.joint for f in check.report.failures if f.joint))
         return RunFigures(False, line, check_joints=bad)
-    result = Runner(graph, registry, record="").run()
+    if quiet:
+        with _QuietNodes():
+            result = Runner(graph, registry, record="").run()
+    else:
+        result = Runner(graph, registry, record="").run()
     clamps = sum(result.counters.get("driver", {}).get(c, 0) for c in CLAMPS)
     faults = [f"{node}: {why}" for node, whys in result.faults.items() for why in whys]
     emu = result.counters.get("emulator", {})
@@ -167,4 +213,5 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=()) -> RunFigu
     dev = q - mq
     return RunFigures(True, line, list(model.joint_names), rms, dev.max(axis=0) - dev.min(axis=0),
                       q.var(axis=0), slack, speed, int(clamps), True, st / graph.rate_hz, q,
-                      dev=dev, faults=faults, saturated=saturated, stop_share=stop_share)
+                      dev=dev, faults=faults, saturated=saturated, stop_share=stop_share,
+                      prismatic=prismatic_mask(model))

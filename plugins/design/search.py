@@ -306,7 +306,8 @@ class Designer:
             return dataclasses.replace(seen, mult=np.asarray(mult, dtype=float), repeat=True)
         path = self._candidate_path({"type": tech, "params": params})
         try:
-            fig = run_graph(path, self.registry, self.an.primary, self.work / "candidate.npz")
+            fig = run_graph(path, self.registry, self.an.primary, self.work / "candidate.npz",
+                            quiet=True)
         finally:
             path.unlink(missing_ok=True)
         fails = fig.failures(self.bound)
@@ -666,6 +667,9 @@ class Designer:
         """Design one technique (``sil``, ``ff`` or ``eigen``)."""
         t0 = time.perf_counter()
         notes = []
+        # why a factor could not be designed is this technique's own (SIL's "no passive joint
+        # left" had been given as F&F's reason when SIL ran first)
+        self.no_candidate = ""
         if tech == "sil":
             chosen, at1, runs, stop = self.amplify(lambda a, m: self.sil(a, start=m))
             notes += self.sil_notes

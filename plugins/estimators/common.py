@@ -60,13 +60,13 @@ COMMON_PARAMS = {
 
 def per_joint(names, spec, what: str) -> np.ndarray:
     """A value per joint from a number or an ordered ``{pattern: value}`` (first match wins)."""
-    import fnmatch
+    from secact.namematch import selects
     if not isinstance(spec, Mapping):
         return np.full(len(names), float(spec))
     out = np.full(len(names), np.nan)
     for i, n in enumerate(names):
         for pat, v in spec.items():
-            if fnmatch.fnmatchcase(n, pat):
+            if selects(pat, n, names):
                 out[i] = float(v)
                 break
     if np.any(np.isnan(out)):

@@ -19,6 +19,7 @@ it can be read, as an attachment.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -27,7 +28,10 @@ from secact.errors import ConfigError
 
 STATUS_CHANNEL = "SECACT_STATUS"
 GRAPH_CHANNEL = "SECACT_GRAPH"
-_NUM_ARRAY = {"type": "array", "items": {"type": "number"}}
+#: A value that was NaN or infinite in the log is ``null`` (JSON has no NaN: a bare ``NaN``
+#: token made the whole message unreadable to Foxglove).
+_NUMBER = {"type": ["number", "null"]}
+_NUM_ARRAY = {"type": "array", "items": _NUMBER}
 _STR_ARRAY = {"type": "array", "items": {"type": "string"}}
 _STAMP = {"type": "object", "properties": {"sec": {"type": "integer"},
                                            "nsec": {"type": "integer"}}}
@@ -39,7 +43,7 @@ def _schema(title, props) -> dict:
 
 
 _JOINTS = {"type": "object", "additionalProperties": {"type": "object", "properties": {
-    k: {"type": "number"} for k in ("position", "velocity", "effort", "acceleration")}}}
+    k: _NUMBER for k in ("position", "velocity", "effort", "acceleration")}}}
 SCHEMAS = {
     "joint_state_t": _schema("secact.JointState", {"name": _STR_ARRAY, "position": _NUM_ARRAY,
                                                    "velocity": _NUM_ARRAY, "effort": _NUM_ARRAY,
@@ -51,10 +55,10 @@ SCHEMAS = {
         "name": _STR_ARRAY, "position": _NUM_ARRAY, "velocity": _NUM_ARRAY,
         "acceleration": _NUM_ARRAY, "joints": _JOINTS}),
     "external_force_t": _schema("secact.ExternalForce", {
-        "name": _STR_ARRAY, "tau_ext": _NUM_ARRAY, "wrenches": {"type": "array", "items": {
+        "name": _STR_ARRAY, "tau_ext": _NUM_ARRAY, "confidence": _NUMBER,
+        "wrenches": {"type": "array", "items": {
             "type": "object", "properties": {"link": {"type": "string"}, "point": _NUM_ARRAY,
-                                             "force": _NUM_ARRAY, "torque": _NUM_ARRAY,
-                                             "confidence": {"type": "number"}}}}}),
+                                             "force": _NUM_ARRAY, "torque": _NUM_ARRAY}}}}),
     "node_status_t": _schema("secact.NodeStatus", {
         "graph": {"type": "string"}, "node": {"type": "string"}, "process": {"type": "string"},
         "state": {"type": "integer"}, "message": {"type": "string"},
@@ -62,12 +66,17 @@ SCHEMAS = {
 }
 
 
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
 def _fl(xs) -> list:
-    return [float(x) for x in xs]
+    return [_num(x) for x in xs]
 
 
 def _joints(names, **cols) -> dict:
-    return {n: {k: float(v[i]) for k, v in cols.items() if len(v) == len(names)}
+    return {n: {k: _num(v[i]) for k, v in cols.items() if len(v) == len(names)}
             for i, n in enumerate(names)}
 
 
@@ -90,9 +99,10 @@ def to_json(type_name: str, m, log_time_ns: int) -> dict:
         out.update(name=names, position=_fl(m.q), velocity=_fl(m.qd), acceleration=_fl(m.qdd),
                    joints=_joints(names, position=m.q, velocity=m.qd, acceleration=m.qdd))
     elif type_name == "external_force_t":
-        out.update(name=list(m.names), tau_ext=_fl(m.tau_ext), wrenches=[
-            {"link": w.link, "point": _fl(w.point), "force": _fl(w.force),
-             "torque": _fl(w.torque), "confidence": float(w.confidence)} for w in m.wrenches])
+        # (the confidence is the message's, one for all its wrenches)
+        out.update(name=list(m.names), tau_ext=_fl(m.tau_ext), confidence=_num(m.confidence),
+                   wrenches=[{"link": w.link, "point": _fl(w.point), "force": _fl(w.force),
+                              "torque": _fl(w.torque)} for w in m.wrenches])
     elif type_name == "node_status_t":
         out.update(graph=m.graph, node=m.node, process=m.process, state=int(m.state),
                    message=m.message,
@@ -104,9 +114,6 @@ def export_mcap(log_path, out_path, registry=None, graph=None) -> dict:
     """Write the LCM log ``log_path`` as MCAP to ``out_path``; returns ``{messages, topics}``.
     Roles come from :func:`secact.plugins.report.logdata.load_log` (the graph in the log, or
     ``graph``, or the channel names)."""
-    import lcm
-    from mcap.writer import Writer
-
     from secact.plugins.report.logdata import load_log
 
     run = load_log(log_path, registry, graph)   # ConfigError for a missing/unreadable log
@@ -115,6 +122,27 @@ def export_mcap(log_path, out_path, registry=None, graph=None) -> dict:
     fps = {cls._get_packed_fingerprint(): cls for cls in msgs.MESSAGE_TYPES.values()}
     Path(out_path).parent.mkdir(parents=True, exist_ok=True)
     counts: dict = {}
+    # written beside the output and moved onto it only when whole: an export that fails half
+    # way leaves an earlier file of that name as it was, not a truncated MCAP over it
+    out_path = Path(out_path)
+    part = out_path.with_name(f".{out_path.name}.part")
+    try:
+        _write(part, log_path, run, prefix, roles, fps, counts)
+        if not counts:
+            raise ConfigError("the log holds no messages to export", os.fspath(log_path))
+        os.replace(part, out_path)
+    finally:
+        if part.exists():
+            part.unlink()
+    return {"messages": sum(counts.values()), "topics": sorted(counts)}
+
+
+def _write(out_path: Path, log_path, run, prefix: str, roles: dict, fps: dict,
+           counts: dict) -> None:
+    """The MCAP of the decoded ``run`` (the log at ``log_path``) into ``out_path``; ``counts``
+    gets the messages per topic."""
+    import lcm
+    from mcap.writer import Writer
     with open(out_path, "wb") as fh:
         w = Writer(fh)
         w.start(profile="", library="secact")
@@ -170,6 +198,3 @@ def export_mcap(log_path, out_path, registry=None, graph=None) -> dict:
             w.add_attachment(log_time=0, create_time=0, name=os.path.basename(run.robot_path),
                              media_type="text/plain", data=data)
         w.finish()
-    if not counts:
-        raise ConfigError("the log holds no messages to export", os.fspath(log_path))
-    return {"messages": sum(counts.values()), "topics": sorted(counts)}

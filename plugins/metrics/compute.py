@@ -23,7 +23,6 @@ and whether the lags cascade proximal-to-distal (overlapping action).
 """
 from __future__ import annotations
 
-import fnmatch
 import math
 import os
 from dataclasses import asdict, dataclass, field
@@ -32,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from secact.errors import ConfigError
+from secact.namematch import selected
 
 from . import signals as sg
 from .chains import chains, coordination_parents, end_effector_paths
@@ -273,7 +273,7 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
         ref = sg.shift(ref, fs, delay)
         reference = "primary"
     e = q - ref
-    sel = [n for n in names if not joints or any(fnmatch.fnmatchcase(n, p) for p in joints)]
+    sel = list(names) if not joints else selected(joints, list(names))
     if not sel:
         raise ConfigError(f"--joints {' '.join(joints)} matches none of the log's joints "
                           f"({', '.join(names[:6])}, ...)", run.path)

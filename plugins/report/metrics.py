@@ -12,12 +12,12 @@ the largest measured variance over the runs (or both are given, ``secact report 
 """
 from __future__ import annotations
 
-import fnmatch
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from secact.errors import ConfigError
+from secact.namematch import selected, selects
 
 from .logdata import RunLog
 
@@ -32,7 +32,7 @@ PRIMARY_RANGE = 1e-3
 
 
 def _matching(names, patterns) -> list:
-    return [n for n in names if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
+    return selected(patterns, list(names))
 
 
 def table1_joints(runs: list[RunLog], dofs=None, primary=None, n: int = 3) -> tuple:
@@ -92,7 +92,7 @@ def tracking_error(run: RunLog, patterns=TABLE1_TRACKED) -> tuple[float | None, 
     if meas is None or prim is None or not len(meas) or not len(prim):
         return None, []
     joints = [n for n in meas.names if n in prim.names
-              and any(fnmatch.fnmatchcase(n, p) for p in patterns)]
+              and any(selects(p, n, meas.names) for p in patterns)]
     if not joints:
         return None, []
     pq = prim.at_ticks(meas.tick)

@@ -19,7 +19,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from secact.errors import ConfigError, did_you_mean
-from secact.yamlsrc import load_yaml, read_text
+from secact.yamlsrc import load_yaml, not_a_name, read_text
 
 from .recorded import MAX_SPAN_S, MotionFileError, read_recorded
 
@@ -107,6 +107,9 @@ def _parse_keyframes(path: Path):
     joints, times_in = data["joints"], data["times"]
     if not isinstance(joints, list) or not joints:
         raise bad(("joints",), "a list of joint names")
+    for i, n in enumerate(joints):
+        if not isinstance(n, str):  # `on` read as True would name a joint "True"
+            raise bad(("joints", i), not_a_name(n, "joint name"))
     names = [str(n) for n in joints]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

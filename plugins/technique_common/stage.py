@@ -9,11 +9,12 @@ e.g. an estimated push) is applied in the simulation.
 """
 from __future__ import annotations
 
-import fnmatch
 import math
 from typing import Mapping
 
 import numpy as np
+
+from secact.namematch import select
 
 from secact.msgs import external_force_t, joint_command_t, joint_state_t, motion_sample_t
 from secact.msgtools import joint_command, joint_state
@@ -149,7 +150,8 @@ def match_joints(names, patterns, what: str) -> np.ndarray:
     ValueError naming ``what``."""
     mask = np.zeros(len(names), dtype=bool)
     for pat in patterns or ():
-        hit = np.array([fnmatch.fnmatchcase(n, pat) for n in names], dtype=bool)
+        hit = np.zeros(len(names), dtype=bool)
+        hit[select(pat, names)] = True
         if not hit.any():
             from secact.errors import did_you_mean
             raise ValueError(f"{what}: '{pat}' matches no joint{did_you_mean(pat, names)}")

@@ -233,7 +233,7 @@
   cmd: check
   args: []
   code: 2
-  fragment: key true is a yes/no value to YAML
+  fragment: 'key read as true: unquoted, YAML reads'
 - id: name_key_3
   file: name_key_3.yaml
   cmd: check

@@ -204,7 +204,7 @@ def build() -> None:
     # ---------------------------------------------------------------- keys that are not names
     for i, (key, frag) in enumerate([("123", "key 123 is a number, not a name"),
                                      ("~", "an empty key (null) is not a name"),
-                                     ("true", "key true is a yes/no value to YAML"),
+                                     ("true", "key read as true: unquoted, YAML reads"),
                                      ("1.5", "key 1.5 is a number, not a name"),
                                      ("2026-01-01", "is not a name")]):
         case(f"name_key_{i}.yaml", PIPE.replace("  sink:", f"  {key}:"), frag)
