@@ -206,7 +206,7 @@ def _write_log(path, rows_by_channel):
     log.close()
 
 
-def synthetic_log(path, *, with_arm=True):
+def synthetic_log(path, *, with_arm=True, nan_ticks=None, n=6000):
     """SIMON's joints: the right shoulder does a minimum-jerk primary movement (0.5-2.0 s) that
     the measured state follows 6 ms late; the left arm is secondary: the shoulder rises with
     the movement and swings freely (damped, 1.5 Hz, zeta 0.15) once it stops; elbow and wrist
@@ -215,7 +215,6 @@ def synthetic_log(path, *, with_arm=True):
     from secact.msgs import graph_info_t, joint_state_t, motion_sample_t
     model = load_robot(CONFIGS / "robots" / "simon.yaml")
     names = model.joint_names
-    n = 6000
     t = np.arange(n) / FS
     prim = np.zeros((n, len(names)))
     prim[:, names.index("right_shoulder_x")] = min_jerk(t, 0.5, 2.0, 1.0)
@@ -226,6 +225,9 @@ def synthetic_log(path, *, with_arm=True):
         meas[:, names.index("left_shoulder_x")] = sh
         meas[:, names.index("left_elbow_x")] = 0.6 * sg.shift(sh, FS, 0.040)
         meas[:, names.index("left_wrist_x")] = 0.4 * sg.shift(sh, FS, 0.070)
+    clean = meas.copy()
+    if nan_ticks is not None:   # a joint that read NaN for a while (an encoder fault)
+        meas[nan_ticks, names.index("left_elbow_x")] = np.nan
     qd = np.gradient(prim, 1 / FS, axis=0)
     rows = []
     info = graph_info_t()
@@ -245,7 +247,7 @@ def synthetic_log(path, *, with_arm=True):
         s.q, s.qd, s.tau = list(meas[k]), [0.0] * len(names), [0.0] * len(names)
         rows += [(k * 1000, "PRIMARY", m), (k * 1000, "MEASURED", s)]
     _write_log(path, rows)
-    return t, meas, names
+    return t, clean, names
 
 
 @pytest.fixture(scope="module")
@@ -460,3 +462,29 @@ def test_the_two_logs_of_a_split_run_are_measured_and_reported_as_one_run(tmp_pa
     # one part alone is still the part it is
     alone = run_cli("metrics", parts[0])
     assert alone.code != 0 and "joined" not in alone.out
+
+
+def test_nan_samples_are_interpolated_over_and_named(tmp_path, registry):
+    """One joint's NaN samples had ended metrics and report in a LAPACK error."""
+    run = tmp_path / "nan.lcmlog"
+    t, clean, names = synthetic_log(run, nan_ticks=slice(2500, 2600))
+    m = compute_log(run, registry)
+    assert any("MEASURED left_elbow_x: 100 NaN/infinite sample(s) at ticks 2500..2599, "
+               "interpolated over" in n for n in m.notes), m.notes
+    el = clean[:, names.index("left_elbow_x")]
+    assert m.joints["left_elbow_x"].rms == pytest.approx(np.sqrt(np.mean(el ** 2)), rel=0.02)
+    assert all(np.isfinite([j.rms for j in m.joints.values()]))
+    r = run_cli("report", str(run), "-o", str(tmp_path / "nan.html"))
+    assert r.code == 0, r.err
+
+
+def test_a_control_log_shorter_than_the_run_is_noted(logs, tmp_path, registry):
+    """It had been held at its last sample without a word."""
+    from secact.plugins.report.logdata import load_log
+    from secact.plugins.metrics.compute import compute
+    run, _ctl, *_ = logs
+    short = tmp_path / "short.lcmlog"
+    synthetic_log(short, with_arm=False, n=2000)
+    m = compute(load_log(run, registry), load_log(short, registry))
+    assert any("the control log ends at tick 1999, the run at 5999" in n for n in m.notes), \
+        m.notes

@@ -38,6 +38,39 @@ def test_an_offline_command_never_writes_over_the_log_it_reads(tennis_log, tmp_p
     assert log.read_bytes() == before
 
 
+@pytest.fixture(scope="module")
+def lab_run(tmp_path_factory):
+    """A tennis_ff run recorded from a copy of the configs (graph, robot, motion) in a folder
+    of its own: the files the offline commands read through the log."""
+    d = tmp_path_factory.mktemp("lab")
+    for sub in ("robots", "motions"):
+        shutil.copytree(CONFIGS / sub, d / sub)
+    shutil.copy(CONFIGS / "tennis_ff.yaml", d / "tennis_ff.yaml")
+    log = d / "run.lcmlog"
+    res = run_cli("run", str(d / "tennis_ff.yaml"), "--duration", "0.1", "--record", str(log),
+                  "--no-progress", "--set", f"nodes.log.params.path={d / 'run.npz'}")
+    assert res.code == 0, res.err
+    return d, log
+
+
+@pytest.mark.parametrize("args, target, what", [
+    (["report", "{log}", "-o", "{t}"], "robots/simon.yaml", "the run's robot file"),
+    (["export", "{log}", "--mcap", "{t}"], "tennis_ff.yaml", "the run's graph file"),
+    (["export", "{log}", "--mcap", "{t}"], "motions/tennis_swing.yaml", "node 'source''s file"),
+    (["metrics", "{log}", "--json", "{t}"], "tennis_ff.yaml", "the run's graph file"),
+])
+def test_an_offline_command_never_writes_over_a_file_the_log_names(lab_run, args, target, what):
+    """`secact report run.lcmlog -o labarm.urdf` had replaced the lab's URDF, which the report
+    itself had drawn, with HTML (exit 0); export onto the graph file likewise."""
+    d, log = lab_run
+    path = d / target
+    before = path.read_bytes()
+    res = run_cli(*[a.format(log=log, t=path) for a in args])
+    assert res.code == 2, res.out + res.err
+    assert f"would overwrite {what}" in res.err, res.err
+    assert path.read_bytes() == before
+
+
 def test_a_run_s_outputs_may_not_be_one_file_or_an_input(tmp_path):
     """--summary-json onto --record left the summary where "recorded:" said the log was; a
     sink writing the graph file replaced the graph with a zip; a sink writing the log."""

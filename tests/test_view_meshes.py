@@ -310,3 +310,35 @@ def test_filmstrip_times_include_the_push(tmp_path):
     assert all(abs(t - p) > 2.0 / 5 / 3 for t in even for p in push), (times, push)
     # Without a push: the even times alone.
     assert default_times(2.0, [], n=5) == ([0.0, 0.5, 1.0, 1.5, 2.0], set())
+
+
+def test_a_collada_unit_is_applied(meshbot, tmp_path):
+    """A DAE modelled in mm (``<unit meter="0.001"/>``, as CAD exporters write it) had been
+    drawn 1000x too large: a 60 mm hand 60 m wide, hiding the robot."""
+    from secact.model import load_robot
+    from secact.plugins.viewer.meshes import robot_parts
+    d = meshbot.parent
+    box = trimesh.creation.box(extents=[60.0, 80.0, 60.0])
+    dae = trimesh.exchange.dae.export_collada(box).decode()
+    dae = dae.replace("<up_axis>", '<unit meter="0.001" name="millimeter"/>\n    <up_axis>', 1)
+    assert 'meter="0.001"' in dae
+    (d / "meshes" / "hand_mm.dae").write_text(dae)
+    urdf = d / "mm.urdf"
+    urdf.write_text(_urdf(hand_mesh="meshes/hand_mm.dae"))
+    hand = {p.name: p for p in robot_parts(load_robot(urdf))}["meshes/hand_mm.dae"]
+    assert np.allclose(np.ptp(hand.vertices, axis=0), [0.06, 0.08, 0.06], atol=1e-9)
+
+
+def test_a_robot_file_naming_its_urdf_by_package_draws_its_meshes(meshbot, tmp_path,
+                                                                  monkeypatch):
+    """``urdf: package://...`` (the form docs/your_robot.md shows) had been joined onto the
+    robot file's folder as a plain path: capsules, and no word."""
+    from secact.model import load_robot
+    from secact.plugins.viewer.meshes import robot_parts
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(meshbot.parent.parent))
+    robot = tmp_path / "elsewhere" / "meshbot.yaml"
+    robot.parent.mkdir()
+    robot.write_text("urdf: package://meshbot/meshbot.urdf\n")
+    parts = robot_parts(load_robot(robot))
+    assert {p.source for p in parts} == {"visual"}
+    assert "package://meshbot/meshes/base.stl" in {p.name for p in parts}

@@ -59,7 +59,15 @@ def urdf_path(model: RobotModel) -> str | None:
             return None
         u = doc.get("urdf") if isinstance(doc, dict) else None
         if isinstance(u, str):
-            return u if os.path.isabs(u) else os.path.join(os.path.dirname(os.path.abspath(src)), u)
+            # resolved as the robot loader resolves it (``package://`` included: joined onto
+            # the folder as a plain path, it had given no meshes and no word)
+            from .rospath import resolve_package_path
+            try:
+                return resolve_package_path(u, os.path.dirname(os.path.abspath(src)))
+            except FileNotFoundError as exc:
+                logging.getLogger("secact.model").warning(
+                    "%s: the URDF for its visual geometry: %s", src, exc)
+                return None
     return None
 
 

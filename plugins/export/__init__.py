@@ -25,9 +25,13 @@ def _add_arguments(p) -> None:
 
 def _run(args, registry) -> int:
     from secact.outputs import check_output_files
-    check_output_files([("--mcap", args.mcap)], [("the log", args.log), ("--graph", args.graph)])
+    from secact.plugins.report.logdata import input_files
+    inputs = [("the log", args.log), ("--graph", args.graph)]
+    check_output_files([("--mcap", args.mcap)], inputs)
     try:
-        summary = export_mcap(args.log, args.mcap, registry, args.graph)
+        summary = export_mcap(args.log, args.mcap, registry, args.graph, check_outputs=lambda run:
+                              check_output_files([("--mcap", args.mcap)],
+                                                 inputs + input_files([run])))
     except OSError as exc:
         raise ConfigError(f"cannot write MCAP: {exc.strerror or exc}", args.mcap) from None
     print(f"mcap: {args.mcap} ({summary['messages']} messages on {len(summary['topics'])} "

@@ -110,13 +110,16 @@ def to_json(type_name: str, m, log_time_ns: int) -> dict:
     return out
 
 
-def export_mcap(log_path, out_path, registry=None, graph=None) -> dict:
+def export_mcap(log_path, out_path, registry=None, graph=None, check_outputs=None) -> dict:
     """Write the LCM log ``log_path`` as MCAP to ``out_path``; returns ``{messages, topics}``.
     Roles come from :func:`secact.plugins.report.logdata.load_log` (the graph in the log, or
-    ``graph``, or the channel names)."""
+    ``graph``, or the channel names). ``check_outputs(run)``, if given, is called with the
+    decoded run before anything is written (to refuse an output onto a file it names)."""
     from secact.plugins.report.logdata import load_log
 
     run = load_log(log_path, registry, graph)   # ConfigError for a missing/unreadable log
+    if check_outputs is not None:
+        check_outputs(run)
     prefix = (run.graph_data or {}).get("channel_prefix", "") or ""
     roles = {ch: s.role for ch, s in run.series.items()}
     fps = {cls._get_packed_fingerprint(): cls for cls in msgs.MESSAGE_TYPES.values()}

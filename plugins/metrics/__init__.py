@@ -58,10 +58,13 @@ def _run(args, registry) -> int:
         raise ConfigError(f"--control given {len(ctl)} times for {len(args.logs)} logs: give "
                           "it once for all, or once per log", None)
     from secact.outputs import check_output_files
-    from secact.plugins.report.logdata import load_log, merge_parts
-    check_output_files([("--json", args.json)], [("the log", log) for log in args.logs]
-                       + [(f"--control {c}", c) for c in ctl] + [("--graph", args.graph)])
+    from secact.plugins.report.logdata import input_files, load_log, merge_parts
+    inputs = ([("the log", log) for log in args.logs] + [(f"--control {c}", c) for c in ctl]
+              + [("--graph", args.graph)])
+    check_output_files([("--json", args.json)], inputs)
     runs = [load_log(log, registry, args.graph) for log in args.logs]
+    # and the files the logs name (the graph, the robot, the motion), once they are read
+    check_output_files([("--json", args.json)], inputs + input_files(runs))
     if not ctl:
         # the logs of a graph split over processes (each side records what it published) are
         # measured as the one run they are

@@ -226,6 +226,31 @@ def _model(run, notes):
         return None
 
 
+def _finite(x: np.ndarray, names: list, ticks: np.ndarray, channel: str,
+            notes: list) -> np.ndarray:
+    """``x`` (samples x joints) with its NaN and infinite samples interpolated over from their
+    finite neighbours (a joint without any: 0), each such joint noted with its count and
+    ticks; ``x`` itself when all is finite. One NaN joint had ended metrics and report in a
+    LAPACK error."""
+    bad = ~np.isfinite(x)
+    if not bad.any():
+        return x
+    x = np.array(x, dtype=float)
+    idx = np.arange(len(x))
+    for j in np.nonzero(bad.any(axis=0))[0]:
+        b = bad[:, j]
+        at = ticks[b]
+        if b.all():
+            x[:, j] = 0.0
+            how = "no finite sample: measured as 0"
+        else:
+            x[b, j] = np.interp(idx[b], idx[~b], x[~b, j])
+            how = "interpolated over"
+        notes.append(f"{channel} {names[j]}: {int(b.sum())} NaN/infinite sample(s) at ticks "
+                     f"{int(at[0])}..{int(at[-1])}, {how}")
+    return x
+
+
 def compute(run, control=None, joints: list[str] | None = None, options: Options = Options(),
             label: str | None = None) -> RunMetrics:
     """The metrics of a decoded run (:class:`secact.plugins.report.logdata.RunLog`), against
@@ -242,7 +267,7 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
     ticks, step = _grid(meas)
     fs = run.rate_hz / step
     names = list(meas.names)
-    q = meas.at_ticks(ticks)
+    q = _finite(meas.at_ticks(ticks), names, ticks, meas.channel, notes)
     prim = run.first("primary")
     delay = None
     stop = None
@@ -257,14 +282,20 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
         if missing:
             raise ConfigError(f"the control log has no joint '{missing[0]}' of {run.path}",
                               control.path)
-        ref = cm.at_ticks(ticks)[:, [cm.names.index(n) for n in names]]
+        ref = _finite(cm.at_ticks(ticks)[:, [cm.names.index(n) for n in names]], names, ticks,
+                      f"{control.path} {cm.channel}", notes)
+        if len(cm.tick) and cm.tick[-1] < ticks[-1] - step:
+            # at_ticks holds its last sample: the rest would be measured against a still pose
+            notes.append(f"the control log ends at tick {int(cm.tick[-1])}, the run at "
+                         f"{int(ticks[-1])}: after it, the secondary motion is measured "
+                         f"against the control's last pose")
         reference = f"control {control.path}"
     else:
         if prim is None or not len(prim):
             raise ConfigError("the log holds no primary motion (motion_sample_t) to subtract; "
                               "give a no-secondary control log with --control", run.path)
         cols = [prim.names.index(n) if n in prim.names else -1 for n in names]
-        pq = prim.at_ticks(ticks)
+        pq = _finite(prim.at_ticks(ticks), list(prim.names), ticks, prim.channel, notes)
         ref = np.stack([pq[:, c] if c >= 0 else np.zeros(len(ticks)) for c in cols], axis=1)
         if any(c < 0 for c in cols):
             notes.append("joints without a primary motion are compared with 0: "

@@ -56,8 +56,9 @@ def _run(args, registry) -> int:
     out = args.output or (str(Path(args.logs[0]).with_suffix(".html")) if len(runs) == 1
                           else "report.html")
     from secact.outputs import check_output_files
+    from .logdata import input_files
     check_output_files([("the report", out)], [("the log", log) for log in args.logs]
-                       + [(f"--graph {g}", g) for g in graphs])
+                       + [(f"--graph {g}", g) for g in graphs] + input_files(runs))
     split = lambda s: [x.strip() for x in s.split(",") if x.strip()] if s else None
     path = write_report(runs, out, args.title, split(args.dofs), split(args.primary))
     print(f"report: {path} ({len(runs)} log(s), {path.stat().st_size // 1024} KiB)")

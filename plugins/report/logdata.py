@@ -135,6 +135,8 @@ class RunLog:
     only: list = field(default_factory=list)
     #: The logs a merged run was read from (one for a log read alone).
     parts: list = field(default_factory=list)
+    #: The graph file the run was started from (as the log or ``--graph`` names it), or None.
+    graph_file: str | None = None
 
     def role(self, role: str) -> list[Series]:
         """Channels playing ``role`` (see :data:`ROLES`), in log order."""
@@ -440,8 +442,65 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
         rate = _rate_from_utime(series) or 1000.0
     name = (data or {}).get("name") or Path(path).stem
     only = [n for n in (graph_info.only.split(",") if graph_info is not None else []) if n]
+    # (the file as given on the command line, relative to where the run started: its folder
+    # is the graph's base_dir)
+    gfile = (os.path.join(base, os.path.basename(graph_info.file))
+             if graph_info is not None and graph_info.file and base else graph)
     return RunLog(path, name, rate, series, status, data, source, robot, base, kinds, ntypes,
-                  dict(undecoded), truncated, only, [path])
+                  dict(undecoded), truncated, only, [path], gfile or None)
+
+
+def input_files(runs: list[RunLog]) -> list[tuple[str, str]]:
+    """``(what, path)`` of the files a tool reading ``runs`` reads through them: the graph
+    file, the robot file, its URDF and meshes, and the files the graph's node params name
+    (motion, pushes). An output onto one of them is refused (a report written onto the URDF
+    it drew had replaced the lab's robot description with HTML)."""
+    out: list[tuple[str, str]] = []
+    for run in runs:
+        if run.graph_file:
+            out.append(("the run's graph file", run.graph_file))
+        if run.robot_path:
+            out.append(("the run's robot file", run.robot_path))
+            out += _robot_files(run.robot_path)
+        for name, node in ((run.graph_data or {}).get("nodes") or {}).items():
+            for value in _strings((node or {}).get("params")):
+                p = value if os.path.isabs(value) else os.path.join(run.base_dir or ".", value)
+                if os.path.isfile(p):
+                    out.append((f"node '{name}''s file {value}", p))
+    return out
+
+
+def _strings(value):
+    """Every string in a graph's params (nested mappings and lists)."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, str):
+            yield v
+        elif isinstance(v, dict):
+            stack.extend(v.values())
+        elif isinstance(v, list):
+            stack.extend(v)
+
+
+def _robot_files(robot_path: str) -> list[tuple[str, str]]:
+    """The URDF behind a robot file and the mesh files of its visuals (none if it does not
+    load: the tool says so where it draws the robot)."""
+    from secact.robotnames import load_graph_robot
+    model, _ = load_graph_robot(robot_path)
+    if model is None:
+        return []
+    from secact.model.visuals import load_visuals, urdf_path
+    out = []
+    urdf = urdf_path(model)
+    if urdf and os.path.abspath(urdf) != os.path.abspath(robot_path):
+        out.append(("the robot's URDF", urdf))
+    try:
+        out += [(f"the robot's mesh {v.filename}", v.path) for v in load_visuals(model)
+                if getattr(v, "path", None)]
+    except Exception:   # a URDF whose visuals do not parse: no meshes to protect
+        pass
+    return out
 
 
 def merge_parts(runs: list[RunLog]) -> tuple[list[RunLog], list[str]]:
@@ -505,7 +564,7 @@ def _join(parts: list[RunLog]) -> RunLog:
     return RunLog(" + ".join(p.path for p in parts), first.name, first.rate_hz, series, status,
                   first.graph_data, first.graph_source, first.robot_path, first.base_dir,
                   first.node_kinds, first.node_types, dict(undecoded),
-                  "; ".join(cut) or None, [], [p.path for p in parts])
+                  "; ".join(cut) or None, [], [p.path for p in parts], first.graph_file)
 
 
 def _rate_from_utime(series: dict[str, Series]) -> float | None:

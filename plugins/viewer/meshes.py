@@ -50,6 +50,15 @@ def _read_mesh(path: str):
     m = trimesh.load(path, force="mesh", process=False)
     if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
         raise ValueError("no triangles in the file")
+    vertices = np.asarray(m.vertices, dtype=float)
+    if getattr(m, "units", None):
+        # A COLLADA file states its unit (<unit meter="0.001"/> from CAD exporters in mm):
+        # applied as RViz and Gazebo apply it (STL and OBJ have none: the URDF's scale is all)
+        from trimesh.units import unit_conversion
+        try:
+            vertices = vertices * unit_conversion(m.units, "meters")
+        except Exception:  # a unit trimesh does not know: drawn as written
+            pass
     rgba = None
     try:
         vis = m.visual
@@ -61,7 +70,7 @@ def _read_mesh(path: str):
             rgba = tuple(float(x) for x in c)
     except Exception:
         pass
-    return np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64), rgba
+    return vertices, np.asarray(m.faces, dtype=np.int64), rgba
 
 
 def _primitive_mesh(vis):
