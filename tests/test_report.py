@@ -100,9 +100,12 @@ def test_table1_over_several_logs_matches_the_runs(runs, page):
             assert got == pytest.approx(want, rel=2e-3, abs=1e-15), (tech, dof)
         mi = np.searchsorted(z["motion_tick"], z["state_tick"]).clip(0, len(z["motion_tick"]) - 1)
         mq, mn = z["motion_q"][mi], list(z["motion_names"])
-        right = [n for n in names if n.startswith("right_")]
+        # the right arm's joints the primary motion moves (bench/tennis_table.py's primary
+        # RMS): its held joints swing as secondary motion under a low-gain technique
+        right = [n for n in names if n.startswith("right_") and np.ptp(mq[:, mn.index(n)]) > 1e-3]
+        assert 0 < len(right) < 7
         err = np.stack([q[:, names.index(j)] - mq[:, mn.index(j)] for j in right], axis=1)
-        got = float(rows["right-arm RMS tracking error [rad]"][col])
+        got = float(rows["primary-joint RMS tracking error [rad]"][col])
         assert got == pytest.approx(float(np.sqrt(np.mean(err ** 2))), abs=6e-5), tech
     # Every log has its own section with its joint plot, plus one comparison plot.
     assert html.count('alt="joint angles of') == 3

@@ -165,3 +165,36 @@ def test_follow_draws_a_live_run(tmp_path):
     # It drew frames, far fewer than it received samples (the newest one per frame).
     d = re.search(r"drew (\d+) frames", out)
     assert d and 2 <= int(d.group(1)) < int(m.group(1)) / 3, out
+
+
+@pytest.mark.parametrize("args, said", [
+    (["--port", "99999"], "--port 99999: expected a port number 1..65535"),
+    (["--speed", "9"], "--speed 9: expected a playback speed 0.05..4"),
+    (["--fps", "-5", "--export", "x.gif"], "--fps -5: expected frames per second"),
+    (["--exit-after", "nan"], "--exit-after nan: expected seconds"),
+    (["--filmstrip", "x.png", "--times", "0.1,100"], "--times: 100 s is not a time of the run"),
+])
+def test_number_options_no_view_can_use_are_refused(log, tmp_path, args, said):
+    """A port out of range had hung the viewer for good (its --exit-after ignored), a speed
+    off the slider ended in a traceback, --times 100 drew a 0.3 s run "at t = 100 s"."""
+    args = [str(tmp_path / a) if a.endswith((".gif", ".png")) else a for a in args]
+    r = run_cli("view", str(log), *args)
+    assert r.code == 2 and said in r.err, r.err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_robot_that_is_not_the_log_s_is_refused(log, tmp_path, caplog):
+    """It had been drawn frozen at 0 in every frame, exit 0."""
+    other = tmp_path / "other.yaml"
+    other.write_text((CONFIGS / "robots" / "simon.yaml").read_text().replace(
+        "torso_yaw", "waist_yaw"))
+    r = run_cli("view", str(log), "--robot", str(other), "--filmstrip", str(tmp_path / "s.png"))
+    assert r.code == 0, r.err
+    assert "lacks joint(s) waist_yaw of robot" in caplog.text and "drawn at 0" in caplog.text
+    tiny = tmp_path / "tiny.yaml"
+    tiny.write_text("name: tiny\nlinks:\n  base: {}\n  a: {mass: 1, com: [0, 0, -0.1], "
+                    "inertia: [0.01, 0.01, 0.01]}\njoints:\n  hinge: {type: revolute, parent: "
+                    "base, child: a, axis: [0, 1, 0], limits: {lower: -1, upper: 1}}\n")
+    r = run_cli("view", str(log), "--robot", str(tiny), "--filmstrip", str(tmp_path / "t.png"))
+    assert r.code == 2 and "has none of robot 'tiny''s joints" in r.err, r.err
+    assert not (tmp_path / "t.png").exists()

@@ -53,15 +53,19 @@ def table1_joints(runs: list[RunLog], dofs=None, primary=None, n: int = 3) -> tu
                               f"{did_you_mean(unknown[0], names)}", runs[0].path)
     if dofs:   # patterns expanded in place, the given order kept
         dofs = list(dict.fromkeys(x for d in dofs for x in (_matching(names, [d]) or [d])))
+    moved = set()
+    for r in runs:
+        p = r.first("primary")
+        if p is not None and len(p):
+            q = p.fields["q"]
+            moved |= {nm for nm, span in zip(p.names, np.ptp(q, axis=0)) if span > PRIMARY_RANGE}
     if not dofs and not primary and all(d in names for d in TABLE1_DOFS):
-        return list(TABLE1_DOFS), list(TABLE1_TRACKED)
+        # the paper's tracked arm, over the joints the primary motion moves in it: a joint of
+        # it the motion holds still swings as secondary motion under a low-gain technique, and
+        # had counted as tracking error (5.5x the figure bench/tennis_table.py prints)
+        arm = _matching(names, TABLE1_TRACKED)
+        return list(TABLE1_DOFS), [nm for nm in arm if nm in moved] or arm
     if not primary:
-        moved = set()
-        for r in runs:
-            p = r.first("primary")
-            if p is not None and len(p):
-                q = p.fields["q"]
-                moved |= {nm for nm, span in zip(p.names, np.ptp(q, axis=0)) if span > PRIMARY_RANGE}
         primary = [nm for nm in names if nm in moved]
     prim = set(_matching(names, primary))
     if not dofs:

@@ -11,6 +11,7 @@ writes a GIF or MP4 and ``--filmstrip`` a PNG strip, rendered offscreen (:mod:`.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 
@@ -221,6 +222,10 @@ def _filmstrip(args, items) -> str:
                               "(e.g. 0.5,1.5,2.5)", None) from None
         if not times:
             raise ConfigError("--times: no time given (e.g. 0.5,1.5,2.5)", None)
+        outside = [t for t in times if not (math.isfinite(t) and 0 <= t <= t_end + 1e-9)]
+        if outside:
+            raise ConfigError(f"--times: {outside[0]:g} s is not a time of the run "
+                              f"(0 .. {t_end:.2f} s)", "<command line>")
         marks: set = set()
     else:
         times, marks = default_times(t_end, [it[4] for it in items if not isinstance(it[4], str)])
@@ -232,7 +237,30 @@ def _filmstrip(args, items) -> str:
     return f"secact view: wrote {args.filmstrip} ({len(rows)} row(s) x {len(times)} frames)"
 
 
+def _check_numbers(args) -> None:
+    """Refuse a number option no view can use, before anything starts (a port out of range had
+    hung the viewer for good; a speed off the slider, a traceback; NaN, served forever)."""
+    def bad(flag, value, want):
+        raise ConfigError(f"{flag} {value:g}: expected {want}", "<command line>")
+    if not 1 <= args.port <= 65535:
+        bad("--port", args.port, "a port number 1..65535")
+    if not (math.isfinite(args.speed) and SPEED_MIN <= args.speed <= SPEED_MAX):
+        bad("--speed", args.speed, f"a playback speed {SPEED_MIN:g}..{SPEED_MAX:g}")
+    if args.fps is not None and not (math.isfinite(args.fps) and 0 < args.fps <= 240):
+        bad("--fps", args.fps, "frames per second, above 0 and at most 240")
+    if not (math.isfinite(args.time) and args.time >= 0):
+        bad("--time", args.time, "a time of the run >= 0 [s]")
+    if args.exit_after is not None and not (math.isfinite(args.exit_after)
+                                            and args.exit_after > 0):
+        bad("--exit-after", args.exit_after, "seconds, above 0")
+
+
+#: The replay's playback speeds (its slider's range).
+SPEED_MIN, SPEED_MAX = 0.05, 4.0
+
+
 def _run(args, registry) -> int:
+    _check_numbers(args)
     from secact.outputs import check_output_files
     for src in args.source:
         if not os.path.isfile(src):

@@ -6,6 +6,7 @@ at this machine, not for the lab network.
 """
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass
@@ -37,6 +38,9 @@ class Track:
         return self.q[max(0, min(i, len(self.t) - 1))]
 
 
+_log = logging.getLogger("secact.view")
+
+
 def tracks_from_run(run, model: RobotModel, roles=("measured", "simulated")) -> dict[str, Track]:
     """The tracks of a decoded :class:`~secact.plugins.report.logdata.RunLog` for ``roles``,
     mapped by joint name onto ``model`` (joints a channel lacks stay at 0)."""
@@ -46,10 +50,28 @@ def tracks_from_run(run, model: RobotModel, roles=("measured", "simulated")) -> 
         if s is None or not len(s):
             continue
         q = np.zeros((len(s), model.dof))
+        lacking, nonfinite = [], []
         for i, name in enumerate(model.joint_names):
             col = s.joint(name)
-            if col is not None:
-                q[:, i] = np.nan_to_num(col)
+            if col is None:
+                lacking.append(name)
+                continue
+            if not np.all(np.isfinite(col)):
+                nonfinite.append(f"{name} ({int(np.sum(~np.isfinite(col)))})")
+            q[:, i] = np.nan_to_num(col)
+        if len(lacking) == model.dof:
+            # another robot's log (or a robot file edited since): a robot frozen at 0 in
+            # every frame, exit 0, had been all one saw
+            from secact.errors import ConfigError
+            raise ConfigError(f"channel {s.channel} has none of robot '{model.name}''s joints "
+                              f"(it has {', '.join(list(s.names)[:4])}...): give the log's "
+                              f"robot with --robot", run.path)
+        if lacking:
+            _log.warning("%s: channel %s lacks joint(s) %s of robot '%s': drawn at 0",
+                         run.path, s.channel, ", ".join(lacking), model.name)
+        if nonfinite:
+            _log.warning("%s: channel %s has NaN/infinite samples (count) on %s: drawn at 0 "
+                         "there", run.path, s.channel, ", ".join(nonfinite))
         out[role] = Track(role, s.t(run.rate_hz), q)
     return out
 
@@ -212,7 +234,7 @@ class Viewer:
             self.slider = srv.gui.add_slider("time [s]", 0.0, max(self.t_end, dt), dt,
                                              float(np.clip(start_time, 0.0, self.t_end)))
             self.playing = srv.gui.add_checkbox("play", play)
-            self.speed = srv.gui.add_slider("speed", 0.05, 2.0, 0.05, float(speed))
+            self.speed = srv.gui.add_slider("speed", 0.05, 4.0, 0.05, float(speed))
             self.readout = srv.gui.add_markdown("")
             self.slider.on_update(lambda ev: self.show(self.slider.value))
             self.show(self.slider.value)
