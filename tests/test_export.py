@@ -107,3 +107,38 @@ def test_an_export_that_fails_half_way_keeps_the_earlier_file(tmp_path, monkeypa
         mcap_writer.export_mcap(log, out)
     assert len(seen) > 20 and out.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.lcmlog", "run.mcap"]
+
+
+def _status(tick: int, state: int):
+    from secact.msgs import node_status_t
+    m = node_status_t()
+    m.utime, m.tick, m.graph, m.node, m.process, m.state = tick * 1000, tick, "g", "driver", "p", state
+    m.counter_names, m.counter_values, m.n_counters, m.message = [], [], 0, ""
+    return m
+
+
+def test_every_tool_says_a_run_did_not_end_and_an_event_did_not_decode(tmp_path, caplog):
+    """A killed run's log had read as a whole run, and a corrupted event had been dropped
+    without a word by metrics, export and view (only the report said so)."""
+    from secact.msgs import node_status_t
+    from secact.plugins.report.logdata import load_log
+    from secact.scheduler import STATUS_CHANNEL
+    killed = tmp_path / "killed.lcmlog"
+    _log(killed, [("MEASURED", _state(k, [0.0, 0.1])) for k in range(30)]
+         + [(STATUS_CHANNEL, _status(20, node_status_t.RUNNING))])
+    load_log(killed)
+    assert "the run did not end: no node reported its end (the last status is of tick 20" \
+        in caplog.text
+    caplog.clear()
+    done = tmp_path / "done.lcmlog"
+    _log(done, [("MEASURED", _state(k, [0.0, 0.1])) for k in range(30)]
+         + [(STATUS_CHANNEL, _status(29, node_status_t.DONE))])
+    load_log(done)
+    assert caplog.text == ""
+    data = bytearray(done.read_bytes())
+    at = data.index(b"MEASURED", len(data) // 2) + len(b"MEASURED")
+    data[at:at + 8] = b"\xff" * 8   # a state's fingerprint: an event no type decodes
+    bad = tmp_path / "bad.lcmlog"
+    bad.write_bytes(bytes(data))
+    load_log(bad)
+    assert "1 event(s) could not be decoded and are left out (MEASURED: 1)" in caplog.text

@@ -136,6 +136,12 @@ def test_log_without_recorded_graph_uses_graph_file_or_names(runs, tmp_path):
     assert inferred.rate_hz == 1000.0  # from utime over tick
     html = _report(tmp_path, [bare], "bare_g.html", "--graph", str(CONFIGS / "tennis_sil.yaml"))
     assert "from --graph" in html and "<td class=\"l\">technique</td>" in html
+    # another graph's roles are refused, naming what the log has and that graph does not
+    # write (the F&F graph's roles had labelled a SIL log's run, the baseline's a technique's)
+    r = run_cli("report", str(bare), "-o", str(tmp_path / "x.html"), "--graph",
+                str(CONFIGS / "tennis_baseline.yaml"))
+    assert r.code == 2 and "not recorded from graph" in r.err and "TECH_COMMAND" in r.err, r.err
+    assert not (tmp_path / "x.html").exists()
 
 
 def test_bad_input_is_one_line_exit_2(tmp_path):

@@ -416,6 +416,22 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
     prefix = (data or {}).get("channel_prefix", "") if data else ""
     rate = float(((data or {}).get("clock") or {}).get("rate_hz", 0) or 0)
     kinds, ntypes, writers, _ = _graph_structure(data, registry) if data else ({}, {}, {}, {})
+    if source == "file" and writers:
+        # another graph's roles (and robot) on this log had labelled an F&F run "baseline"
+        # and measured it against a robot sharing none of its joints, without a word
+        logged = {w[len(prefix):] if prefix and w.startswith(prefix) else w for w in types
+                  if types[w] != "node_status_t" and types[w] != "graph_info_t"}
+        foreign = sorted(logged - set(writers))
+        if not logged & set(writers) or foreign:
+            raise ConfigError(f"not recorded from graph {graph}: the log has "
+                              + (f"channel(s) {', '.join(foreign[:5])} that the graph does not "
+                                 f"write" if foreign else
+                                 f"none of the channels it writes "
+                                 f"({', '.join(sorted(writers)[:5])})")
+                              + "; give the graph the log was recorded from", path)
+    elif source == "log" and graph is not None:
+        _log.warning("%s: --graph %s not used: the log carries the graph it was recorded "
+                     "from ('%s')", path, graph, (data or {}).get("name", "?"))
 
     series: dict[str, Series] = {}
     status: dict[str, NodeStatus] = {}
@@ -441,6 +457,15 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
     if rate <= 0:
         rate = _rate_from_utime(series) or 1000.0
     name = (data or {}).get("name") or Path(path).stem
+    if undecoded:   # every tool says so, not only the report (metrics, export, view had not)
+        _log.warning("%s: %s event(s) could not be decoded and are left out (%s)", path,
+                     sum(undecoded.values()), ", ".join(f"{c}: {n}" for c, n in
+                                                        sorted(undecoded.items())))
+    ended = (msgs.node_status_t.DONE, msgs.node_status_t.FAULT)
+    if status and not truncated and not any(st.state in ended for st in status.values()):
+        last = max((st.ticks[-1] for st in status.values() if st.ticks), default=0)
+        _log.warning("%s: the run did not end: no node reported its end (the last status is of "
+                     "tick %d, running): a run killed while recording", path, last)
     only = [n for n in (graph_info.only.split(",") if graph_info is not None else []) if n]
     # (the file as given on the command line, relative to where the run started: its folder
     # is the graph's base_dir)
