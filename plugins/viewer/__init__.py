@@ -237,6 +237,20 @@ def _filmstrip(args, items) -> str:
     return f"secact view: wrote {args.filmstrip} ({len(rows)} row(s) x {len(times)} frames)"
 
 
+#: How much lower than a normal process a live viewer runs (os.nice): on a 2-core machine a
+#: viewer at the run's own priority had taken the run from 6-10 % to 22-58 % late ticks.
+FOLLOW_NICE = 10
+
+
+def _below_the_run() -> None:
+    """Lower this process's CPU priority: the run it follows must not wait for its drawing
+    (a run under SCHED_FIFO never does; an ordinary one shares the CPUs with it)."""
+    try:
+        os.nice(FOLLOW_NICE)
+    except OSError:   # not permitted here: drawn at the run's priority
+        pass
+
+
 def _check_numbers(args) -> None:
     """Refuse a number option no view can use, before anything starts (a port out of range had
     hung the viewer for good; a speed off the slider, a traceback; NaN, served forever)."""
@@ -271,6 +285,7 @@ def _run(args, registry) -> int:
         if len(args.source) > 1:
             raise ConfigError("--follow draws one live run: give one log or graph", None)
         args.source = args.source[0]
+        _below_the_run()
         robot_path, bus, chans, types = _live_channels(args, registry)
         model = _robot(args, robot_path, args.source)
         parts = robot_parts(model, args.geometry)
