@@ -198,3 +198,31 @@ def test_a_robot_that_is_not_the_log_s_is_refused(log, tmp_path, caplog):
     r = run_cli("view", str(log), "--robot", str(tiny), "--filmstrip", str(tmp_path / "t.png"))
     assert r.code == 2 and "has none of robot 'tiny''s joints" in r.err, r.err
     assert not (tmp_path / "t.png").exists()
+
+
+def test_default_filmstrip_frames_are_over_the_motion_not_the_whole_log():
+    """A 60 s log whose swing took its first 4 s had been shown at 0, 12, ..., 60 s: the
+    robot at rest in every frame."""
+    from secact.plugins.viewer.filmstrip import SETTLE_S, default_times
+    t = np.arange(60000) / 1000.0
+    qd = np.where(t < 3.7, 1.0, 0.0)[:, None] * np.ones((1, 3))
+
+    class Series:
+        fields = {"qd": qd}
+
+        def t(self, rate):
+            return t
+
+        def __len__(self):
+            return len(t)
+    primary = Series()
+
+    class Run:
+        rate_hz = 1000.0
+
+        def first(self, role):
+            return primary if role == "primary" else None
+    times, marks = default_times(60.0, [Run()])
+    assert times[0] == 0.0 and times[-1] == pytest.approx(3.7 + SETTLE_S, abs=2e-3)
+    assert len(times) == 6 and not marks
+    assert default_times(60.0, [])[0][-1] == 60.0   # nothing known of the motion: the log

@@ -47,9 +47,37 @@ def push_times(run) -> list[float]:
     return out
 
 
+#: Seconds shown after the primary motion (or a push) ends: the follow-through.
+SETTLE_S = 1.0
+#: Joint speed [rad/s] of the primary motion above which it is moving.
+MOVING_SPEED = 0.05
+
+
+def motion_end(runs, t_end: float) -> float:
+    """Where the frames of a strip end: ``SETTLE_S`` after the last moment any run's primary
+    motion moves or a push ends, at most ``t_end`` (a 60 s log whose swing takes its first 4 s
+    had been shown at 0, 12, ..., 60 s: the robot at rest in every frame); ``t_end`` for runs
+    without a primary motion."""
+    ends = []
+    for r in runs:
+        p = r.first("primary")
+        if p is not None and len(p) and "qd" in p.fields:
+            moving = np.flatnonzero(np.nanmax(np.abs(p.fields["qd"]), axis=1) > MOVING_SPEED)
+            if len(moving):
+                ends.append(float(p.t(r.rate_hz)[moving[-1]]))
+        truth = r.first("push_truth")
+        if truth is not None and len(truth):
+            on = np.flatnonzero(np.linalg.norm(truth.fields["force"], axis=1) > 0)
+            if len(on):
+                ends.append(float(truth.t(r.rate_hz)[on[-1]]))
+    return min(t_end, max(ends) + SETTLE_S) if ends else t_end
+
+
 def default_times(t_end: float, runs=(), n: int = DEFAULT_FRAMES) -> tuple[list[float], set]:
-    """``n`` times evenly over [0, ``t_end``] and the push times of the first run with a push;
-    returns the sorted times and the set of those that are push times."""
+    """``n`` times evenly over the motion (from 0 to :func:`motion_end`) and the push times of
+    the first run with a push; returns the sorted times and the set of those that are push
+    times."""
+    t_end = motion_end(runs, t_end)
     even = list(np.linspace(0.0, t_end, n)) if n > 1 else [t_end / 2]
     push: list[float] = []
     for r in runs:
