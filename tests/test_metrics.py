@@ -488,3 +488,15 @@ def test_a_control_log_shorter_than_the_run_is_noted(logs, tmp_path, registry):
     m = compute(load_log(run, registry), load_log(short, registry))
     assert any("the control log ends at tick 1999, the run at 5999" in n for n in m.notes), \
         m.notes
+
+
+def test_the_most_secondary_joint_is_not_one_the_primary_moves(logs, registry):
+    """A SIL run's right_shoulder_x (the swing's own tracking lag) had been named its "most
+    secondary" joint, above the passive left arm."""
+    from dataclasses import replace
+    run, *_ = logs
+    m = compute_log(run, registry)
+    assert m.primary_joints == ["right_shoulder_x"]
+    lagging = replace(m.joints["right_shoulder_x"], variance=10.0)
+    m.joints["right_shoulder_x"] = lagging          # a lag larger than any secondary motion
+    assert m.most_secondary().joint == "left_shoulder_x"

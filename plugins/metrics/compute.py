@@ -127,6 +127,9 @@ class RunMetrics:
     #: sample times [s] and secondary motion per joint [rad] (for plots; not in :meth:`as_dict`)
     t: np.ndarray | None = field(default=None, repr=False)
     secondary: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: the joints the primary motion moves (by more than :data:`PRIMARY_MOVE_RAD`): what is
+    #: left of them is tracking lag, not secondary action
+    primary_joints: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (NaN -> None)."""
@@ -161,8 +164,11 @@ class RunMetrics:
         return {k: v for k, v in out.items() if math.isfinite(v)}
 
     def most_secondary(self) -> JointMetrics | None:
-        """The joint with the largest secondary motion (standard deviation)."""
-        js = list(self.joints.values())
+        """The joint with the largest secondary motion (standard deviation), among those the
+        primary motion does not move where there are any (a primary joint's tracking lag had
+        been named the "most secondary" of a SIL run)."""
+        js = [j for j in self.joints.values() if j.joint not in self.primary_joints] \
+            or list(self.joints.values())
         return max(js, key=lambda j: j.variance) if js else None
 
     def summary_line(self) -> str:
@@ -226,6 +232,10 @@ def _model(run, notes):
         return None
 
 
+#: A joint the primary motion moves by more than this [rad] (1 degree) is a primary joint.
+PRIMARY_MOVE_RAD = math.radians(1.0)
+
+
 def _finite(x: np.ndarray, names: list, ticks: np.ndarray, channel: str,
             notes: list) -> np.ndarray:
     """``x`` (samples x joints) with its NaN and infinite samples interpolated over from their
@@ -270,6 +280,7 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
     q = _finite(meas.at_ticks(ticks), names, ticks, meas.channel, notes)
     prim = run.first("primary")
     delay = None
+    moved: list[str] = []   # with a control log: the primary is not subtracted
     stop = None
     if prim is not None and len(prim):
         speed = np.nanmax(np.abs(prim.at_ticks(ticks, "qd")), axis=1)
@@ -297,6 +308,7 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
         cols = [prim.names.index(n) if n in prim.names else -1 for n in names]
         pq = _finite(prim.at_ticks(ticks), list(prim.names), ticks, prim.channel, notes)
         ref = np.stack([pq[:, c] if c >= 0 else np.zeros(len(ticks)) for c in cols], axis=1)
+        moved = [n for n, c in zip(names, cols) if c >= 0 and np.ptp(pq[:, c]) > PRIMARY_MOVE_RAD]
         if any(c < 0 for c in cols):
             notes.append("joints without a primary motion are compared with 0: "
                          + ", ".join(n for n, c in zip(names, cols) if c < 0))
@@ -368,7 +380,7 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
     dur = (ticks[-1] - ticks[0]) / run.rate_hz
     return RunMetrics(run.path, label or run.technique, run.rate_hz, reference, delay, stop, dur,
                       jm, cms, notes, t=(ticks - ticks[0]) / run.rate_hz,
-                      secondary={n: e[:, col[n]] for n in sel})
+                      secondary={n: e[:, col[n]] for n in sel}, primary_joints=moved)
 
 
 def compute_log(path: str | os.PathLike, registry=None, control: str | os.PathLike | None = None,
