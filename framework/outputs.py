@@ -28,6 +28,21 @@ def _device(path: Path) -> bool:
         return False
 
 
+def _unwritable(path: Path) -> str | None:
+    """Why ``path`` cannot be written as a file (a folder there, or a nearest existing folder
+    above it that this process may not write in), or ``None``."""
+    if path.is_dir():
+        return "a folder, not a file: give the file's name"
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{parent} is not a folder"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"cannot write in {parent} (permission denied)"
+    return None
+
+
 def check_output_files(outputs: Iterable[tuple[str, str | Path | None]],
                        inputs: Iterable[tuple[str, str | Path | None]] = (),
                        where: str | None = None, fix: str | None = None) -> None:
@@ -40,6 +55,9 @@ def check_output_files(outputs: Iterable[tuple[str, str | Path | None]],
     for i, (what, path) in enumerate(outs):
         if _device(path):
             continue
+        problem = _unwritable(path)
+        if problem:   # said now, not after the work (a report had computed 10 s first)
+            raise ConfigError(f"{what}: {problem}", str(path))
         for other, opath in outs[:i]:
             if _same(path, opath):
                 raise ConfigError(f"{what} and {other} are one file: the one written last "

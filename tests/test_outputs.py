@@ -149,3 +149,17 @@ def test_a_number_with_an_underscore_is_no_duration():
     """float('1_0') is 10.0: `--duration 1_0` had run 10 s."""
     res = run_cli_process("run", str(DEMO), "--duration", "1_0", "--no-record")
     assert res.returncode == 2 and "'1_0' is not a number" in res.stderr, res.stderr
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_the_work(tennis_log, tmp_path):
+    """`report -o DIR` had computed for 10 s and then failed; `metrics --json DIR` had
+    printed its whole table first."""
+    for args in (["report", str(tennis_log), "-o", str(tmp_path)],
+                 ["metrics", str(tennis_log), "--json", str(tmp_path)]):
+        r = run_cli(*args)
+        assert r.code == 2 and "a folder, not a file" in r.err, r.err
+        assert "secondary" not in r.out   # nothing computed, nothing printed
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = run_cli("report", str(tennis_log), "-o", str(blocker / "r.html"))
+    assert r.code == 2 and f"{blocker} is not a folder" in r.err, r.err
