@@ -342,3 +342,18 @@ def test_a_robot_file_naming_its_urdf_by_package_draws_its_meshes(meshbot, tmp_p
     parts = robot_parts(load_robot(robot))
     assert {p.source for p in parts} == {"visual"}
     assert "package://meshbot/meshes/base.stl" in {p.name for p in parts}
+
+
+def test_a_decimated_mesh_is_kept_for_the_next_command(tmp_path, monkeypatch):
+    """A CAD-sized part had been decimated again (4-12 s) on every view and report."""
+    from secact.plugins.viewer import meshes
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    m = trimesh.creation.icosphere(subdivisions=5)
+    v, f = np.asarray(m.vertices), np.asarray(m.faces)
+    first = meshes.decimate(v, f, 1000)
+    assert len(first[1]) <= 1000 and len(list((tmp_path / "secact" / "meshes").iterdir())) == 1
+    monkeypatch.setattr(meshes, "_decimate", lambda *a: pytest.fail("decimated again"))
+    again = meshes.decimate(v, f, 1000)
+    assert np.array_equal(first[0], again[0]) and np.array_equal(first[1], again[1])
+    with pytest.raises(pytest.fail.Exception):
+        meshes.decimate(v, f, 999)   # another budget is another mesh

@@ -10,6 +10,7 @@ all of them: the rest of the robot is still worth seeing.
 """
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass
 from functools import lru_cache
@@ -158,9 +159,42 @@ def robot_parts(model: RobotModel, geometry: str = "auto", warn=None) -> list[Pa
 def decimate(vertices: np.ndarray, faces: np.ndarray,
              max_faces: int) -> tuple[np.ndarray, np.ndarray]:
     """A coarser copy of a mesh with at most about ``max_faces`` faces, by vertex clustering on
-    a grid (what an offscreen painter can afford; the shape stays, small detail goes)."""
+    a grid (what an offscreen painter can afford; the shape stays, small detail goes).
+
+    Kept in ``$XDG_CACHE_HOME/secact/meshes`` (default ``~/.cache``) by a hash of the mesh and
+    ``max_faces``: a CAD-sized part (300k faces) took 4-12 s to decimate on every command."""
     if len(faces) <= max_faces:
         return vertices, faces
+    import hashlib
+    h = hashlib.sha1(np.ascontiguousarray(vertices, dtype=float).tobytes())
+    h.update(np.ascontiguousarray(faces, dtype=np.int64).tobytes())
+    h.update(str(max_faces).encode())
+    path = _cache_dir() / f"{h.hexdigest()[:24]}.npz"
+    try:
+        with np.load(path) as z:
+            return z["v"], z["f"]
+    except (OSError, KeyError, ValueError):
+        pass
+    v, f = _decimate(vertices, faces, max_faces)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        part = path.with_name(f".{path.stem}.{os.getpid()}.npz")
+        np.savez(part, v=v, f=f)
+        os.replace(part, path)   # atomic: several commands may decimate at once
+    except OSError:   # a read-only cache: decimated again next time
+        pass
+    return v, f
+
+
+def _cache_dir():
+    from pathlib import Path
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "secact" / "meshes"
+
+
+def _decimate(vertices: np.ndarray, faces: np.ndarray,
+              max_faces: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`decimate` without the cache."""
     span = float(np.ptp(vertices, axis=0).max()) or 1.0
     cells = 64
     while cells >= 2:
