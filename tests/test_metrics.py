@@ -459,6 +459,10 @@ def test_the_two_logs_of_a_split_run_are_measured_and_reported_as_one_run(tmp_pa
     rep = run_cli("report", *parts, "-o", str(tmp_path / "r.html"))
     assert rep.code == 0, rep.err
     assert "joined the parts" in rep.out and "(1 log(s)" in rep.out
+    # the viewer draws them as one run too (it had shown two rows, as two runs)
+    view = run_cli("view", *parts, "--filmstrip", str(tmp_path / "s.png"))
+    assert view.code == 0, view.err
+    assert "joined the parts" in view.out and "(1 row(s)" in view.out, view.out
     # one part alone is still the part it is
     alone = run_cli("metrics", parts[0])
     assert alone.code != 0 and "joined" not in alone.out

@@ -152,14 +152,30 @@ def _items(args, registry) -> list[tuple]:
     from secact.plugins.report.metrics import unique_labels
     roles = ("measured", "simulated") + (("primary",) if args.primary or
                                          len(args.source) > 1 or args.filmstrip else ())
+    from secact.plugins.report.logdata import merge_parts
+    loaded = [src if _robot_file(src) else load_log(src, registry, args.graph)
+              for src in args.source]
+    # the logs of a graph split over processes are drawn as the one run they are (as metrics
+    # and report measure them), where the first of its parts was given
+    merged, joined = merge_parts([x for x in loaded if not isinstance(x, str)])
+    for line in joined:
+        print(f"secact view: {line}")
+    of_part = {part: m for m in merged for part in (m.parts or [m.path])}
+    order, seen = [], set()
+    for x in loaded:
+        m = x if isinstance(x, str) else of_part.get(x.path, x)
+        if id(m) not in seen:
+            seen.add(id(m))
+            order.append(m)
     runs, items = [], []
-    for src in args.source:
-        if _robot_file(src):
+    for run in order:
+        if isinstance(run, str):
+            src = run
             model = _robot(argparse.Namespace(robot=None), src)
             runs.append((os.path.basename(src), model,
                          {"measured": Track("measured", np.zeros(1), np.zeros((1, model.dof)))}))
             continue
-        run = load_log(src, registry, args.graph)
+        src = run.parts[0] if run.parts else run.path
         model = _robot(args, run.robot_path, src)
         tracks = tracks_from_run(run, model, roles)
         if not any(r in tracks for r in ("measured", "simulated")):
