@@ -72,12 +72,19 @@ def _num(x) -> float | None:
 
 
 def _fl(xs) -> list:
-    return [_num(x) for x in xs]
+    v = [float(x) for x in xs]
+    total = sum(v)
+    if total - total == 0:   # all finite (x - x is 0 only for finite x): the common case
+        return v
+    return [x if math.isfinite(x) else None for x in v]
 
 
 def _joints(names, **cols) -> dict:
-    return {n: {k: _num(v[i]) for k, v in cols.items() if len(v) == len(names)}
-            for i, n in enumerate(names)}
+    """``{joint: {column: value}}`` from the columns (lists from :func:`_fl`) that have one
+    value per joint."""
+    keys = [k for k, v in cols.items() if len(v) == len(names)]
+    rows = zip(*(cols[k] for k in keys)) if keys else ((),) * len(names)
+    return {n: dict(zip(keys, row)) for n, row in zip(names, rows)}
 
 
 def to_json(type_name: str, m, log_time_ns: int) -> dict:
@@ -86,18 +93,21 @@ def to_json(type_name: str, m, log_time_ns: int) -> dict:
            "tick": int(m.tick), "utime": int(m.utime)}
     if type_name == "joint_state_t":
         names = list(m.names)
-        out.update(name=names, position=_fl(m.q), velocity=_fl(m.qd), effort=_fl(m.tau),
-                   joints=_joints(names, position=m.q, velocity=m.qd, effort=m.tau))
+        q, qd, tau = _fl(m.q), _fl(m.qd), _fl(m.tau)
+        out.update(name=names, position=q, velocity=qd, effort=tau,
+                   joints=_joints(names, position=q, velocity=qd, effort=tau))
     elif type_name == "joint_command_t":
         names = list(m.names)
-        out.update(name=names, position=_fl(m.q), velocity=_fl(m.qd), effort=_fl(m.tau_ff),
-                   joints=_joints(names, position=m.q, velocity=m.qd, effort=m.tau_ff))
+        q, qd, tau = _fl(m.q), _fl(m.qd), _fl(m.tau_ff)
+        out.update(name=names, position=q, velocity=qd, effort=tau,
+                   joints=_joints(names, position=q, velocity=qd, effort=tau))
         if int(getattr(m, "n_gains", 0)):
             out.update(kp=_fl(m.kp), kd=_fl(m.kd))
     elif type_name == "motion_sample_t":
         names = list(m.names)
-        out.update(name=names, position=_fl(m.q), velocity=_fl(m.qd), acceleration=_fl(m.qdd),
-                   joints=_joints(names, position=m.q, velocity=m.qd, acceleration=m.qdd))
+        q, qd, qdd = _fl(m.q), _fl(m.qd), _fl(m.qdd)
+        out.update(name=names, position=q, velocity=qd, acceleration=qdd,
+                   joints=_joints(names, position=q, velocity=qd, acceleration=qdd))
     elif type_name == "external_force_t":
         # (the confidence is the message's, one for all its wrenches)
         out.update(name=list(m.names), tau_ext=_fl(m.tau_ext), confidence=_num(m.confidence),
@@ -186,7 +196,7 @@ def _write(out_path: Path, log_path, run, prefix: str, roles: dict, fps: dict,
                 t_ns = int(ev.timestamp) * 1000
                 w.add_message(channel_id=cid, log_time=t_ns, publish_time=t_ns,
                               sequence=counts.get(topic, 0),
-                              data=json.dumps(to_json(tn, m, t_ns)).encode())
+                              data=json.dumps(to_json(tn, m, t_ns), allow_nan=False).encode())
                 counts[topic] = counts.get(topic, 0) + 1
         finally:
             log.close()
