@@ -504,3 +504,15 @@ def test_the_most_secondary_joint_is_not_one_the_primary_moves(logs, registry):
     lagging = replace(m.joints["right_shoulder_x"], variance=10.0)
     m.joints["right_shoulder_x"] = lagging          # a lag larger than any secondary motion
     assert m.most_secondary().joint == "left_shoulder_x"
+
+
+def test_the_json_says_its_units(logs, tmp_path):
+    """`--json` had given rms in rad where the table prints deg, with no word of units."""
+    run, *_ = logs
+    out = tmp_path / "m.json"
+    assert run_cli("metrics", str(run), "--json", str(out)).code == 0
+    doc = json.loads(out.read_text())
+    assert doc["units"]["joints.rms"] == "rad" and doc["units"]["chains.ee_rms"] == "m"
+    joint = next(iter(doc["runs"][0]["joints"].values()))
+    # every number field of a joint has its unit said
+    assert {f"joints.{k}" for k, v in joint.items() if isinstance(v, float)} <= set(doc["units"])

@@ -52,6 +52,21 @@ def _add_arguments(p) -> None:
                    help="graph file, for logs that do not carry their graph")
 
 
+#: The unit of each figure in ``--json`` (SI, angles in rad: the table prints deg). A
+#: prismatic joint's figures are in m where these say rad.
+UNITS = {
+    "joints.variance": "rad^2", "joints.rms": "rad", "joints.p2p": "rad",
+    "joints.msj": "rad^2/s^6 (mean squared jerk)", "joints.dimensionless_jerk": "1 (log)",
+    "joints.lag_s": "s", "joints.xcorr": "1", "joints.coherence": "1",
+    "joints.dynamic_share": "1", "joints.below_low": "1 (share)", "joints.above_high": "1 (share)",
+    "joints.follow_through.decay_time": "s (settled false: not settled within it)",
+    "chains.ee_msj": "m^2/s^6", "chains.ee_dimensionless_jerk": "1 (log)",
+    "chains.ee_variance": "m^2", "chains.ee_rms": "m", "chains.ee_p2p": "m", "chains.stc": "1",
+    "chains.pairs": "[parent, child, lag s, correlation]", "delay_s": "s", "stop_s": "s",
+    "duration_s": "s", "rate_hz": "Hz",
+}
+
+
 def _run(args, registry) -> int:
     ctl = list(args.control)
     if ctl and len(ctl) not in (1, len(args.logs)):
@@ -84,7 +99,7 @@ def _run(args, registry) -> int:
         from pathlib import Path
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)   # as report and export do
         with open(args.json, "w") as fh:
-            json.dump({"runs": [m.as_dict() for m in out]}, fh, indent=1)
+            json.dump({"units": UNITS, "runs": [m.as_dict() for m in out]}, fh, indent=1)
         print(f"metrics: wrote {args.json}")
     return 0
 

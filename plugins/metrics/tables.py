@@ -62,7 +62,7 @@ def _cell(v, spec, scale, ft_window=None) -> str:
 def joint_table(m: RunMetrics, joints: list[str] | None = None) -> str:
     """One run: a row per joint, a column per metric (what ``secact metrics`` prints)."""
     cols = [("joint", None), ("RMS deg", ("rms", ".3f", DEG)), ("var rad2", ("variance", ".2e", 1)),
-            ("p2p deg", ("p2p", ".3f", DEG)), ("MSJ", ("msj", ".3g", 1)),
+            ("p2p deg", ("p2p", ".3f", DEG)), ("MSJ rad2/s6", ("msj", ".3g", 1)),
             ("LDLJ", None), ("parent", None), ("lag ms", ("lag_s", "+.0f", 1e3)),
             ("r", ("xcorr", "+.2f", 1)), ("coh", ("coherence", ".2f", 1)),
             ("dyn", ("dynamic_share", ".2f", 1)), ("<0.5Hz", ("below_low", ".2f", 1)),
