@@ -119,7 +119,8 @@ def tune_plan(loops: list, nodes: dict, primary=None) -> tuple[list, dict, dict]
         names = lp.joint_names
         hw_kp, hw_kd = np.asarray(lp.model.hw_kp, float), np.asarray(lp.model.hw_kd, float)
         prismatic = np.array([j.is_prismatic for j in lp.model.joints], dtype=bool)
-        keep = moved_joints(lp.pose_array(50), prismatic=prismatic) | lp.passive | (lp.kp >= hw_kp * (1 - 1e-9))
+        keep = (moved_joints(lp.pose_array(50), prismatic=prismatic) | lp.passive
+                | (lp.kp >= hw_kp * (1 - 1e-9)))
         for pat in primary or ():
             hit = np.zeros(len(names), dtype=bool)
             hit[select(pat, names)] = True

@@ -26,8 +26,8 @@ from dataclasses import replace
 import numpy as np
 
 from secact.errors import did_you_mean
-from secact.yamlsrc import not_a_name
 from secact.namematch import select
+from secact.yamlsrc import not_a_name
 
 from .derive import DeriveRule, derive_hardware, warn_derived, warn_placeholder_limits
 from .errors import RobotModelError
