@@ -790,7 +790,8 @@ def test_the_limit_hint_names_every_joint_held_on_a_limit_with_one_rest_that_fre
     from secact.plugins.design.command import _on_limit_hint
     model = SimpleNamespace(joint_names=["R_SH", "L_SH", "KNEE", "ARM"],
                             lower=np.array([0.0087, 0.0087, -2.0, -1.0]),
-                            upper=np.array([3.0, 3.0, 0.0, 1.0]))
+                            upper=np.array([3.0, 3.0, 0.0, 1.0]),
+                            joints=[SimpleNamespace(is_prismatic=False)] * 4)
     q = np.zeros((50, 4))
     q[:, 0] = q[:, 1] = 0.0087          # held (clamped) on the lower limit
     q[:, 3] = np.linspace(0.0, 1.0, 50)  # the motion moves ARM onto its upper limit
@@ -819,7 +820,8 @@ def test_the_suggested_pose_is_farther_off_a_limit_than_the_design_margin_on_any
     from secact.plugins.design.evaluate import limit_margins
     from secact.plugins.sources.motion import pose_inside
     ranges = np.geomspace(1e-3, 2 * np.pi, 40)
-    margin = limit_margins(SimpleNamespace(lower=-ranges / 2, upper=ranges / 2))
+    margin = limit_margins(SimpleNamespace(lower=-ranges / 2, upper=ranges / 2,
+                                           joints=[SimpleNamespace(is_prismatic=False)] * 40))
     for r, m in zip(ranges, margin):
         lo, hi = -r / 2, r / 2
         # (by more than the 4 significant digits the hint prints a pose with)

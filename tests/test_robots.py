@@ -112,7 +112,7 @@ def test_dual_arm_baseline_and_ff(tmp_path):
     runs = [load_log(base.with_suffix(".lcmlog")), load_log(ff.with_suffix(".lcmlog"))]
     dofs, primary = table1_joints(runs)
     assert set(primary) == {"right_shoulder_pitch", "right_shoulder_roll", "right_elbow",
-                            "right_wrist_pitch", "right_gripper"}   # (left gripper: held)
+                            "right_wrist_pitch"}   # (the grippers: held)
     assert robot.joint_names[k] in dofs and not set(dofs) & set(primary) and len(dofs) == 3
     row = table1_row(runs[1], "ff", dofs, primary)
     assert row.variance[robot.joint_names[k]] == pytest.approx(np.var(zf["state_q"][:, k]), rel=1e-3)
