@@ -41,7 +41,7 @@ def run_once(graph: str, duration: float, prefix: str, sets=()) -> tuple[int, in
     if r.returncode != 0:
         sys.exit(f"bench_view_follow: the run failed:\n{r.stdout}{r.stderr}")
     late = re.search(r"late ticks: (\d+)", r.stdout)
-    ticks = re.search(r": (\d+) ticks \(realtime\)", r.stdout)
+    ticks = re.search(r": (\d+) ticks \(realtime[,)]", r.stdout)
     if not late or not ticks:
         sys.exit(f"bench_view_follow: no late-tick count in the run summary:\n{r.stdout}")
     return int(late.group(1)), int(ticks.group(1)), r.stdout
