@@ -151,6 +151,12 @@ def test_bad_input_is_one_line_exit_2(tmp_path):
     junk.write_bytes(b"this is not an LCM log at all" * 10)
     r = run_cli("report", str(junk))
     assert r.code == 2 and r.err.count("\n") == 1, r.err
+    assert "not an LCM log (it does not start with an LCM event; a .lcmlog of 290 bytes)" \
+        in r.err, r.err
+    empty = tmp_path / "empty.lcmlog"
+    empty.write_bytes(b"")
+    r = run_cli("report", str(empty))
+    assert r.code == 2 and "an empty file, not a log" in r.err, r.err
 
 
 def test_a_log_cut_mid_event_is_read_up_to_it_and_said(runs, tmp_path):
@@ -210,3 +216,10 @@ def test_table1_joints_that_the_logged_robot_lacks_are_refused():
         table1_joints([run], dofs=["elbw"])
     with pytest.raises(ConfigError, match=r"--primary: 'hip\*' is no joint"):
         table1_joints([run], dofs=["elbow"], primary=["hip*"])
+
+
+def test_a_log_given_twice_is_noted(runs, tmp_path):
+    d, out = runs
+    log = str(out["sil"][0])
+    r = run_cli("metrics", log, log, "--json", str(tmp_path / "m.json"))
+    assert r.code == 0 and f"metrics: note: {log} is given 2 times" in r.out, r.out

@@ -173,6 +173,7 @@ def test_follow_draws_a_live_run(tmp_path):
     (["--fps", "-5", "--export", "x.gif"], "--fps -5: expected frames per second"),
     (["--exit-after", "nan"], "--exit-after nan: expected seconds"),
     (["--filmstrip", "x.png", "--times", "0.1,100"], "--times: 100 s is not a time of the run"),
+    (["--filmstrip", "x.png", "--camera", "45,nan"], "--camera: camera '45,nan': expected"),
 ])
 def test_number_options_no_view_can_use_are_refused(log, tmp_path, args, said):
     """A port out of range had hung the viewer for good (its --exit-after ignored), a speed

@@ -73,10 +73,11 @@ def _run(args, registry) -> int:
         raise ConfigError(f"--control given {len(ctl)} times for {len(args.logs)} logs: give "
                           "it once for all, or once per log", None)
     from secact.outputs import check_output_files
-    from secact.plugins.report.logdata import input_files, load_log, merge_parts
+    from secact.plugins.report.logdata import input_files, load_log, merge_parts, said_twice
     inputs = ([("the log", log) for log in args.logs] + [(f"--control {c}", c) for c in ctl]
               + [("--graph", args.graph)])
     check_output_files([("--json", args.json)], inputs)
+    said_twice(args.logs, "metrics")
     runs = [load_log(log, registry, args.graph) for log in args.logs]
     # and the files the logs name (the graph, the robot, the motion), once they are read
     check_output_files([("--json", args.json)], inputs + input_files(runs))

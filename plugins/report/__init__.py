@@ -44,6 +44,8 @@ def _run(args, registry) -> int:
     if graphs and len(graphs) not in (1, len(args.logs)):
         raise ConfigError(f"--graph given {len(graphs)} times for {len(args.logs)} logs: give it "
                           "once for all, or once per log", None)
+    from .logdata import said_twice
+    said_twice(args.logs, "report")
     runs = []
     for i, log in enumerate(args.logs):
         g = graphs[i if len(graphs) > 1 else 0] if graphs else None

@@ -380,7 +380,14 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
     finally:
         log.close()
     if not types:
-        raise ConfigError("the log holds no secact messages", path)
+        size = os.path.getsize(path)
+        with open(path, "rb") as fh:
+            head = fh.read(4)
+        # (an LCM log starts with its event sync word 0xEDA1DA01)
+        raise ConfigError("an empty file, not a log" if size == 0 else
+                          "the log holds no secact messages" if head == b"\xed\xa1\xda\x01" else
+                          f"not an LCM log (it does not start with an LCM event; a "
+                          f"{Path(path).suffix or 'file'} of {size} bytes)", path)
     truncated = None
     size = os.path.getsize(path)
     if read_to < size:
@@ -473,6 +480,17 @@ def load_log(path: str | os.PathLike, registry=None, graph: str | None = None) -
              if graph_info is not None and graph_info.file and base else graph)
     return RunLog(path, name, rate, series, status, data, source, robot, base, kinds, ntypes,
                   dict(undecoded), truncated, only, [path], gfile or None)
+
+
+def said_twice(logs, tool: str) -> None:
+    """Print a note for a log given more than once (``report L L``): each mention is measured,
+    or shown, as a run of its own."""
+    seen: dict = {}
+    for log in logs:
+        seen.setdefault(os.path.realpath(log), []).append(log)
+    for same in seen.values():
+        if len(same) > 1:
+            print(f"{tool}: note: {same[0]} is given {len(same)} times: each is a run of its own")
 
 
 def input_files(runs: list[RunLog]) -> list[tuple[str, str]]:

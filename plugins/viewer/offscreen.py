@@ -11,6 +11,7 @@ view need a browser and take seconds per picture.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,6 +39,8 @@ def parse_camera(spec: str) -> tuple[float, float]:
         return CAMERAS[spec]
     try:
         az, el = (float(x) for x in spec.split(","))
+        if not (math.isfinite(az) and math.isfinite(el)):
+            raise ValueError
     except ValueError:
         raise ValueError(f"camera {spec!r}: expected one of {', '.join(CAMERAS)} or AZIM,ELEV "
                          "in degrees (e.g. -40,14)") from None
