@@ -142,3 +142,12 @@ def test_every_tool_says_a_run_did_not_end_and_an_event_did_not_decode(tmp_path,
     bad.write_bytes(bytes(data))
     load_log(bad)
     assert "1 event(s) could not be decoded and are left out (MEASURED: 1)" in caplog.text
+
+
+def test_an_mcap_must_be_named_so(tmp_path):
+    """`export --mcap report.html` had written an MCAP under an .html name without a word."""
+    log = tmp_path / "run.lcmlog"
+    _log(log, [("MEASURED", _state(0, [0.0, 0.1]))])
+    r = run_cli("export", str(log), "--mcap", str(tmp_path / "report.html"))
+    assert r.code == 2 and "--mcap: an MCAP file's name ends in .mcap" in r.err, r.err
+    assert not (tmp_path / "report.html").exists()

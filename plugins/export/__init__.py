@@ -9,6 +9,8 @@ Every channel of the LCM log becomes a topic named by its role in the run (``/pr
 """
 from __future__ import annotations
 
+import os
+
 from secact import hookimpl
 from secact.errors import ConfigError
 from secact.records import CliCommand
@@ -28,10 +30,16 @@ def _run(args, registry) -> int:
     from secact.plugins.report.logdata import input_files
     inputs = [("the log", args.log), ("--graph", args.graph)]
     check_output_files([("--mcap", args.mcap)], inputs)
+
+    def check(run) -> None:
+        """The output against the files the log names, then its name (before any writing)."""
+        check_output_files([("--mcap", args.mcap)], inputs + input_files([run]))
+        device = os.path.exists(args.mcap) and not os.path.isfile(args.mcap)   # /dev/null
+        if not str(args.mcap).lower().endswith(".mcap") and not device:
+            # (as view insists on .gif/.mp4/.png: an MCAP named report.html opens as neither)
+            raise ConfigError("--mcap: an MCAP file's name ends in .mcap", str(args.mcap))
     try:
-        summary = export_mcap(args.log, args.mcap, registry, args.graph, check_outputs=lambda run:
-                              check_output_files([("--mcap", args.mcap)],
-                                                 inputs + input_files([run])))
+        summary = export_mcap(args.log, args.mcap, registry, args.graph, check_outputs=check)
     except OSError as exc:
         raise ConfigError(f"cannot write MCAP: {exc.strerror or exc}", args.mcap) from None
     print(f"mcap: {args.mcap} ({summary['messages']} messages on {len(summary['topics'])} "
