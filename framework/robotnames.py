@@ -71,8 +71,6 @@ def _check(name: str, kind: str, model) -> str | None:
             return None
         return (f"pattern '{name}' matches no {kind} of robot '{model.name}'"
                 f"{did_you_mean(name, choices)}")
-    if name in choices:
-        return None
     return f"'{name}' is not a {kind} of robot '{model.name}'{did_you_mean(name, choices)}"
 
 

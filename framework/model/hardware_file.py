@@ -100,11 +100,9 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
         if not isinstance(key, str):  # `on:` read as True would configure a joint "True"
             raise ctx.err(f"joints: {not_a_name(key)}", jdoc, key)
     for key, block in jdoc.items():
-        key = str(key)
         if any(c in key for c in "*?["):
             blocks.append((f"joints.{key}", key, block or {}))
     for key, block in jdoc.items():
-        key = str(key)
         if not any(c in key for c in "*?["):
             if key not in names:
                 where = ("a mimic joint follows its master; configure the master"

@@ -110,7 +110,7 @@ def _parse_keyframes(path: Path):
     for i, n in enumerate(joints):
         if not isinstance(n, str):  # `on` read as True would name a joint "True"
             raise bad(("joints", i), not_a_name(n, "joint name"))
-    names = [str(n) for n in joints]
+    names = list(joints)
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise bad(("joints",), f"joint(s) named twice: {', '.join(dup)}")
