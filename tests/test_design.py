@@ -645,9 +645,10 @@ RAISE = "joints: [pitch]\ntimes: [0, 0.2, 1.2, 1.6, 2.6, 2.8]\nframes: [[0], [0]
 def test_derived_gains_that_fail_along_the_motion_are_lowered_into_a_robot_file(tmp_path):
     """A bare URDF's gains are derived at the reference pose (here the boom out: the yaw moves
     0.5 kg m^2); raising the boom leaves the yaw a twentieth of that, and its derived kd then
-    fails the robot's own loop (a cycle of delay) along the motion, so nothing could be
-    designed. The design lowers the failing joint's derived gains by the stated rule into
-    PREFIX_robot.yaml and the graphs use it: they pass their check."""
+    fails the robot's own loop (a cycle of delay: its gain margin) along the motion, so nothing
+    could be designed. The design lowers the failing joint's derived gains by the stated rule
+    for that failure (kp x f^2, kd x f) into PREFIX_robot.yaml and the graphs use it: they pass
+    their check."""
     urdf, motion = tmp_path / "yawpitch.urdf", tmp_path / "raise.yaml"
     urdf.write_text(YAWPITCH)
     motion.write_text(RAISE)
@@ -655,7 +656,8 @@ def test_derived_gains_that_fail_along_the_motion_are_lowered_into_a_robot_file(
     res = run_cli("design", str(urdf), str(motion), "--technique", "ff", "--amplification", "1",
                   "-o", str(out))
     assert res.code == 0, (res.out + res.err)[-2000:]
-    assert "hardware gains: derived from the URDF, lowered" in res.out and "yaw x0.1" in res.out
+    assert "hardware gains: derived from the URDF, adjusted" in res.out
+    assert re.search(r"yaw kp x0\.01\d* kd x0\.1", res.out), res.out[-1500:]
     robot = yaml.safe_load((out / "raise_robot.yaml").read_text())
     assert set(robot["joints"]) == {"yaw"}            # only the joint the check named
     assert (out / robot["urdf"]).resolve() == urdf.resolve()
@@ -670,6 +672,44 @@ def test_derived_gains_that_fail_along_the_motion_are_lowered_into_a_robot_file(
         assert run_cli("check", str(out / name)).code == 0
     # the same baseline on the bare URDF is what the check refused
     g = yaml.safe_load((out / "raise_baseline.yaml").read_text())
+    g["defaults"]["robot"] = str(urdf)
+    (out / "bare.yaml").write_text(yaml.safe_dump(g))
+    assert run_cli("check", str(out / "bare.yaml")).code == 3
+
+
+def test_derived_gains_short_of_phase_margin_get_more_damping_and_an_unreached_gripper_holds(
+        tmp_path):
+    """A 7-DOF arm URDF with a gripper and no gains (tests/robots/arm7_gripper.urdf): along the
+    swing its derived joint3 gains miss the check's phase margin (29.3 < 30 deg at a pose
+    heavier than the derivation's). Lowering kp and kd together keeps the damping ratio and
+    never mends that (it had ended in an unstable loop, nothing designed); the design raises
+    joint3's kd alone, by the stated step, and the arm designs from the bare URDF. The finger,
+    which the swing does not reach, keeps the hardware gains in the F&F graph: at low gain it
+    had slid to its stops under its weight as the hand turned, and no candidate met the
+    requirements."""
+    from secact.model import load_robot
+    urdf = REPO / "tests" / "robots" / "arm7_gripper.urdf"
+    motion = REPO / "tests" / "robots" / "arm7_swing.yaml"
+    out = tmp_path / "out"
+    res = run_cli("design", str(urdf), str(motion), "--technique", "ff", "--amplification", "1",
+                  "-o", str(out))
+    assert res.code == 0, (res.out + res.err)[-3000:]
+    assert "hardware gains: derived from the URDF, adjusted" in res.out
+    assert "joint3 kd x1.25;" in res.out
+    text = (out / "arm7_swing_robot.yaml").read_text()
+    assert "joint joint3 at pose 31: phase margin 29.3 deg < 30 deg" in text
+    robot = yaml.safe_load(text)
+    assert set(robot["joints"]) == {"joint3"}
+    bare = {j.name: j.hardware for j in load_robot(urdf, derive=True).joints}
+    hw = robot["joints"]["joint3"]["hardware"]
+    assert hw["kp"] == pytest.approx(bare["joint3"].kp, rel=1e-3)       # stiffness kept
+    assert hw["kd"] == pytest.approx(bare["joint3"].kd / 0.8, rel=1e-3)  # damping up one step
+    ff = yaml.safe_load((out / "arm7_swing_ff.yaml").read_text())["nodes"]["technique"]["params"]
+    assert ff["kp"]["finger_joint1"] == pytest.approx(bare["finger_joint1"].kp, rel=1e-2)
+    assert ff["kp"]["joint7"] < 0.01 * bare["joint7"].kp      # a reached wrist at low gain
+    for name in ("arm7_swing_baseline.yaml", "arm7_swing_ff.yaml"):
+        assert run_cli("check", str(out / name)).code == 0
+    g = yaml.safe_load((out / "arm7_swing_baseline.yaml").read_text())
     g["defaults"]["robot"] = str(urdf)
     (out / "bare.yaml").write_text(yaml.safe_dump(g))
     assert run_cli("check", str(out / "bare.yaml")).code == 3

@@ -189,12 +189,13 @@ def _refused(log, robot: Path, baseline: Path, why: str, joints) -> int:
 
 def _lower_derived(d, registry, urdf: Path, motion: Path, out: Path, prefix: str, bfig,
                    log) -> tuple | None:
-    """A bare URDF's derived gains failed the robot's own loop along the motion: lower them by
+    """A bare URDF's derived gains failed the robot's own loop along the motion: adjust them by
     :mod:`.hardware_gains`'s rule into ``PREFIX_robot.yaml``; ``(its path, the rule and the
-    factors in one line)``, or ``None`` (said) when no lowering passes."""
+    factors in one line)``, or ``None`` (said) when no adjustment passes."""
     from secact import precheck
     from secact.graph import load_graph
-    from .hardware_gains import MAX_STEPS, STEP, lower_derived_gains
+    from .evaluate import joint_failures
+    from .hardware_gains import MAX_STEPS, STEP, lower_derived_gains, said_factors
     scratch = out / f".{prefix}_hardware_check.yaml"
 
     def check(robot_file: Path) -> tuple:
@@ -202,31 +203,31 @@ def _lower_derived(d, registry, urdf: Path, motion: Path, out: Path, prefix: str
         write_graph(scratch, d.graph(f"{prefix}_hardware_check", None), [])
         res = precheck.stability_check(load_graph(scratch, registry), registry)
         verdict = res.report.verdict() if res.report is not None else "no loops"
-        joints = [] if res.ok else list(dict.fromkeys(f.joint for f in res.report.failures
-                                                      if f.joint))
-        return res.ok, joints, verdict
+        return res.ok, ([] if res.ok else joint_failures(res.report)), verdict
 
-    rule = (f"kp x f^2, kd x f (the damping ratio kept, the bandwidth x f) with f = {STEP:g}^n "
-            f"on each joint the check names, n the fewest steps that pass (at most {MAX_STEPS})")
+    rule = (f"on each joint the check names, f = {STEP:g} per step: a phase-margin or damping "
+            f"failure kd x 1/f (more damping), a gain-margin or stability failure kp x f^2, kd x f "
+            f"(the damping ratio kept, the bandwidth x f); the fewest steps that pass (at most "
+            f"{MAX_STEPS} on a joint)")
     header = (f"{prefix}_robot: written by `secact design {urdf.name} {motion.name}` (regenerate, "
               f"do not edit by hand).\n\nThe URDF's hardware gains are derived from its model "
               f"(it gives none); along this motion the robot's own loop failed the stability "
-              f"check with them\n({bfig.check_line}), so the joints it named are lowered: {rule}.\n"
+              f"check with them\n({bfig.check_line}), so the gains of the joints it named are adjusted: {rule}.\n"
               f"Give your robot's real gains in a robot file of your own to replace these.")
     try:
         path, factors, verdict = lower_derived_gains(urdf, d.model, out / f"{prefix}_robot.yaml",
-                                                     bfig.check_joints, check, header)
+                                                     bfig.check_failures, check, header)
     finally:
         d.robot = urdf
         if scratch.exists():
             scratch.unlink()
-    said = ", ".join(f"{j} x{f:.3g}" for j, f in factors.items())
+    said = said_factors(factors)
     if path is None:
-        log(f"  hardware gains: derived from the URDF; lowering them ({rule}) did not pass the "
+        log(f"  hardware gains: derived from the URDF; adjusting them ({rule}) did not pass the "
             f"check ({said}: {verdict})")
         return None
     # (said with the rules, which every graph's header repeats)
-    return path, (f"derived from the URDF, lowered where the robot's own loop failed the check "
+    return path, (f"derived from the URDF, adjusted where the robot's own loop failed the check "
                   f"along the motion ({rule}): {said}; written to {path.name}, which the graphs "
                   f"use")
 
@@ -468,7 +469,11 @@ def _design(args, registry, loaded: dict) -> int:
     who = ("every joint (the push scenario's rule: a joint at the hardware's gains cannot give "
            "under the push; the feedforward carries the motion) at the lowest gains"
            if pushed else
-           "primary joints at the hardware gains, secondary joints at the lowest gains")
+           "primary joints at the hardware gains, secondary joints at the lowest gains"
+           + (" (those the motion does not reach at the hardware gains: "
+              + ", ".join(an.select(an.secondary & ~an.reached)) + ")"
+              if (an.secondary & ~an.reached).any() and (an.secondary & an.reached).any()
+              else ""))
     rules = [
         f"rules: primary = {an.primary_rule}; F&F/eigen: {who} that pass the stability check, then run: the "
         f"gains of a joint whose command comes nearer a limit than min(5 deg{', 1 cm prismatic' if any(j.is_prismatic for j in model.joints) else ''}, 10 % of range) or "

@@ -59,6 +59,7 @@ class RunFigures:
         clamps: the driver's clamp counters summed.
         ran: whether the run happened (False if the check refused it).
         check_joints: the joints the check's failures name (empty when it passed).
+        check_failures: ``(joint, what failed)`` per joint of ``check_joints`` (:func:`joint_failures`).
     """
 
     check_ok: bool
@@ -74,6 +75,7 @@ class RunFigures:
     t: np.ndarray = None
     q: np.ndarray = None
     check_joints: list = field(default_factory=list)
+    check_failures: list = field(default_factory=list)
     #: measured minus primary position per sample (what ``pp`` is the peak to peak of)
     dev: np.ndarray = None
     #: what the run's nodes reported as faults ("node: reason")
@@ -157,6 +159,18 @@ class _QuietNodes:
         return False
 
 
+def joint_failures(report) -> list:
+    """``(joint, what failed)`` for each joint a failing check names, ``what`` the tuple of
+    its failures' kinds (:class:`secact.stability.report.Finding`), most severe first; the
+    joints in the order of their most severe failures."""
+    worst: dict = {}
+    for f in sorted((f for f in report.failures if f.joint), key=lambda f: f.severity()):
+        kinds = worst.setdefault(f.joint, [])
+        if f.what not in kinds:
+            kinds.append(f.what)
+    return [(j, tuple(k)) for j, k in worst.items()]
+
+
 def run_graph(path: Path, registry, primary_mask, npz: Path, sets=(),
               quiet: bool = False) -> RunFigures:
     """Load ``path`` (with ``--set`` style ``sets``), check it as ``secact run`` does, run it in
@@ -171,8 +185,9 @@ def run_graph(path: Path, registry, primary_mask, npz: Path, sets=(),
     check = precheck.stability_check(graph, registry)
     line = check.report.verdict() if check.report is not None else "no loops"
     if not check.ok:
-        bad = list(dict.fromkeys(f.joint for f in check.report.failures if f.joint))
-        return RunFigures(False, line, check_joints=bad)
+        worst = joint_failures(check.report)
+        return RunFigures(False, line, check_joints=[j for j, _ in worst],
+                          check_failures=worst)
     if quiet:
         with _QuietNodes():
             result = Runner(graph, registry, record="").run()

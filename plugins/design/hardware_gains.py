@@ -8,9 +8,16 @@ the stability check and nothing can be designed on it. Where those gains are der
 lab's), :func:`lower_derived_gains` lowers them by one rule and writes them into a robot file
 beside the graphs, which the designed graphs then use:
 
-    every joint the check names: kp x f^2, kd x f (the same damping ratio, the servo's
-    bandwidth x f), f = 0.8, 0.64, ... per joint, each step taken on the joints still failing,
-    until the loop passes (at most 20 steps; f >= 0.8^20 ~ 0.012).
+    each joint the check names, by what it failed, with f = 0.8:
+    * only phase margins or damping ratios (too little damping where the motion takes the
+      joint: a pose heavier than the derivation's): kd x 1/f, kp kept (the damping ratio
+      x 1/f);
+    * a gain margin or an unstable mode at any pose (too much gain for a cycle of delay where
+      the joint moves less inertia; more damping would cut that margin further): kp x f^2, kd
+      x f (the same damping ratio, the bandwidth x f);
+    one step on every joint still failing, until the loop passes (at most 20 steps on a joint).
+    A step of each kind on one joint (a phase margin mended past the gain margin) comes to
+    kp x f^2 with kd kept: more damping at a lower bandwidth.
 """
 from __future__ import annotations
 
@@ -20,45 +27,64 @@ from typing import Callable
 
 import yaml
 
-#: The bandwidth step, and how many are taken at most on one joint.
+#: The step factor, and how many steps are taken at most on one joint.
 STEP = 0.8
 MAX_STEPS = 20
+#: The check's failures that ask for more damping, when a joint has no other; any other lowers
+#: the gains.
+MORE_DAMPING = ("phase margin", "damping")
+#: The two steps as (kp exponent, kd exponent) of f.
+DAMP, LOWER = (0, -1), (2, 1)
 
 
 def lower_derived_gains(urdf: Path, model, out_path: Path, failing: list,
                         check: Callable[[Path], tuple], header: str) -> tuple:
-    """Lower the derived gains of the joints the hardware loop's check names (``failing``,
-    then whichever it names next) until ``check(robot_file) -> (ok, failing joints, verdict)``
-    passes; the robot file written to ``out_path`` (``urdf:`` and the lowered joints'
-    gains, ``header`` as its first comment lines). Returns ``(path, per-joint factors, verdict)``,
-    or ``(None, factors, verdict)`` when no step count passes (the file is removed)."""
+    """Step the derived gains of the joints the hardware loop's check names (``failing``:
+    ``(joint, what failed)`` pairs, then whichever it names next) by the module's rule until
+    ``check(robot_file) -> (ok, failing pairs, verdict)`` passes; the robot file written to
+    ``out_path`` (``urdf:`` and the stepped joints' gains, ``header`` as its first comment
+    lines). Returns ``(path, per-joint (kp factor, kd factor), verdict)``, or ``(None,
+    factors, verdict)`` when no step count passes (the file is removed). ``what failed`` is
+    a kind of :class:`secact.stability.report.Finding` or a tuple of them."""
     names = list(model.joint_names)
     base = {j.name: (float(j.hardware.kp), float(j.hardware.kd)) for j in model.joints}
-    steps: dict[str, int] = {}
-    bad = [j for j in failing if j in base]
+    powers: dict[str, list] = {}     # joint -> [kp exponent, kd exponent, steps taken]
+    bad = [(j, what) for j, what in failing if j in base]
     verdict = ""
+
+    def factors() -> dict:
+        return {j: (STEP ** a, STEP ** b) for j, (a, b, _) in powers.items()}
+
     for _ in range(MAX_STEPS * max(1, len(names))):
         if not bad:
             break
-        for j in bad:
-            steps[j] = steps.get(j, 0) + 1
-        if max(steps.values()) > MAX_STEPS:
+        for j, what in bad:
+            kinds = (what,) if isinstance(what, str) else tuple(what)
+            a, b = DAMP if kinds and set(kinds) <= set(MORE_DAMPING) else LOWER
+            p = powers.setdefault(j, [0, 0, 0])
+            p[0], p[1], p[2] = p[0] + a, p[1] + b, p[2] + 1
+        if max(p[2] for p in powers.values()) > MAX_STEPS:
             break
-        _write(out_path, urdf, header, {j: _lowered(base[j], n) for j, n in steps.items()},
-               names)
+        _write(out_path, urdf, header, {j: (base[j][0] * fp, base[j][1] * fd)
+                                        for j, (fp, fd) in factors().items()}, names)
         ok, now, verdict = check(out_path)
         if ok:
-            return out_path, {j: STEP ** n for j, n in steps.items()}, verdict
-        bad = [j for j in now if j in base] or list(steps)
+            return out_path, factors(), verdict
+        # a failure on no joint (loop-wide) steps the joints stepped so far the same way again
+        bad = [(j, what) for j, what in now if j in base] or [(j, "") for j in powers]
     if out_path.exists():
         out_path.unlink()
-    return None, {j: STEP ** n for j, n in steps.items()}, verdict
+    return None, factors(), verdict
 
 
-def _lowered(gains: tuple, n: int) -> tuple:
-    kp, kd = gains
-    f = STEP ** n
-    return kp * f * f, kd * f
+def said_factors(factors: dict) -> str:
+    """``joint kp xA kd xB`` per stepped joint (a factor of 1 left out), for the design's
+    output and the robot file's header."""
+    out = []
+    for j, (fp, fd) in factors.items():
+        parts = [f"{k} x{f:.3g}" for k, f in (("kp", fp), ("kd", fd)) if abs(f - 1.0) > 1e-12]
+        out.append(f"{j} " + " ".join(parts or ["x1"]))
+    return ", ".join(out)
 
 
 def _write(path: Path, urdf: Path, header: str, gains: dict, order: list) -> None:

@@ -5,7 +5,9 @@ running the graph (:class:`Designer`).
 Rules (each printed with the figures that verified it):
 
 - **gains** (F&F, eigen): primary joints keep the hardware gains (the task is tracked as the
-  hardware tracks it); the secondary joints get the lowest gains that pass the stability check
+  hardware tracks it), and so do the secondary joints the motion does not reach (no inertial
+  coupling to a primary joint: at low gain they could only sag by their weight); the reached
+  secondary joints get the lowest gains that pass the stability check
   with its margins (``secact tune``'s search, primary fixed, Kd by the damping rule); then the
   graph is run and the gains of each joint whose command came too near a limit or too fast are
   doubled (all secondary joints' when the primary RMS is out of its bound), until the run keeps
@@ -198,8 +200,13 @@ class Designer:
         pushed = scenario is not None and scenario.pushes
         #: the joints F&F and eigen give low gains: the secondary ones; under a push all of
         #: them (a joint held at the hardware's gains cannot give under the push)
+        # A secondary joint the motion does not reach (no inertial coupling to a primary one)
+        # keeps them too: at low gain it could only move by its weight (a finger sliding in
+        # its hand as the wrist turns, driven to its stops), which is no secondary action;
+        # unless the motion reaches none, when the secondary joints are all there is to free.
+        reached = analysis.secondary & analysis.reached
         self.low_mask = (np.ones(model.dof, dtype=bool) if pushed
-                         else analysis.secondary.copy())
+                         else reached if reached.any() else analysis.secondary.copy())
         #: what the amplification ladder scales: the simulated mass and inertia, or under a
         #: push the estimated push the technique applies (``external_scale``)
         self.lever = "external_scale" if pushed else "mass"
