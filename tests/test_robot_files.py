@@ -119,6 +119,34 @@ fixed: {{neck: 0.5, lg: 0.02}}
     assert p1[1] - p2[1] == pytest.approx(0.02 + 0.02 + 0.02)
 
 
+def test_a_recording_by_the_urdf_names_reads_through_rename_and_fixed(tmp_path):
+    """A clip recorded on the robot names its joints as the URDF does. Where the robot file
+    renames one, its column is read by the new name; a joint the file holds fixed has its
+    column dropped; each with a note (they had been refused as "not a joint of the robot",
+    with a did-you-mean to another joint). A clip with both names of one joint is refused."""
+    from secact.plugins.sources.motion import MotionFileError, load_motion, robot_motion_kwargs
+    p = _robot(tmp_path, f"""
+urdf: {DUAL_URDF}
+rename: {{left_elbow: l_elbow, head_pan: neck}}
+fixed: [neck]
+""")
+    m = load_robot(p)     # (gains derived: the model is rebuilt, and keeps what was renamed)
+    assert m.renamed == {"left_elbow": "l_elbow", "head_pan": "neck"}
+    assert m.held_fixed == {"neck": 0.0, "head_pan": 0.0}
+    clip = tmp_path / "clip.csv"
+    clip.write_text("time,left_elbow,head_pan\n0,-0.5,0.3\n1,-1.0,0.3\n2,-0.5,0.3\n")
+    notes: list = []
+    traj = load_motion(clip, 100.0, missing="zero", notes=notes, **robot_motion_kwargs(m))
+    i = m.joint_names.index("l_elbow")
+    assert traj.q[0, i] == pytest.approx(-0.5) and traj.q[100, i] == pytest.approx(-1.0)
+    assert "read left_elbow as l_elbow (the robot file renames it: rename:)" in notes
+    assert "ignored head_pan: the robot file holds it fixed at 0 (fixed:)" in notes
+    assert not any("the robot lacks" in n for n in notes)
+    clip.write_text("time,left_elbow,l_elbow\n0,-0.5,-0.5\n1,-1.0,-1.0\n")
+    with pytest.raises(MotionFileError, match="'left_elbow' and 'l_elbow' are one joint"):
+        load_motion(clip, 100.0, missing="zero", **robot_motion_kwargs(m))
+
+
 @pytest.mark.parametrize("text, expected", [
     ("joints: {'left_elbw': {hardware: {kp: 1}}}", "joints: 'left_elbw': not a movable joint of the URDF; did you mean 'left_elbow'"),
     ("joints: {'*_ebow': {hardware: {kp: 1}}}", "pattern '*_ebow' matches no joint"),

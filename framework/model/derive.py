@@ -235,7 +235,8 @@ def derive_hardware(model: RobotModel, given: Mapping[str, Iterable[str]] | None
     if not derived:
         return model, derived
     out = RobotModel(model.name, model.base_link, dict(model.links), joints, dict(model.frames),
-                     list(model.mimic_joints), model.source, model.parts)
+                     list(model.mimic_joints), model.source, model.parts,
+                     renamed=dict(model.renamed), held_fixed=dict(model.held_fixed))
     return out, derived
 
 

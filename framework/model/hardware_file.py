@@ -85,7 +85,11 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
     name = str(doc.get("name", name))
 
     raw = _rename(ctx, doc, raw)
-    raw = _fix(ctx, doc, raw)
+    renamed = {str(k): str(v) for k, v in (doc.get("rename") or {}).items() if k != v}
+    raw, values = _fix(ctx, doc, raw)
+    # (a fixed joint is named as the motion files name it: by the URDF's name or the new one)
+    held = dict(values)
+    held.update({old: values[new] for old, new in renamed.items() if new in values})
     base = build_urdf(upath, name, links, raw, lines)
     names = base.joint_names
 
@@ -137,7 +141,7 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
         pos = {n: i for i, n in enumerate(order)}
         joints.sort(key=lambda j: pos.get(j.name, len(pos)))
     model = RobotModel(name, base.base_link, base.links, joints, base.frames, base.mimic_joints,
-                       path, base.parts)
+                       path, base.parts, renamed=renamed, held_fixed=held)
     rule = derive_rule(ctx, doc)
     if rule is not None:
         model, derived = derive_hardware(model, given, rule)
@@ -196,9 +200,10 @@ def _where(doc, at, key) -> tuple:
     return (at, key) if at is not None else (doc, "fixed")
 
 
-def _fix(ctx, doc, raw: list) -> list:
+def _fix(ctx, doc, raw: list) -> tuple:
     """Turn the ``fixed:`` joints into fixed joints at their value (default 0); a mimic of a
-    fixed joint is fixed at its own value. The merged bodies then move as one."""
+    fixed joint is fixed at its own value. The merged bodies then move as one. Returns the
+    joints and ``{fixed joint: its value}``."""
     fx = doc.get("fixed") or {}
     at = fx                                   # where errors point: the entry, or the list's line
     if isinstance(fx, list):
@@ -253,7 +258,7 @@ def _fix(ctx, doc, raw: list) -> list:
             out.append(RawJoint(None, r.name, r.parent, r.child, np.asarray(R), np.asarray(p)))
         else:
             out.append(r)
-    return out
+    return out, values
 
 
 __all__ = ["load_hardware_file", "derive_rule"]

@@ -178,6 +178,12 @@ class RobotModel:
     #: ``{body: [Link in the body frame, ...]}``: the source links folded into each body (the
     #: body's own link first), so per-link overrides can address merged links by name.
     parts: Optional[dict] = None
+    #: ``{source joint name: name now}``: the joints a robot file's ``rename:`` renamed (a
+    #: motion recorded with the source's names reads them by the new ones).
+    renamed: dict = field(default_factory=dict)
+    #: ``{source joint name: value}``: the movable joints a robot file's ``fixed:`` holds (a
+    #: motion's column for one is no joint of this robot: it is dropped with a note).
+    held_fixed: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.parts is None:
@@ -362,7 +368,8 @@ class RobotModel:
                     setattr(hw, f, float(v))
             joints.append(replace(j, hardware=hw))
         return RobotModel(self.name, self.base_link, dict(self.links), joints, dict(self.frames),
-                          list(self.mimic_joints), self.source, self.parts)
+                          list(self.mimic_joints), self.source, self.parts,
+                          renamed=dict(self.renamed), held_fixed=dict(self.held_fixed))
 
     def fingerprint(self) -> str:
         """Stable SHA-256 (hex) of everything physical: bodies, frames, joints, limits, hardware.

@@ -158,11 +158,12 @@ def load_on_robot(model, motion_path, rate_hz: float, limits: bool = True, **par
     """The motion file sampled at ``rate_hz`` in ``model``'s joint order, its mimic joints
     dropped and (``limits``) its samples checked against the joint ranges, as a graph's source
     loads it; ``params`` are the source's motion-file params."""
-    from secact.plugins.sources.motion import load_motion, mimic_followers
+    from secact.plugins.sources.motion import load_motion, robot_motion_kwargs
     notes: list = []
-    traj = load_motion(Path(motion_path), rate_hz, list(model.joint_names),
-                       limits=(model.lower, model.upper) if limits else None,
-                       followers=mimic_followers(model), notes=notes, **params)
+    kw = robot_motion_kwargs(model)
+    if not limits:
+        kw["limits"] = None
+    traj = load_motion(Path(motion_path), rate_hz, notes=notes, **kw, **params)
     traj.notes = notes
     return traj
 

@@ -185,16 +185,34 @@ def _interpolant(times, vals, vel, bc):
     return CubicSpline(times, vals, axis=0, bc_type=bc)
 
 
-def _map_names(path, names, name_map, robot_joints, extra, followers=None, notes=None):
+def _map_names(path, names, name_map, robot_joints, extra, followers=None, notes=None,
+               renamed=None, held_fixed=None):
     """Apply the ``names`` map (file name -> robot name); return (names, keep mask). A mimic
     joint of the robot (``followers``: mimic joint -> the joint it follows) is dropped with a
-    note: a recording of the robot's joint states has it, and the robot moves it itself."""
+    note: a recording of the robot's joint states has it, and the robot moves it itself. So is
+    a joint the robot file holds fixed (``held_fixed``: name -> value); a joint it renamed
+    (``renamed``: source name -> name now) is read by its new name, with a note (a recording
+    names the joints as the URDF does)."""
     name_map = dict(name_map or {})
     unknown = [k for k in name_map if k not in names]
     if unknown:
         raise MotionFileError(f"{path}: names map entry '{unknown[0]}' is not a joint/column of "
                               f"the file{did_you_mean(unknown[0], names)}")
     names = [str(name_map.get(n, n)) for n in names]
+    renamed, held_fixed = dict(renamed or {}), dict(held_fixed or {})
+    if robot_joints is not None and renamed:
+        for i, n in enumerate(names):
+            new = renamed.get(n)
+            if n in robot_joints or new is None or new not in robot_joints:
+                continue
+            if new in names:
+                raise MotionFileError(
+                    f"{path}: joint/column '{n}' and '{new}' are one joint: the robot file "
+                    f"renames '{n}' to '{new}' (rename:); drop one (names: {{{n}: ...}} to "
+                    f"another name and extra: drop)")
+            names[i] = new
+            if notes is not None:
+                notes.append(f"read {n} as {new} (the robot file renames it: rename:)")
     if len(set(names)) != len(names):
         dup = sorted({n for n in names if names.count(n) > 1})
         raise MotionFileError(f"{path}: duplicate joint names {dup}")
@@ -207,6 +225,12 @@ def _map_names(path, names, name_map, robot_joints, extra, followers=None, notes
                 if notes is not None:
                     notes.append(f"ignored {n}: a mimic joint of the robot (it follows "
                                  f"{followers[n]})")
+                continue
+            if n in held_fixed and n not in robot_joints:
+                keep[i] = False
+                if notes is not None:
+                    notes.append(f"ignored {n}: the robot file holds it fixed at "
+                                 f"{held_fixed[n]:g} (fixed:)")
                 continue
             if n not in robot_joints:
                 if extra == "drop":
@@ -341,7 +365,8 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
                 ramp_out_s: float = 0.0, rest: dict | None = None,
                 notes: list | None = None, topic: str | None = None, units: str = "rad",
                 limits: tuple | None = None, followers: dict | None = None,
-                prismatic: Iterable[str] = ()) -> Trajectory:
+                prismatic: Iterable[str] = (), renamed: dict | None = None,
+                held_fixed: dict | None = None) -> Trajectory:
     """Load a motion file and sample it at ``rate_hz``.
 
     ``.yaml``/``.yml``: keyframes (``joints``, ``times``, ``frames`` rows, optional
@@ -360,6 +385,9 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
     lacks are checked against the joint ranges (:func:`check_limits`). ``followers`` (mimic
     joint -> the joint it follows): the robot's mimic joints, dropped from the file with a note.
     ``prismatic``: the robot's prismatic joints, in metres whatever ``units`` says.
+    ``renamed`` (source name -> name now) and ``held_fixed`` (name -> value): what the robot
+    file's ``rename:`` and ``fixed:`` did; a file column under an old name is read by the new
+    one, a fixed joint's column is dropped, each with a note.
     """
     path = Path(path)
     notes = [] if notes is None else notes
@@ -417,9 +445,11 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
                                   f"(t = {times[i]:g} s)")
     robot_joints = list(robot_joints) if robot_joints is not None else None
     followers = followers or {}
-    fnames, keep = _map_names(path, list(fnames), names, robot_joints, extra, followers, notes)
+    fnames, keep = _map_names(path, list(fnames), names, robot_joints, extra, followers, notes,
+                              renamed, held_fixed)
     if not keep.all():
-        lacks = [n for n, k in zip(fnames, keep) if not k and n not in followers]
+        lacks = [n for n, k in zip(fnames, keep) if not k and n not in followers
+                 and n not in (held_fixed or {})]
         if lacks:
             notes.append(f"ignored {len(lacks)} joint(s) the robot lacks: {', '.join(lacks)}")
         fnames = [n for n, k in zip(fnames, keep) if k]
@@ -515,12 +545,15 @@ def mimic_followers(model) -> dict:
 
 def robot_motion_kwargs(model) -> dict:
     """What :func:`load_motion` takes from the robot ``model`` (``None``: nothing): its joint
-    order, ranges, mimic joints and prismatic joints."""
+    order, ranges, mimic joints, prismatic joints, and the joints its robot file renamed or
+    holds fixed."""
     if model is None:
         return {}
     return {"robot_joints": list(model.joint_names), "limits": (model.lower, model.upper),
             "followers": mimic_followers(model),
-            "prismatic": [j.name for j in model.joints if j.is_prismatic]}
+            "prismatic": [j.name for j in model.joints if j.is_prismatic],
+            "renamed": dict(getattr(model, "renamed", {}) or {}),
+            "held_fixed": dict(getattr(model, "held_fixed", {}) or {})}
 
 
 def _param_kwargs(p) -> dict:
