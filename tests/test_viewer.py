@@ -132,12 +132,33 @@ def test_export_gif(log, tmp_path):
     import imageio.v3 as iio
     frames = iio.imread(out, index=None)
     assert frames.shape[0] == 3  # ticks 0..299: t = 0, 0.1, 0.2 s at 10 fps
+    assert "(3 frames at 10 per second, at real speed)" in r.out
     # Orange (measured) and blue (simulated) both in the first frame.
     f = frames[0][..., :3].astype(int)
     R, B = f[..., 0], f[..., 2]
     assert ((R - B > 100) & (R > 170)).sum() > 50 and ((B - R > 70) & (B > 150)).sum() > 50
     r = run_cli("view", str(log), "--export", str(tmp_path / "x.avi"))
     assert r.code == 2 and ".gif or .mp4" in r.err
+
+
+def test_a_gif_longer_than_its_frame_cap_says_it_plays_fast(log, tmp_path, monkeypatch):
+    """A GIF is held whole in memory, so a long run is sampled into at most GIF_MAX_FRAMES
+    frames; it then plays faster than real time, and the command says so (a 60 s run had
+    played 3x fast without a word). An MP4 is written frame by frame and never capped."""
+    pytest.importorskip("imageio")
+    import imageio.v3 as iio
+    from secact.plugins.viewer import export
+    monkeypatch.setattr(export, "GIF_MAX_FRAMES", 2)
+    out = tmp_path / "replay.gif"
+    r = run_cli("view", str(log), "--export", str(out), "--fps", "10")
+    assert r.code == 0, r.err
+    assert iio.imread(out, index=None).shape[0] == 2
+    assert "2 frames at 10 per second: the 0.3 s run plays 3.0x faster than real time" in r.out
+    assert not list(tmp_path.glob(".*part*"))          # written beside, then moved onto it
+    pytest.importorskip("imageio_ffmpeg")
+    r = run_cli("view", str(log), "--export", str(tmp_path / "replay.mp4"), "--fps", "10",
+                "--size", "320x240")
+    assert r.code == 0 and "(3 frames at 10 per second, at real speed)" in r.out, r.out + r.err
 
 
 def test_follow_draws_a_live_run(tmp_path):

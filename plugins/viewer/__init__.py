@@ -327,9 +327,9 @@ def _run(args, registry) -> int:
     shown = _shown(args, items)
     if args.export:
         from .export import export
-        path = export(shown, args.export, fps=args.fps or 20.0, camera=_camera(args),
-                      size=_size(args.size))
-        print(f"secact view: wrote {path}")
+        path, line = export(shown, args.export, fps=args.fps or 20.0, camera=_camera(args),
+                            size=_size(args.size))
+        print(f"secact view: wrote {path} ({line})")
         return 0
     viewer = _viewer(shown, args)
     what = ", ".join(s.label for s in shown if not s.key.endswith("_primary"))
