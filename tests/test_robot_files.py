@@ -3,6 +3,7 @@ data) and the robot checks the graph loader makes on every node's params."""
 from __future__ import annotations
 
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -298,6 +299,13 @@ def test_urdf_inertia_wrong_on_a_real_body_is_still_refused(tmp_path):
     r = run_cli("check", str(write_graph(tmp_path / "g.yaml", path,
                                          {"type": "hold", "params": {}})))
     assert r.code == 2 and "triangle inequality" in r.err and "real inertia" in r.err
+    # named at the URDF's line of that link, directly and through a robot file over it
+    from secact.model.validate import check_robot_file
+    link = re.search(r"link '([^']+)': principal moments", r.err).group(1)
+    line = next(i for i, t in enumerate(text.splitlines(), 1) if f'<link name="{link}"' in t)
+    assert check_robot_file(path).startswith(f"{path}:{line}: link '{link}': principal")
+    robot = _robot(tmp_path, f"urdf: {path}\n")
+    assert check_robot_file(robot).startswith(f"{robot}: {path}:{line}: link '{link}'")
 
 
 @pytest.mark.parametrize("urdf", ["dual_arm.urdf", "humanoid29.urdf", "plain_arm.urdf"])

@@ -236,7 +236,8 @@ def derive_hardware(model: RobotModel, given: Mapping[str, Iterable[str]] | None
         return model, derived
     out = RobotModel(model.name, model.base_link, dict(model.links), joints, dict(model.frames),
                      list(model.mimic_joints), model.source, model.parts,
-                     renamed=dict(model.renamed), held_fixed=dict(model.held_fixed))
+                     renamed=dict(model.renamed), held_fixed=dict(model.held_fixed),
+                     source_lines=model.source_lines)
     return out, derived
 
 

@@ -141,7 +141,8 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
         pos = {n: i for i, n in enumerate(order)}
         joints.sort(key=lambda j: pos.get(j.name, len(pos)))
     model = RobotModel(name, base.base_link, base.links, joints, base.frames, base.mimic_joints,
-                       path, base.parts, renamed=renamed, held_fixed=held)
+                       path, base.parts, renamed=renamed, held_fixed=held,
+                       source_lines=base.source_lines)
     rule = derive_rule(ctx, doc)
     if rule is not None:
         model, derived = derive_hardware(model, given, rule)

@@ -184,6 +184,9 @@ class RobotModel:
     #: ``{source joint name: value}``: the movable joints a robot file's ``fixed:`` holds (a
     #: motion's column for one is no joint of this robot: it is dropped with a note).
     held_fixed: dict = field(default_factory=dict)
+    #: ``{(tag, name): (file, line)}``: where each link and joint is written in its URDF (errors
+    #: about one name its line).
+    source_lines: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.parts is None:
@@ -369,7 +372,8 @@ class RobotModel:
             joints.append(replace(j, hardware=hw))
         return RobotModel(self.name, self.base_link, dict(self.links), joints, dict(self.frames),
                           list(self.mimic_joints), self.source, self.parts,
-                          renamed=dict(self.renamed), held_fixed=dict(self.held_fixed))
+                          renamed=dict(self.renamed), held_fixed=dict(self.held_fixed),
+                          source_lines=self.source_lines)
 
     def fingerprint(self) -> str:
         """Stable SHA-256 (hex) of everything physical: bodies, frames, joints, limits, hardware.

@@ -269,7 +269,9 @@ def read_urdf(path: str, balance_inertia: bool = False) -> tuple:
 def build_urdf(path: str, name: str, links, raw, lines: dict) -> RobotModel:
     """:func:`build_model` of what :func:`read_urdf` gave, errors pointing at the URDF line."""
     try:
-        return build_model(name, links, raw, path)
+        model = build_model(name, links, raw, path)
+        model.source_lines = {k: (path, ln) for k, ln in lines.items() if ln is not None}
+        return model
     except RobotModelError as e:
         msg = str(e)
         # Point at the line of the first joint/link the message names.

@@ -153,7 +153,21 @@ def check_model(model, path) -> None:
     found = problems(model)
     if found:
         more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
-        raise RobotModelError(f"{path}: {found[0]}{more}")
+        raise RobotModelError(f"{_located(model, path, found[0])}{found[0]}{more}")
+
+
+def _located(model, path, problem: str) -> str:
+    """``FILE:LINE: `` of the URDF element ``problem`` names (``path: `` and ``at
+    URDF:LINE`` for a robot file over the URDF), else ``path: ``."""
+    import re
+    m = re.match(r"(link|joint) '([^']*)'", problem)
+    where = (getattr(model, "source_lines", None) or {}).get(m.groups()) if m else None
+    if where is None:
+        return f"{path}: "
+    file, line = where
+    if Path(file).resolve() == Path(path).resolve():
+        return f"{path}:{line}: "
+    return f"{path}: {file}:{line}: "
 
 
 def check_robot_file(path) -> str | None:
