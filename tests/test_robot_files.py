@@ -148,6 +148,31 @@ fixed: [neck]
         load_motion(clip, 100.0, missing="zero", **robot_motion_kwargs(m))
 
 
+def test_a_mimic_column_off_its_relation_is_noted_with_the_figure():
+    """A recording lists a mimic joint's column; the robot moves that joint by its relation
+    (here finger2 = 1 x finger1 + 0), so the column is dropped. One that agrees (a recording
+    of the robot) is dropped with the usual note alone; one that disagrees (columns paired
+    wrongly) gets a note with how far off it is, where, and in metres for a prismatic joint."""
+    from secact.plugins.sources.motion import load_motion, robot_motion_kwargs
+    m = load_robot(DUAL_URDF, derive=True)
+    tmp = Path(__import__("tempfile").mkdtemp())
+    clip = tmp / "grip.csv"
+    head = "time,right_gripper_finger1_joint,right_gripper_finger2_joint\n"
+    for rows, off in (("0,0.01,0.01\n1,0.02,0.02\n2,0.01,0.01\n", None),
+                      ("0,0.01,0.01\n1,0.03,0.0\n2,0.01,0.01\n", "0.03 m")):
+        clip.write_text(head + rows)
+        notes: list = []
+        load_motion(clip, 100.0, missing="zero", notes=notes, **robot_motion_kwargs(m))
+        assert any("ignored right_gripper_finger2_joint: a mimic joint" in n for n in notes)
+        said = [n for n in notes if "off its mimic relation" in n]
+        if off is None:
+            assert not said, said
+        else:
+            assert len(said) == 1 and said[0].startswith(
+                f"right_gripper_finger2_joint's column is up to {off} off its mimic relation "
+                f"(right_gripper_finger2_joint = 1 x right_gripper_finger1_joint + 0; at t = 1 s)")
+
+
 @pytest.mark.parametrize("text, expected", [
     ("joints: {'left_elbw': {hardware: {kp: 1}}}", "joints: 'left_elbw': not a movable joint of the URDF; did you mean 'left_elbow'"),
     ("joints: {'*_ebow': {hardware: {kp: 1}}}", "pattern '*_ebow' matches no joint"),

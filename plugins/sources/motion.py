@@ -185,6 +185,34 @@ def _interpolant(times, vals, vel, bc):
     return CubicSpline(times, vals, axis=0, bc_type=bc)
 
 
+def _check_mimic_columns(fnames, keep, times, vals, relations, units, prismatic,
+                         notes) -> None:
+    """Note each dropped mimic joint's column that is further from its relation (``q =
+    multiplier x q_leader + offset``, the leader's column of the same file) than a recording's
+    reading error (:data:`LIMIT_TOLERANCE`, :data:`LIMIT_TOLERANCE_M` prismatic): the robot
+    moves the joint by the relation, not as the file has it."""
+    col = {n: i for i, n in enumerate(fnames)}
+    scale = math.pi / 180.0 if units == "deg" else 1.0
+    for n, (leader, mult, offset) in relations.items():
+        i, k = col.get(n), col.get(leader)
+        if i is None or k is None or keep[i] or not keep[k]:
+            continue
+        # (``prismatic`` lists the independent joints: a mimic joint is judged by its leader's
+        # kind, the same in every URDF that couples a gripper's fingers)
+        prism = n in prismatic or leader in prismatic
+        s = 1.0 if prism else scale
+        off = vals[:, i] * s - (float(mult) * vals[:, k] * s + float(offset))
+        j = int(np.argmax(np.abs(off)))
+        tol = LIMIT_TOLERANCE_M if prism else LIMIT_TOLERANCE
+        if abs(off[j]) > tol:
+            unit = "m" if prism else "rad"
+            notes.append(f"{n}'s column is up to {abs(off[j]):.3g} {unit} off its mimic relation "
+                         f"({n} = {float(mult):g} x {leader} + {float(offset):g}; at t = "
+                         f"{float(times[j]):g} s): the robot moves it by the relation, not as the "
+                         f"file has it (columns paired wrongly by a names map? another "
+                         f"multiplier in the recording's robot?)")
+
+
 def _map_names(path, names, name_map, robot_joints, extra, followers=None, notes=None,
                renamed=None, held_fixed=None):
     """Apply the ``names`` map (file name -> robot name); return (names, keep mask). A mimic
@@ -366,7 +394,8 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
                 notes: list | None = None, topic: str | None = None, units: str = "rad",
                 limits: tuple | None = None, followers: dict | None = None,
                 prismatic: Iterable[str] = (), renamed: dict | None = None,
-                held_fixed: dict | None = None) -> Trajectory:
+                held_fixed: dict | None = None,
+                mimic_relations: dict | None = None) -> Trajectory:
     """Load a motion file and sample it at ``rate_hz``.
 
     ``.yaml``/``.yml``: keyframes (``joints``, ``times``, ``frames`` rows, optional
@@ -387,7 +416,9 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
     ``prismatic``: the robot's prismatic joints, in metres whatever ``units`` says.
     ``renamed`` (source name -> name now) and ``held_fixed`` (name -> value): what the robot
     file's ``rename:`` and ``fixed:`` did; a file column under an old name is read by the new
-    one, a fixed joint's column is dropped, each with a note.
+    one, a fixed joint's column is dropped, each with a note. ``mimic_relations`` (mimic joint
+    -> (joint it follows, multiplier, offset)): a dropped mimic column that disagrees with its
+    relation is noted with the figure.
     """
     path = Path(path)
     notes = [] if notes is None else notes
@@ -447,6 +478,9 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
     followers = followers or {}
     fnames, keep = _map_names(path, list(fnames), names, robot_joints, extra, followers, notes,
                               renamed, held_fixed)
+    if mimic_relations and notes is not None:
+        _check_mimic_columns(fnames, keep, times, vals, mimic_relations, units, prismatic,
+                             notes)
     if not keep.all():
         lacks = [n for n, k in zip(fnames, keep) if not k and n not in followers
                  and n not in (held_fixed or {})]
@@ -552,6 +586,8 @@ def robot_motion_kwargs(model) -> dict:
     return {"robot_joints": list(model.joint_names), "limits": (model.lower, model.upper),
             "followers": mimic_followers(model),
             "prismatic": [j.name for j in model.joints if j.is_prismatic],
+            "mimic_relations": {j.name: tuple(j.mimic) for j in getattr(model, "mimic_joints", ())
+                                if j.mimic},
             "renamed": dict(getattr(model, "renamed", {}) or {}),
             "held_fixed": dict(getattr(model, "held_fixed", {}) or {})}
 
