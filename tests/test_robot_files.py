@@ -173,6 +173,29 @@ def test_a_mimic_column_off_its_relation_is_noted_with_the_figure():
                 f"(right_gripper_finger2_joint = 1 x right_gripper_finger1_joint + 0; at t = 1 s)")
 
 
+def test_a_package_url_found_only_through_the_environment_is_told_apart(tmp_path,
+                                                                         monkeypatch):
+    """Graphs over a robot file whose ``urdf: package://...`` resolves only through
+    ROS_PACKAGE_PATH need that variable wherever they run (design says so in their headers); a
+    package checked out beside the robot file needs nothing."""
+    from secact.model.rospath import environment_needed
+    pkg = tmp_path / "ws" / "src" / "arm_description" / "urdf"
+    pkg.mkdir(parents=True)
+    (pkg / "arm.urdf").write_text(DUAL_URDF.read_text())
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    ref = "package://arm_description/urdf/arm.urdf"
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ws" / "src"))
+    assert environment_needed(ref, str(lab)) == "ROS_PACKAGE_PATH"
+    import os
+    assert os.environ["ROS_PACKAGE_PATH"] == str(tmp_path / "ws" / "src")   # left as it was
+    assert environment_needed(ref, str(tmp_path / "ws" / "src")) is None    # beside the file
+    assert environment_needed("arm.urdf", str(lab)) is None
+    monkeypatch.delenv("ROS_PACKAGE_PATH")
+    assert environment_needed(ref, str(lab)) is None        # not found at all: loading says so
+
+
 @pytest.mark.parametrize("text, expected", [
     ("joints: {'left_elbw': {hardware: {kp: 1}}}", "joints: 'left_elbw': not a movable joint of the URDF; did you mean 'left_elbow'"),
     ("joints: {'*_ebow': {hardware: {kp: 1}}}", "pattern '*_ebow' matches no joint"),

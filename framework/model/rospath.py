@@ -80,3 +80,34 @@ def resolve_package_path(ref: str, start_dir: str) -> str:
         else ("package not found in ROS_PACKAGE_PATH, AMENT_PREFIX_PATH/share or beside the "
               "robot file")
     raise FileNotFoundError(f"{ref}: {where}")
+
+
+def environment_needed(ref: str, start_dir: str) -> str | None:
+    """The environment variable (``ROS_PACKAGE_PATH`` or ``AMENT_PREFIX_PATH``) through which
+    ``package://`` URL ``ref`` resolves here, when it does not resolve beside the robot file
+    alone (whoever runs a graph on it elsewhere needs that variable set too); else ``None``."""
+    if not ref.startswith("package://"):
+        return None
+    saved = {k: os.environ.pop(k, None) for k in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")}
+    try:
+        try:
+            resolve_package_path(ref, start_dir)
+            return None
+        except FileNotFoundError:
+            pass
+        for k in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH"):
+            if saved[k] is None:
+                continue
+            os.environ[k] = saved[k]
+            try:
+                resolve_package_path(ref, start_dir)
+                return k
+            except FileNotFoundError:
+                pass
+            finally:
+                os.environ.pop(k, None)
+        return None
+    finally:
+        for k, v in saved.items():
+            if v is not None:
+                os.environ[k] = v

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from secact.errors import ConfigError, ConfigErrors, located
 
@@ -232,6 +233,29 @@ def _lower_derived(d, registry, urdf: Path, motion: Path, out: Path, prefix: str
                   f"use")
 
 
+def _package_environment(robot: Path) -> str | None:
+    """A line for the graphs' headers when the robot file's ``urdf: package://...`` is found
+    through an environment variable (not beside the robot file): where the graphs run, it must
+    be set as it is here."""
+    if robot.suffix.lower() not in (".yaml", ".yml"):
+        return None
+    import os
+    from secact.model.rospath import environment_needed
+    try:
+        doc = yaml.safe_load(robot.read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return None
+    ref = doc.get("urdf") if isinstance(doc, dict) else None
+    if not isinstance(ref, str):
+        return None
+    var = environment_needed(ref, str(robot.parent))
+    if var is None:
+        return None
+    return (f"robot: {robot.name}'s urdf {ref} is found through {var}={os.environ.get(var, '')}: "
+            f"set it as here wherever these graphs run (or check the package out beside "
+            f"{robot.name})")
+
+
 def _infeasible(log, baseline: Path, fails: list, model, an, bound: float,
                 mparams: dict | None = None) -> int:
     """The robot's own servo cannot follow the primary motion within the requirements: no
@@ -429,6 +453,8 @@ def _design(args, registry, loaded: dict) -> int:
         log("  " + ln)
     loaded["work"] = out / ".design"  # the Designer's (made by it, removed by run)
 
+    env_line = _package_environment(robot)
+
     def baseline(robot: Path, model, lowered_note: str | None):
         """The Designer on ``robot`` and its baseline graph, written and run: the hardware
         path alone at the robot's own gains, checked before anything is designed on top of
@@ -441,6 +467,7 @@ def _design(args, registry, loaded: dict) -> int:
             f"{prefix}_baseline: written by `secact design {robot.name} {motion.name}{how}` -- no "
             f"technique: the stiff hardware servo tracks the primary motion.", ""]
             + ([f"  robot: {robot.name} ({lowered_note})", ""] if lowered_note else [])
+            + ([f"  {env_line}", ""] if env_line else [])
             + ["  source --PRIMARY--> driver --ROBOT_COMMAND--> emulator --ROBOT_STATE--> driver"]
             + ([f"  ({scenario.path.name}: {scenario.description})"] if scenario is not None
                else []))
@@ -505,6 +532,8 @@ def _design(args, registry, loaded: dict) -> int:
                         f"late" if scenario.estimator else ""))
     if lowered is not None:
         rules.append(f"hardware gains: {lowered[1]}")
+    if env_line is not None:
+        rules.append(env_line)
     for r in rules:
         log("  " + r)
     log(f"  baseline: {bfig.check_line.split(';')[0]}; primary RMS {bfig.primary_rms:.4f} rad, "
