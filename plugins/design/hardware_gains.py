@@ -70,7 +70,7 @@ def lower_derived_gains(urdf: Path, model, out_path: Path, failing: list,
         ok, now, verdict = check(out_path)
         if ok:
             return out_path, factors(), verdict
-        # a failure on no joint (loop-wide) steps the joints stepped so far the same way again
+        # a failure that names no joint (loop-wide) lowers the gains of every joint stepped so far
         bad = [(j, what) for j, what in now if j in base] or [(j, "") for j in powers]
     if out_path.exists():
         out_path.unlink()
