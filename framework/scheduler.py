@@ -27,6 +27,7 @@ import logging
 import math
 import os
 import socket
+import struct
 import sys
 import time
 from collections import Counter, defaultdict, deque
@@ -40,7 +41,7 @@ import yaml
 from . import rtsetup
 from .bus import Bus
 from .graph import Graph
-from .errors import ConfigError
+from .errors import ConfigError, did_you_mean
 from .host import Registry
 from .msgs import graph_info_t, node_status_t
 from .node import Node, NodeContext
@@ -297,11 +298,17 @@ class _Mailbox:
 _FINITE_CHECKS: dict[type, Any] = {}
 
 
+class MessageShapeError(ValueError):
+    """A message's count field (``n``) disagrees with the length of an array it counts."""
+
+
 def _finite_check(cls):
     """A function telling whether a message of ``cls`` is free of NaN and infinity in its float
     fields (scalars and arrays; nested structs are not looked into): one generated expression,
     the sum of every field (``x - x`` is 0 only for finite ``x``), checked element by element
-    only when the sum is not finite (finite terms can overflow)."""
+    only when the sum is not finite (finite terms can overflow). In the same expression each
+    counted array's length is compared with its count field; one that differs raises
+    :class:`MessageShapeError` (the codec would write another message, or fail)."""
     check = _FINITE_CHECKS.get(cls)
     if check is None:
         arrays, scalars = [], []
@@ -309,7 +316,12 @@ def _finite_check(cls):
                            getattr(cls, "__dimensions__", ())):
             if t in ("double", "float"):
                 (arrays if d else scalars).append(f)
-        if not arrays and not scalars:
+        # (array field, its count field): a count that disagrees with its array is encoded
+        # wrongly (a short or empty message in the log, or a codec error)
+        counted = [(f, d[0]) for f, d in zip(getattr(cls, "__slots__", ()),
+                                             getattr(cls, "__dimensions__", ()))
+                   if d and len(d) == 1 and isinstance(d[0], str)]
+        if not arrays and not scalars and not counted:
             check = _FINITE_CHECKS[cls] = (lambda m: True)
             return check
         fields = arrays + scalars
@@ -319,11 +331,19 @@ def _finite_check(cls):
         expr = " + ".join(f"m.{f}" for f in scalars) if scalars else "0.0"
         for f in reversed(arrays):
             expr = f"sum(m.{f}, {expr})"
-        env = {"isfinite": math.isfinite, "fields": fields}
+        same = "".join(f" and len(m.{f}) == m.{c}" for f, c in counted)
+        env = {"isfinite": math.isfinite, "fields": fields, "counted": counted,
+               "MessageShapeError": MessageShapeError}
         code = ("def check(m):\n"
                 f"    s = {expr}\n"
-                "    if s - s == 0:\n"
+                f"    if s - s == 0{same}:\n"
                 "        return True\n"
+                "    for f, c in counted:\n"
+                "        if len(getattr(m, f)) != getattr(m, c):\n"
+                "            raise MessageShapeError(\n"
+                "                f'{f} has {len(getattr(m, f))} value(s) but {c} is '\n"
+                "                f'{getattr(m, c)!r}: set {c} to the arrays\\' length (the codec '\n"
+                "                f'writes {c} values of each)')\n"
                 "    for f in fields:\n"
                 "        v = getattr(m, f)\n"
                 "        for x in (v if isinstance(v, (list, tuple)) else (v,)):\n"
@@ -542,6 +562,12 @@ class Runner:
         self._companions = {"recorder writer": writer.pid} if writer is not None else {}
         nodes: dict[str, Node] = {}
         self._late_inputs: Counter[str] = Counter()
+        #: node -> the last tick (graph numbering) at which a bound input of it was None in
+        #: lockstep (a delayed input before its first tick, a ``latest`` one before its first
+        #: message, or a writer's own such tick passed on): at that tick it may publish
+        #: nothing, and its readers get None; at any other tick a bound output it left out is
+        #: a fault (:meth:`_wait_input`)
+        self._starved: dict[str, int] = {}
         #: node -> its publish function (``_node_publisher``), made on first use
         self._publishers: dict[str, Any] = {}
         self._entries_lockstep: bool | None = None
@@ -1368,14 +1394,21 @@ class Runner:
                       for port, box, delay, _, channel in plan)
         missing = self._wait_input if lockstep else self._late_input
 
+        starved = self._starved
+
         def gather(k: int) -> dict[str, Any]:
             inputs = template.copy()
             for port, get, delay, box, channel in reads:
                 want = k - delay
                 if want >= 0:
                     msg = get(want)
-                    inputs[port] = (msg if msg is not None else
-                                    missing(bus, name, box, channel, want))
+                    if msg is None:
+                        msg = missing(bus, name, box, channel, want)
+                        if msg is None:
+                            starved[name] = k
+                    inputs[port] = msg
+                else:
+                    starved[name] = k
             return inputs
         return gather
 
@@ -1388,11 +1421,22 @@ class Runner:
     def _wait_input(self, bus: Bus, name: str, box: "_Mailbox", channel: str, want: int):
         """Lockstep: wait for the message of tick ``want`` on ``channel`` (another process
         writes it, or it is late), asking its writer again if it seems lost. A writer in this
-        process has run that tick already (graph order) and published nothing on the channel
-        (a filter whose only input is delayed, at tick 0): ``None``, as for a delayed input
-        before tick 0, not a wait for a message that cannot come."""
+        process has run that tick already (graph order) and published nothing on the channel:
+        ``None`` if it had a bound input of ``None`` itself then (a filter whose only input is
+        delayed, at tick 0), as for a delayed input before tick 0; else a runtime fault naming
+        the writer and its port (in lockstep a node publishes each bound output every tick: its
+        readers would take ``None`` for a motion of zeros)."""
         if channel in self._written_here:
-            return None
+            writer = self.graph.writers.get(channel)
+            if self._starved.get(writer) == want:
+                return None
+            ports = [p for p, c in self.graph.nodes[writer].outputs.items() if c == channel]
+            raise RuntimeFault(
+                f"node '{writer}' ({self._origin(writer)}) published nothing on output "
+                f"'{ports[0] if ports else '?'}' (channel '{channel}') at tick {want}, which "
+                f"node '{name}' reads: in lockstep a node publishes each bound output every "
+                f"tick (a port left out of, or misspelt in, the mapping its tick returned); "
+                f"a reader that can go without it binds it with latest: true", node=writer)
         self._wait(bus, lambda: want in box.by_tick, lost=(channel, want), what=
                    f"channel '{channel}' tick {want} for node '{name}'"
                    + self._remote_hint(channel))
@@ -1405,6 +1449,7 @@ class Runner:
         for port, box, delay, newest, channel in plan:
             want = k - delay
             if want < 0:
+                self._starved[name] = k
                 continue
             if type(newest) is _Queue:
                 # the messages that came since the last tick, oldest first; none came: late
@@ -1433,6 +1478,8 @@ class Runner:
                 msg = self._wait_input(bus, name, box, channel, want)
             elif msg is None:
                 msg = self._late_input(bus, name, box, channel, want)
+            if msg is None:
+                self._starved[name] = k
             inputs[port] = msg
         return inputs
 
@@ -1447,6 +1494,7 @@ class Runner:
                  for port, channel in self.graph.nodes[name].outputs.items()
                  if channel is not None}
         get = ports.get
+        declared = tuple(self.graph.nodes[name].node_type.outputs)
 
         def publish(out, k: int) -> None:
             for port, msg in out.items():
@@ -1454,6 +1502,11 @@ class Runner:
                     emit = get(port)
                     if emit is not None:
                         emit(msg, k)
+                    elif port not in declared:
+                        raise RuntimeFault(
+                            f"node '{name}' ({self._origin(name)}) returned output '{port}' "
+                            f"at tick {k}, which its type does not declare"
+                            f"{did_you_mean(str(port), declared)}", node=name)
         self._publishers[name] = publish
         return publish
 
@@ -1481,8 +1534,19 @@ class Runner:
         def emit(msg, k: int) -> None:
             nonlocal last, checked, finite
             if type(msg) is not checked:
+                if isinstance(ctype, type) and type(msg) is not ctype:
+                    raise RuntimeFault(
+                        f"node '{name}' ({self._origin(name)}) returned a "
+                        f"{type(msg).__name__} on output '{port}' at tick {k}: the port "
+                        f"(channel '{channel}') carries {ctype.__name__}", node=name)
                 checked, finite = type(msg), _finite_check(type(msg))
-            if not finite(msg):
+            try:
+                ok = finite(msg)
+            except MessageShapeError as exc:
+                raise RuntimeFault(f"node '{name}' ({self._origin(name)}) output '{port}' "
+                                   f"(channel '{channel}') at tick {k}: {exc}",
+                                   node=name) from None
+            if not ok:
                 self._nonfinite(node, name, port, k)
             if msg is last:             # the same object as last tick: stamping it
                 msg = copy.copy(msg)    # would rewrite what readers hold
@@ -1492,7 +1556,15 @@ class Runner:
                 last = msg
             msg.utime = self._now_us
             msg.tick = k
-            bus_publish(msg)
+            try:
+                bus_publish(msg)
+            except (struct.error, TypeError, ValueError, AttributeError, UnicodeError) as exc:
+                # a field the codec cannot write (a string where a number goes, ...): the
+                # writer is the node at fault, not the bus
+                raise RuntimeFault(f"node '{name}' ({self._origin(name)}) output '{port}' "
+                                   f"(channel '{channel}') at tick {k}: its "
+                                   f"{type(msg).__name__} does not encode: "
+                                   f"{type(exc).__name__}: {exc}", node=name) from None
         return emit
 
     def _publish_outputs(self, bus: Bus, node: Node, name: str, outputs, out, k: int) -> None:

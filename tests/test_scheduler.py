@@ -537,6 +537,59 @@ def test_a_node_whose_only_input_is_delayed_publishes_from_tick_1_and_its_reader
     assert np.load(tmp_path / "o.npz")["motion_tick"].tolist() == list(range(1, 200))
 
 
+class _Faulty(Node):
+    """Passes its input on, faulting as the param ``fault`` says (test-only node)."""
+
+    def tick(self, k, inputs):
+        m = inputs["motion"]
+        fault = self.params.get("fault")
+        if k < 3 or fault is None:
+            return {"motion": m}
+        if fault == "skip":
+            return {}
+        if fault == "misspelt":
+            return {"motoin": m}
+        if fault == "type":
+            from secact.msgs import joint_state_t
+            return {"motion": joint_state_t()}
+        if fault == "count":
+            out = msgtools.motion_sample(m.names, m.q)
+            out.n = len(m.q) + 3
+            return {"motion": out}
+        raise AssertionError(fault)
+
+
+@pytest.mark.parametrize("fault, said", [
+    ("skip", "published nothing on output 'motion' (channel 'FILTERED') at tick 3, which node "
+             "'sink' reads"),
+    ("misspelt", "returned output 'motoin' at tick 3, which its type does not declare; did you "
+                 "mean 'motion'?"),
+    ("type", "returned a joint_state_t on output 'motion' at tick 3: the port (channel "
+             "'FILTERED') carries motion_sample_t"),
+    ("count", "output 'motion' (channel 'FILTERED') at tick 3: names has 3 value(s) but n is 6"),
+])
+def test_a_writer_that_breaks_its_port_in_lockstep_is_the_node_at_fault(fault, said):
+    """In lockstep a node publishes each bound output every tick, of its port's type, with
+    counts that match its arrays. A node that leaves one out (or misspells the port) had given
+    its readers None: a technique read that as a motion of zeros and walked the robot to the
+    zero pose with exit 0. A wrong type had failed in the reader, a wrong count in the codec
+    with a traceback naming no node. Each is now a runtime fault naming the writer, its port
+    and the tick."""
+    registry = _registry_with("faulty", _Faulty, {"motion": PortSpec(motion_sample_t)})
+    graph = load_graph(DEMO, registry, sets=["nodes.filter.type=faulty",
+                                             f"nodes.filter.params={{fault: {fault}}}",
+                                             "duration=0.05", "nodes.sink.params.path=/dev/null"])
+    with pytest.raises(RuntimeFault) as e:
+        Runner(graph, registry, record="").run()
+    msg = str(e.value)
+    assert msg.startswith("node 'filter' (type faulty from plugin test_faulty") and said in msg, msg
+    assert e.value.node == "filter"
+    # the same graph without the fault runs
+    ok = load_graph(DEMO, registry, sets=["nodes.filter.type=faulty", "nodes.filter.params={}",
+                                          "duration=0.05", "nodes.sink.params.path=/dev/null"])
+    assert Runner(ok, registry, record="").run().ticks == 50
+
+
 def test_another_process_writing_a_channel_this_process_writes_is_dropped_and_a_fault(tmp_path):
     """A second robot's bridge on the same channels published ROBOT_STATE with higher tick
     numbers, and the driver took its pose for its own robot's (which then jumped there). What
