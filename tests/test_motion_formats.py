@@ -598,3 +598,24 @@ def test_a_motion_faster_than_a_velocity_limit_gets_a_note_with_the_time_scale_t
     assert note.startswith("the motion moves a at 5 rad/s, 2.5x its velocity limit (2 rad/s)")
     assert note.endswith("slow it with time_scale: 2.5"), note
     assert speed_notes(SimpleNamespace(qd=np.array([[1.9, 50.0]])), model) == []
+
+
+def test_a_clip_none_of_whose_columns_is_a_robot_joint_is_refused(tmp_path):
+    """A lab's clip names its joints J1..J4 and has a gripper column: with ``extra: drop`` every
+    column is dropped, and ``missing: zero`` had filled every robot joint with its rest value:
+    a motion that drives the robot from wherever it stands to rest, run with exit 0. Refused,
+    naming the columns and the robot's joints, with the names map that mends it."""
+    from secact.plugins.sources.motion import robot_motion_kwargs
+    model = load_robot(ROBOTS / "plain_arm.urdf", derive=True)
+    clip = tmp_path / "lab.csv"
+    clip.write_text("time,J1,J2,gripper\n0,0.1,0.2,0\n1,0.3,0.4,0\n")
+    with pytest.raises(MotionFileError) as e:
+        load_motion(clip, 100.0, missing="zero", extra="drop", **robot_motion_kwargs(model))
+    msg = str(e.value)
+    assert msg.startswith(f"{clip}: none of its joint columns (J1, J2, gripper) is a joint of "
+                          f"the robot ({', '.join(model.joint_names)})"), msg
+    assert "names: {J1: ROBOT_JOINT, ...}" in msg
+    # one column that is a joint: the clip loads, the rest held
+    clip.write_text(f"time,J1,{model.joint_names[0]}\n0,0.1,0.2\n1,0.3,0.4\n")
+    traj = load_motion(clip, 100.0, missing="zero", extra="drop", **robot_motion_kwargs(model))
+    assert traj.q[-1, 0] == pytest.approx(0.4)

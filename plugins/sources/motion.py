@@ -487,6 +487,15 @@ def load_motion(path, rate_hz: float, robot_joints: Sequence[str] | None = None,
         if lacks:
             notes.append(f"ignored {len(lacks)} joint(s) the robot lacks: {', '.join(lacks)}")
         fnames = [n for n, k in zip(fnames, keep) if k]
+        if robot_joints is not None and not fnames:
+            # every column dropped: what is left is the robot held at rest (missing: zero),
+            # which a robot would be driven to from wherever it stands, with exit 0
+            shown = ", ".join(lacks[:8]) + (", ..." if len(lacks) > 8 else "")
+            joints = ", ".join(robot_joints[:8]) + (", ..." if len(robot_joints) > 8 else "")
+            raise MotionFileError(
+                f"{path}: none of its joint columns ({shown}) is a joint of the robot "
+                f"({joints}): the motion would hold every joint at rest; map them with "
+                f"names: {{{lacks[0] if lacks else 'COLUMN'}: ROBOT_JOINT, ...}}")
         vals = vals[:, keep]
         vel = vel[:, keep] if vel is not None else None
     if units == "deg":   # every column but a prismatic joint's (metres whatever the units)
