@@ -1,7 +1,7 @@
 """The ``secact`` command line.
 
 Exit codes: 0 ok, 2 bad configuration (graph, plugin, robot file), 3 refused by a pre-run check,
-1 runtime fault, 130 interrupted.
+1 runtime fault, 130 interrupted (Ctrl-C), 143 terminated (SIGTERM), 129 hung up (SIGHUP).
 """
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import argparse
 import json
 import logging
 import os
+import signal
 import sys
 import traceback
 from typing import Sequence
@@ -18,7 +19,7 @@ from .errors import ConfigError, InputError, PluginError
 from .graph import (GRAPH_SCHEMA, Graph, bus_problem, duration_problem, load_graph,
                     record_problem, trace_problem)
 from .host import Host
-from .scheduler import RuntimeFault, Runner
+from .scheduler import RunInterrupted, RuntimeFault, Runner
 
 EXIT_OK, EXIT_FAULT, EXIT_CONFIG, EXIT_REFUSED = 0, 1, 2, 3
 
@@ -276,8 +277,8 @@ def _cmd_run(host: Host, args) -> int:
                               f"(--duration), the stretch that is late", graph.file)
     try:
         result = runner.run()
-    except RuntimeFault as exc:
-        if exc.result is not None:  # the summary of what ran, then the fault
+    except (RuntimeFault, RunInterrupted) as exc:
+        if exc.result is not None:  # the summary of what ran, then the fault or interrupt
             exc.result.check_notes = list(check.notes)
             print(exc.result.format())
             _write_summary(args.summary_json, exc.result)
@@ -365,7 +366,15 @@ def _cmd_replay(host: Host, args) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``secact`` command."""
-    argv = list(sys.argv[1:] if argv is None else argv)
+    saved = _stop_on_termination()
+    try:
+        return _main(list(sys.argv[1:] if argv is None else argv))
+    finally:
+        for s, handler in saved.items():   # (main called in-process: the caller's own again)
+            signal.signal(s, handler)
+
+
+def _main(argv: list) -> int:
     # Plugins contribute sub-commands, so load them (honouring --disable) before parsing.
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--disable", action="append", default=[])
@@ -402,9 +411,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"secact: runtime fault: {exc}{hint if exc.__cause__ is not None else ''}",
               file=sys.stderr)
         return EXIT_FAULT
-    except KeyboardInterrupt:
-        print("secact: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        name = getattr(exc, "signal", "SIGINT")
+        result = getattr(exc, "result", None)
+        ran = ("" if result is None else
+               " after the nodes were stopped (a driver leaves the robot held)"
+               + (" and the recording closed" if result.record else ""))
+        print(f"secact: interrupted by {name}{ran}", file=sys.stderr)
+        return 128 + int(getattr(signal, name, signal.SIGINT))
     except BrokenPipeError:
         # the reader of stdout went away (`secact metrics LOG | head`): stop quietly, as a
         # command killed by SIGPIPE does, and keep the interpreter's last flush from raising
@@ -415,6 +429,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"secact: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_CONFIG
+
+
+def _stop_on_termination() -> dict:
+    """SIGTERM and SIGHUP (what ``kill``, systemd, ``docker stop``, a launcher or a closed
+    terminal send) stop a command as Ctrl-C does: a run stops its nodes (a driver's last hold
+    reaches the robot), closes its recording and says its summary; the exit code is 128 + the
+    signal's number. Further such signals meanwhile are ignored, so that the stopping is not
+    itself cut short (a supervisor's SIGKILL still ends it). Returns the handlers replaced."""
+    def stop(signum, _frame):
+        for s in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(s, signal.SIG_IGN)
+        raise RunInterrupted(signal.Signals(signum).name)
+    saved = {}
+    for s in (signal.SIGTERM, signal.SIGHUP):
+        try:
+            old = signal.getsignal(s)
+            if old in (signal.SIG_DFL, None):   # (one nohup ignores is left ignored)
+                signal.signal(s, stop)
+                saved[s] = old if old is not None else signal.SIG_DFL
+        except (ValueError, OSError):   # not the main thread (an embedding program)
+            pass
+    return saved
 
 
 if __name__ == "__main__":

@@ -114,6 +114,17 @@ class RuntimeFault(RuntimeError):
         self.result: RunResult | None = None
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """The run was interrupted (Ctrl-C, or SIGTERM/SIGHUP through the CLI's handler, which
+    raises this with ``signal``): raised once every node is stopped (a driver's last hold sent)
+    and the recording closed, with ``result``, the run up to the interrupt."""
+
+    def __init__(self, signal_name: str = "SIGINT"):
+        super().__init__(signal_name)
+        self.signal = signal_name
+        self.result: "RunResult | None" = None
+
+
 @dataclass
 class RunResult:
     """What a run did: ticks, timing, lateness, decode errors, node counters and faults."""
@@ -579,6 +590,8 @@ class Runner:
         self._gc_runs = 0
         started: list[str] = []
         fault: RuntimeFault | None = None
+        interrupted: RunInterrupted | None = None
+        nodes: dict[str, Node] = {}     # (an interrupt may come before they are built)
         t0 = time.perf_counter()
         cpu0 = time.process_time()
         try:
@@ -603,6 +616,10 @@ class Runner:
             fault = exc
             if self.remote:
                 self._publish_fault_sync(bus, str(exc))
+        except KeyboardInterrupt as exc:
+            # stopped from outside: the nodes are stopped below as after a fault (a driver
+            # leaves the robot held), then the run up to here is said, not lost
+            interrupted = exc if isinstance(exc, RunInterrupted) else RunInterrupted()
         finally:
             rtsetup.restore_normal_scheduling()
             for name in reversed(started):
@@ -656,6 +673,9 @@ class Runner:
         if fault is not None:
             fault.result = result
             raise fault
+        if interrupted is not None:
+            interrupted.result = result
+            raise interrupted
         return result
 
     def _result(self, nodes, bus, wall: float, cpu: float, fault) -> RunResult:
@@ -676,7 +696,8 @@ class Runner:
                         "longest": late.longest, "skipped": late.skipped,
                         "caught_up": self._caught_up,
                         "p99_ms": late.stats.percentile(99) * 1e3}
-        ran = self._last_tick + 1 if self.mode == "lockstep" else self._ticks_run
+        ran = (self._last_tick + 1 if self.mode == "lockstep"
+               else getattr(self, "_ticks_run", 0))
         return RunResult(g.name, self.mode, ran, wall, late.late,
                          late_inputs={n: self._late_inputs[n] for n in self.local},
                          decode_errors=dict(bus.decode_errors),
@@ -686,7 +707,8 @@ class Runner:
                          summaries={n: lines for n, lines in summaries.items() if lines},
                          record=self.record, record_kept=self._record_kept,
                          rate_hz=g.rate_hz,
-                         node_timing={n: t.summary_us() for n, t in self._timing.items() if t.n},
+                         node_timing={n: t.summary_us()
+                                      for n, t in getattr(self, "_timing", {}).items() if t.n},
                          lateness=lateness,
                          clock_jitter_us=(self._jitter.summary_us() if self._jitter.n else {}),
                          realtime_setup=self._setup_lines, faults=faults,

@@ -800,3 +800,37 @@ def test_a_robot_side_that_ended_before_its_technique_side_is_the_technique_side
     log_done = _sync("w:1", "log", node_status_t.DONE, 500, "log")
     robot.heard(stamp(log_done, graph, wiring_digest(graph)), ["log"], 1.0)
     assert robot.at_end(9.0) == []
+
+
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGHUP", 129)])
+def test_a_run_terminated_stops_its_nodes_says_its_summary_and_ends_its_log(tmp_path, sig,
+                                                                           code):
+    """SIGTERM (what kill, systemd, docker stop and launchers send) and SIGHUP (a closed
+    terminal) had killed `secact run` outright: no node stopped (a driver's last hold never
+    sent), no npz written, no summary, a log that "did not end". They now stop the run as
+    Ctrl-C does, and it says so, with its summary, exit 128 + the signal's number."""
+    import signal
+    import time
+    from secact.scheduler import STATUS_CHANNEL
+    prefix = f"rt_term_{sig}_{os.getpid()}/"
+    log = tmp_path / "run.lcmlog"
+    proc = _popen("run", str(DEMO), "--mode", "realtime", "--duration", "30", "--no-progress",
+                  "--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--record", str(log),
+                  "--set", f"nodes.sink.params.path={tmp_path}/s.npz")
+    lc = lcm.LCM(UDPM_URL)
+    seen = []
+    lc.subscribe(prefix + STATUS_CHANNEL,
+                 lambda ch, data: seen.append(node_status_t.decode(data)))
+    deadline = time.time() + 30
+    while not any(m.state == node_status_t.RUNNING and m.tick > 200 for m in seen):
+        assert time.time() < deadline and proc.poll() is None, "the run never said it runs"
+        lc.handle_timeout(100)
+    proc.send_signal(getattr(signal, sig))
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, out + err
+    assert f"secact: interrupted by {sig} after the nodes were stopped" in err, err
+    assert "and the recording closed" in err
+    assert "sink:" in out and (tmp_path / "s.npz").exists()        # the summary; the npz
+    from secact.testing import read_log
+    status = read_log(log, prefix=prefix).get(STATUS_CHANNEL, [])
+    assert status and status[-1].state == node_status_t.DONE     # the log ends the run
