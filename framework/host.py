@@ -226,6 +226,37 @@ def _check_backend(plugin: str, be: SimulatorBackend) -> None:
                               f"'{key}' must be a dict of keyword options for create()")
 
 
+#: The distribution of the builtin plugins.
+BUILTIN_DISTRIBUTION = "secact"
+
+
+def _said(dist: str, version: str) -> str:
+    builtin = " (builtin)" if dist == BUILTIN_DISTRIBUTION else ""
+    return f"{dist}{' ' + version if version else ''}{builtin}"
+
+
+def _name_clash(name: str, this: tuple, other: tuple) -> str:
+    """Two distributions that name a plugin alike: the message naming both, and the way out
+    (the third party's renamed, or left out by its distribution)."""
+    third = [d for d in (this, other) if d[0] != BUILTIN_DISTRIBUTION] or [this]
+    return (f"plugin name '{name}' is taken twice: by {_said(*other)} and by {_said(*this)}; a "
+            f"plugin's name is its entry point's name (under [project.entry-points.secact]) and "
+            f"must be unique: rename it in {third[0][0]}, or leave that distribution out with "
+            f"--disable {third[0][0]}")
+
+
+def _provided_twice(what: str, item: str, plugin: str, first: str, plugins) -> str:
+    """A node type or backend two plugins provide: both named with their distributions, the
+    third party's named as the one to change (it may have registered first)."""
+    info = {p.name: p for p in plugins}
+    pair = [(n, info[n].distribution if n in info else "?",
+             info[n].version if n in info else "") for n in (plugin, first)]
+    third = [t for t in pair if t[1] != BUILTIN_DISTRIBUTION] or pair[:1]
+    return (f"{what} '{item}' is provided by two plugins: '{pair[1][0]}' ({_said(*pair[1][1:])}) "
+            f"and '{pair[0][0]}' ({_said(*pair[0][1:])}): rename it in plugin '{third[0][0]}', "
+            f"or leave that plugin out with --disable {third[0][0]}")
+
+
 class Host:
     """Loads plugins and builds the :class:`Registry`.
 
@@ -246,14 +277,22 @@ class Host:
         self._collect()
 
     def _load_entry_points(self) -> None:
-        seen: set[str] = set()
+        seen: dict[str, tuple] = {}      # plugin name -> (distribution, version)
         dists: set[str] = set()
         for ep in sorted(metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
             dist = ep.dist.name if ep.dist else "<unknown>"
+            version = ep.dist.version if ep.dist else ""
             dists.add(dist)
+            if dist in self.disabled:   # (before the clash: --disable DIST is its way out)
+                self.registry.disabled.append(ep.name)
+                continue
             if ep.name in seen:
-                continue  # the same distribution seen twice on sys.path
-            seen.add(ep.name)
+                if seen[ep.name][0] == dist:
+                    continue  # the same distribution seen twice on sys.path
+                # two distributions name a plugin alike: whichever came first had replaced the
+                # other without a word (a third party's `sil` hid the builtin SIL technique)
+                raise PluginError(_name_clash(ep.name, (dist, version), seen[ep.name]))
+            seen[ep.name] = (dist, version)
             if ep.name in self.disabled or dist in self.disabled:
                 self.registry.disabled.append(ep.name)
                 continue
@@ -266,11 +305,15 @@ class Host:
                                   f"{type(exc).__name__}: {_one_line(exc)}; disable it with "
                                   f"--disable {ep.name}") from exc
             self._register(ep.name, obj, dist, ep.dist.version if ep.dist else "")
-        for name in sorted(self.disabled - seen - dists):
+        for name in sorted(self.disabled - set(seen) - dists):
             log.warning("disable: no plugin is named %r (plugins: %s)", name,
                         ", ".join(sorted(seen)))
 
     def _register(self, name: str, obj: Any, distribution: str, version: str) -> None:
+        if any(p.name == name for p in self.registry.plugins):
+            other = next(p for p in self.registry.plugins if p.name == name)
+            raise PluginError(_name_clash(name, (distribution, version),
+                                          (other.distribution, other.version)))
         hooks = _validate_module_hooks(name, obj)
         try:
             self.pm.register(obj, name=name)
@@ -301,16 +344,18 @@ class Host:
         for name, info, nt in self._contributions("secact_node_types", NodeType):
             _check_node_type(name, nt)
             if nt.name in reg.node_types:
-                raise PluginError(f"plugin '{name}': node type '{nt.name}' is already "
-                                  f"provided by plugin '{reg.node_type_plugin[nt.name]}'")
+                raise PluginError(_provided_twice("node type", nt.name, name,
+                                                  reg.node_type_plugin[nt.name], reg.plugins))
             reg.node_types[nt.name] = nt
             reg.node_type_plugin[nt.name] = name
             info.node_types.append(nt.name)
         for name, info, be in self._contributions("secact_simulator_backends", SimulatorBackend):
             _check_backend(name, be)
             if be.name in reg.simulator_backends:
-                raise PluginError(f"plugin '{name}': simulator backend '{be.name}' is already "
-                                  f"provided by another plugin")
+                first = next((p.name for p in reg.plugins if be.name in p.simulator_backends),
+                             "?")
+                raise PluginError(_provided_twice("simulator backend", be.name, name, first,
+                                                  reg.plugins))
             reg.simulator_backends[be.name] = be
             info.simulator_backends.append(be.name)
         for name, info, cmd in self._contributions("secact_cli_commands", CliCommand):

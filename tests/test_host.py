@@ -75,9 +75,46 @@ def test_bad_signature_names_the_plugin():
         Host(extra_plugins=[("sig", _module("sig", secact_node_types=secact_node_types))])
 
 
-def test_duplicate_node_type_names_both_plugins():
-    with pytest.raises(PluginError, match=r"'sine' is already provided by plugin 'sources'"):
+def test_duplicate_node_type_names_both_plugins_and_the_third_party_as_the_one_to_change():
+    """A third party's node type named like a builtin one: both plugins named with their
+    distributions, and the way out names the third party (it had blamed the builtin plugin,
+    whichever registered second)."""
+    with pytest.raises(PluginError) as e:
         Host(extra_plugins=[("dup", _module("dup", secact_node_types=_node_types_hook("sine")))])
+    msg = str(e.value)
+    assert "node type 'sine' is provided by two plugins: 'sources' (secact " in msg, msg
+    assert "(builtin)) and 'dup' (<embedded>)" in msg, msg
+    assert msg.endswith("rename it in plugin 'dup', or leave that plugin out with --disable dup")
+
+
+def test_an_entry_point_named_like_a_builtin_plugin_is_refused_not_let_replace_it(monkeypatch):
+    """A distribution whose entry point is named `sil` had silently replaced the builtin SIL
+    plugin (the first of the two names seen won): every SIL graph then read "unknown node type
+    'sil'". Two distributions naming a plugin alike is now an error naming both."""
+    from importlib import metadata
+    import secact.host as host_mod
+    real = metadata.entry_points
+
+    class _Dist:
+        name, version = "probe-ep", "0.0.1"
+
+    class _EP:
+        name, value, dist = "sil", "probe_ep", _Dist()
+
+        def load(self):
+            return _module("probe_ep")
+
+    def entry_points(group):
+        eps = list(real(group=group))
+        return [_EP()] + eps
+    monkeypatch.setattr(host_mod.metadata, "entry_points", entry_points)
+    with pytest.raises(PluginError) as e:
+        Host()
+    msg = str(e.value)
+    assert msg.startswith("plugin name 'sil' is taken twice: by probe-ep 0.0.1 and by secact")
+    assert "(builtin)" in msg and msg.endswith("rename it in probe-ep, or leave that "
+                                               "distribution out with --disable probe-ep")
+    assert "sil" in Host(disable=["probe-ep"]).registry.node_types    # the way out works
 
 
 def test_invalid_params_schema_is_an_error():
