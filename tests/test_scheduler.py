@@ -669,3 +669,44 @@ def test_the_summary_names_the_simulator_backend(tmp_path, backend):
     assert res.code == 0, res.err
     assert f"ticks (lockstep, simulator {backend})" in res.out.splitlines()[0]
     assert json.loads((tmp_path / "s.json").read_text())["simulator"] == backend
+
+
+def test_a_technique_late_in_realtime_steps_the_ticks_it_missed_and_keeps_the_graph_clock():
+    """A technique whose tick takes 2 ms in a 1 kHz realtime loop: the loop skips the ticks it
+    missed, and the technique had stepped its simulation one tick per tick run: simulated time
+    fell behind the graph's, and the commands were the primary motion slowed down (a probe saw
+    5.6 rad/s against a 3 rad/s limit, exit 0). It now steps the ticks between, so at every
+    tick it runs, its simulation is at that tick's time, and the summary says how many."""
+    import dataclasses
+    import time as _time
+    from secact.plugins.ff.technique import FfTechnique
+
+    trace = []
+
+    class _SlowFf(FfTechnique):
+        def control(self, k, q, qd, qdd, inputs):
+            trace.append((k, self.sim.time))
+            _time.sleep(0.002)
+            return super().control(k, q, qd, qdd, inputs)
+
+    base = Host().registry.node_types["ff"]
+
+    @hookimpl
+    def secact_node_types():
+        return [dataclasses.replace(base, name="slow_ff", cls=_SlowFf)]
+    mod = types.ModuleType("test_slow_ff")
+    mod.secact_node_types = secact_node_types
+    registry = Host(extra_plugins=[("test_slow_ff", mod)]).registry
+    graph = load_graph(CONFIGS / "tennis_ff.yaml", registry,
+                       sets=["nodes.technique.type=slow_ff", "duration=0.4",
+                             "nodes.log.params.path=/dev/null"])
+    result = Runner(graph, registry, record="", mode="realtime").run()
+    ks = [k for k, _ in trace]
+    assert max(b - a for a, b in zip(ks, ks[1:])) > 1          # the loop did skip ticks
+    dt = 1.0 / graph.rate_hz
+    for k, t in trace[:150]:
+        assert t == pytest.approx(k * dt, abs=1e-9), (k, t)    # simulated time = graph time
+    caught = result.counters["technique"]["ticks_caught_up"]
+    assert caught >= ks[-1] + 1 - len(ks) - result.counters["technique"].get("ticks_lost", 0)
+    assert any(f"simulation stepped {caught} tick(s) that had not run" in line
+               for line in result.summaries["technique"])

@@ -107,6 +107,10 @@ COMMON_PARAMS = {
 }
 
 
+#: At most this many ticks that did not run are stepped on the next one (100 ms at 1 kHz:
+#: a longer stall would cost the next tick as long again, and the loop would not recover).
+MAX_CATCH_UP = 100
+
 class ControlOutputError(ValueError):
     """What a stage's :meth:`SimulatedRobotStage.control` returned cannot drive its
     simulation: not ``(q_target, qd_target, tau_ff)``, or not finite (named by joint)."""
@@ -408,6 +412,7 @@ class SimulatedRobotStage(Node):
         self.tau_ext = np.zeros(self.n)
         self._loops = None          # closed-loop objects: held positions taken at the first tick
         self.started = False
+        self._k_last = None         # the last tick run (a later one steps the ticks between)
         self.motion_row = None
         self._motion_rows = None
         self.prepare()
@@ -509,6 +514,13 @@ class SimulatedRobotStage(Node):
         q, qd, qdd = self.motion_arrays(inputs.get("motion"), k)
         sim = self.sim
         first = not self.started
+        # The ticks since the last one run: 1, but more in realtime after an overrun (the loop
+        # skips the ticks it missed) or when a robot's clock skips: the simulation steps them
+        # first, the last commands held, or it would fall behind the graph clock and send the
+        # primary motion slowed down, at velocities it never had.
+        last, self._k_last = self._k_last, k
+        if last is not None and k - last > 1:
+            self._catch_up(k, k - last - 1)
         if first:
             q0, qd0 = self.initial_state(q, qd)
             # (set again below once the commands are in: a backend may defer its costly part)
@@ -588,6 +600,23 @@ class SimulatedRobotStage(Node):
         st.tau = sim.tau_applied.tolist()
         return {"command": cmd, "sim_state": st}
 
+    def _catch_up(self, k: int, behind: int) -> None:
+        """Step the simulation over the ``behind`` ticks before ``k`` that did not run (the
+        last tick's commands held), at most :data:`MAX_CATCH_UP`; the rest is lost time, a
+        fault (the technique's motion lags the graph's from then on)."""
+        steps = min(behind, MAX_CATCH_UP)
+        dt = self.ctx.dt
+        for _ in range(steps):
+            self.sim.step(dt)
+        self.ctx.counters["ticks_caught_up"] += steps
+        if behind > steps:
+            self.ctx.counters["ticks_lost"] += behind - steps
+            if self.ctx.counters["ticks_lost"] == behind - steps:
+                self.ctx.report_fault(
+                    f"tick {k}: {behind} tick(s) had not run since the last (the loop was late); "
+                    f"the simulation stepped {steps} of them and lost the rest: its motion lags "
+                    f"the graph clock from then on (counter ticks_lost)")
+
     def _refuse_nonfinite(self, k: int, arrays, cause: Exception) -> None:
         """Raise :class:`ControlOutputError` naming the first non-finite entry of ``arrays``
         (``(what, values)`` pairs) by joint and tick, if there is one."""
@@ -638,9 +667,16 @@ class SimulatedRobotStage(Node):
 
     def summary(self):
         o = self.overrides if hasattr(self, "overrides") else self.sim_overrides()
-        return [f"simulated robot: mass x {o.mass_scale}, inertia x {o.inertia_scale}, "
-                f"gravity {o.gravity[2]:.3g} m/s^2, rotor inertia {o.rotor_inertia}, "
-                f"friction {o.friction}"]
+        lines = [f"simulated robot: mass x {o.mass_scale}, inertia x {o.inertia_scale}, "
+                 f"gravity {o.gravity[2]:.3g} m/s^2, rotor inertia {o.rotor_inertia}, "
+                 f"friction {o.friction}"]
+        caught = self.ctx.counters.get("ticks_caught_up", 0)
+        if caught:
+            lines.append(f"simulation stepped {caught} tick(s) that had not run (the loop was "
+                         f"late), so that it kept the graph clock"
+                         + (f"; {self.ctx.counters['ticks_lost']} lost"
+                            if self.ctx.counters.get("ticks_lost") else ""))
+        return lines
 
 
 def trajectory_samples(traj) -> tuple:
