@@ -223,3 +223,34 @@ def test_a_log_given_twice_is_noted(runs, tmp_path):
     log = str(out["sil"][0])
     r = run_cli("metrics", log, log, "--json", str(tmp_path / "m.json"))
     assert r.code == 0 and f"metrics: note: {log} is given 2 times" in r.out, r.out
+
+
+def test_table1_takes_the_primary_joints_the_graphs_declare():
+    """A design given --primary (shoulder, quill) leaves joints the clip moves (elbow, wrist
+    roll) to the technique: their motion is the technique's secondary motion. Table I had
+    taken "the joints the primary motion moves" for the primary ones: no secondary DOF left to
+    show, and the secondary motion counted as 1.1 rad of tracking error. The primary joints a
+    run's technique declares (primary_joints) now win; without one, the moved joints."""
+    from types import SimpleNamespace
+    import numpy as np
+    from secact.plugins.report.metrics import table1_joints
+
+    class _Series(SimpleNamespace):
+        def __len__(self):
+            return len(self.fields["q"])
+    names = ["shoulder", "elbow", "quill", "wrist_roll"]
+    t = np.linspace(0, 1, 50)[:, None]
+    prim = _Series(names=names, fields={"q": np.hstack([t, 2 * t, 0.1 * t, 3 * t])})
+    meas = _Series(names=names, fields={"q": np.hstack([t, 2.5 * t, 0.1 * t, 1 * t])})
+
+    def run(graph):
+        return SimpleNamespace(path="x.lcmlog", graph_data=graph,
+                               node_kinds={"technique": "technique", "source": "source"},
+                               first=lambda kind: {"measured": meas, "primary": prim}.get(kind))
+    graph = {"nodes": {"source": {"type": "keyframes"},
+                       "technique": {"type": "ff", "params": {"primary_joints": ["shoulder",
+                                                                                 "quill"]}}}}
+    dofs, primary = table1_joints([run(None), run(graph)])
+    assert primary == ["shoulder", "quill"] and set(dofs) == {"elbow", "wrist_roll"}
+    dofs, primary = table1_joints([run(None)])     # nothing declared: the joints it moves
+    assert primary == names and dofs == []

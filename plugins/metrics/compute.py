@@ -309,6 +309,11 @@ def compute(run, control=None, joints: list[str] | None = None, options: Options
         pq = _finite(prim.at_ticks(ticks), list(prim.names), ticks, prim.channel, notes)
         ref = np.stack([pq[:, c] if c >= 0 else np.zeros(len(ticks)) for c in cols], axis=1)
         moved = [n for n, c in zip(names, cols) if c >= 0 and np.ptp(pq[:, c]) > PRIMARY_MOVE_RAD]
+        # (the primary joints the graph declares win: joints a design given --primary left
+        # to the technique are where its secondary motion is)
+        from secact.plugins.report.metrics import declared_primary
+        declared = selected(declared_primary([run]), list(names))
+        moved = declared or moved
         if any(c < 0 for c in cols):
             notes.append("joints without a primary motion are compared with 0: "
                          + ", ".join(n for n, c in zip(names, cols) if c < 0))

@@ -6,7 +6,8 @@ the right arm against the primary motion [rad] (how well the task is still done)
 same way as ``bench/tennis_table.py``, but from LCM logs.
 
 For any other robot, :func:`table1_joints` chooses the joints from the runs: the *primary*
-joints are those the primary motion moves, the *secondary* DOFs shown are the other joints with
+joints are those the runs' graphs declare (a technique's ``primary_joints``), else those the
+primary motion moves; the *secondary* DOFs shown are the other joints with
 the largest measured variance over the runs (or both are given, ``secact report --dofs
 --primary``).
 """
@@ -59,14 +60,18 @@ def table1_joints(runs: list[RunLog], dofs=None, primary=None, n: int = 3) -> tu
         if p is not None and len(p):
             q = p.fields["q"]
             moved |= {nm for nm, span in zip(p.names, np.ptp(q, axis=0)) if span > PRIMARY_RANGE}
+    # the primary joints the runs' graphs declare (a designed graph's, or a lab's
+    # primary_joints): a design given --primary leaves joints the motion moves to the
+    # technique, whose motion is secondary, not tracking error (1.1 rad had been said so)
+    declared = set(_matching(names, declared_primary(runs))) if names else set()
     if not dofs and not primary and all(d in names for d in TABLE1_DOFS):
         # the paper's tracked arm, over the joints the primary motion moves in it: a joint of
         # it the motion holds still swings as secondary motion under a low-gain technique, and
         # had counted as tracking error (5.5x the figure bench/tennis_table.py prints)
         arm = _matching(names, TABLE1_TRACKED)
-        return list(TABLE1_DOFS), [nm for nm in arm if nm in moved] or arm
+        return list(TABLE1_DOFS), [nm for nm in arm if nm in (declared or moved)] or arm
     if not primary:
-        primary = [nm for nm in names if nm in moved]
+        primary = [nm for nm in names if nm in (declared or moved)]
     prim = set(_matching(names, primary))
     if not dofs:
         score = np.zeros(len(names))
@@ -76,6 +81,24 @@ def table1_joints(runs: list[RunLog], dofs=None, primary=None, n: int = 3) -> tu
         order = [names[i] for i in np.argsort(-score, kind="stable") if names[i] not in prim]
         dofs = order[:n]
     return list(dofs), list(primary)
+
+
+def declared_primary(runs: list[RunLog]) -> list[str]:
+    """The primary joints the runs' graphs declare: each technique node's ``primary_joints``
+    param (names or patterns), in the order first given; empty when none does."""
+    out: list = []
+    for r in runs:
+        nodes = (r.graph_data or {}).get("nodes") or {}
+        for name, node in nodes.items():
+            if r.node_kinds.get(name) != "technique" or not isinstance(node, dict):
+                continue
+            given = (node.get("params") or {}).get("primary_joints")
+            if isinstance(given, str):
+                given = [given]
+            for j in given or []:
+                if isinstance(j, str) and j not in out:
+                    out.append(j)
+    return out
 
 
 @dataclass

@@ -366,8 +366,10 @@ def render_report(runs: list[RunLog], title: str | None = None, dofs=None,
                'minus primary over the primary joints and every tick (as '
                '<code>bench/tennis_table.py</code>). DOFs: the joints the primary motion does '
                'not move with the most measured motion, unless <code>--dofs</code> names them; '
-               'primary joints: those the primary motion moves, unless <code>--primary</code> '
-               'names them (SIMON: the paper\'s shoulder, elbow and wrist X, right arm).</p>')
+               'primary joints: those the runs\' graphs declare (a technique\'s '
+               '<code>primary_joints</code>), else those the primary motion moves, unless '
+               '<code>--primary</code> names them (SIMON: the paper\'s shoulder, elbow and wrist '
+               'X, right arm).</p>')
     push = _push_table(runs, labels)
     if push:
         out.append("<h2>Push responses</h2>" + push)
