@@ -204,6 +204,12 @@ def test_a_package_url_found_only_through_the_environment_is_told_apart(tmp_path
     ("fixed: {left_elbow: 1.0}", "fixed: 'left_elbow' at 1 is outside its limits [-2.4, 0.1]"),
     ("fixed: [left_gripper_finger2_joint]", "is a mimic of 'left_gripper_finger1_joint'"),
     ("derive: {bandwith_hz: 5}", "derive: unknown key 'bandwith_hz'"),
+    ("joints: {left_gripper_finger1_joint: {limits: {upper: '3 deg'}}}",
+     "limits.upper: '3 deg' is an angle, but left_gripper_finger1_joint is a prismatic joint"),
+    ("joints: {head_pan: {hardware: {kp: 1}}}\nrename: {head_pan: neck}",
+     "joints: 'head_pan': renamed 'neck' by rename: (configure it by that name)"),
+    ("joints: {head_pan: {hardware: {kp: 1}}}\nfixed: [head_pan]",
+     "joints: 'head_pan': held fixed by fixed:"),
     ("joints: {left_elbow: {hardware: {kp: 1, armature: 0.1, rotor_inertia: 0.1}}}", "give one of armature"),
 ])
 def test_hardware_file_errors_name_file_line_and_key(tmp_path, text, expected):

@@ -109,8 +109,13 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
     for key, block in jdoc.items():
         if not any(c in key for c in "*?["):
             if key not in names:
+                fixed_here = {r for r in values} | {o for o, n in renamed.items() if n in values}
                 where = ("a mimic joint follows its master; configure the master"
                          if key in {j.name for j in base.mimic_joints} else
+                         f"renamed {renamed[key]!r} by rename: (configure it by that name)"
+                         if key in renamed and renamed[key] in names else
+                         "held fixed by fixed: (a fixed joint has no gains or limits to give)"
+                         if key in fixed_here else
                          "not a movable joint of the URDF" + did_you_mean(key, names))
                 raise ctx.err(f"joints: {key!r}: {where}", jdoc, key)
             blocks.append((f"joint {key!r}", key, block or {}))
@@ -124,6 +129,14 @@ def load_hardware_file(path: str, doc: dict, ctx) -> RobotModel:
         if not hits and pattern != "*":
             raise ctx.err(f"joints: pattern {pattern!r} matches no joint of the URDF"
                           f"{did_you_mean(pattern, names)}", jdoc, pattern)
+        prismatic = [n for n in hits if base.joints[names.index(n)].is_prismatic]
+        if prismatic and isinstance(block.get("limits"), dict):
+            for key, v in block["limits"].items():
+                if isinstance(v, str) and v.strip().lower().endswith(("deg", "rad")):
+                    # ("10 deg" had been read as 0.1745 m)
+                    raise ctx.err(f"{what} limits.{key}: {v!r} is an angle, but "
+                                  f"{prismatic[0]} is a prismatic joint: its limits are "
+                                  f"metres (m/s, m/s^2); give a number", block["limits"], key)
         for n in hits:
             per_joint[n][0].update(hw)
             per_joint[n][1].update(lim)
