@@ -145,6 +145,38 @@ def test_a_control_that_returns_nothing_or_nan_is_named_by_joint_and_tick(tmp_pa
             (backend, str(caught.value))
 
 
+def test_a_control_output_of_the_wrong_length_or_of_integers_is_said_as_control_s(tmp_path,
+                                                                                 caplog):
+    """A target one joint short had failed in the simulator ("q target: expected 16 values"),
+    naming neither control() nor the technique; integer arrays (np.zeros_like of an integer
+    array) were taken silently, their values truncated already."""
+    import numpy as np
+
+    from secact.msgtools import motion_sample
+    from secact.plugins.technique_common import ControlOutputError
+    from secact.testing import harness
+
+    def short(stage, k, q, qd):
+        return q[:-1], qd, np.zeros(stage.n)
+
+    def ints(stage, k, q, qd):
+        return np.asarray(q, dtype=int), qd, np.zeros(stage.n, dtype=np.int64)
+
+    h = harness(_probe_registry(short), "probe", {}, robot=ROBOT, simulator="exudyn",
+                base_dir=tmp_path)
+    with pytest.raises(ControlOutputError, match=r"^Probe.control\(\) at tick 0: .*15.* \(it "
+                                                 r"must return \(q_target, qd_target, tau_ff\)"):
+        h.tick(motion=motion_sample(h.node.names, np.zeros(16)))
+    h = harness(_probe_registry(ints), "probe", {}, robot=ROBOT, simulator="exudyn",
+                base_dir=tmp_path)
+    with caplog.at_level("WARNING"):
+        for _ in range(3):
+            h.tick(motion=motion_sample(h.node.names, np.zeros(16)))
+    said = [r.getMessage() for r in caplog.records if "integer arrays" in r.getMessage()]
+    assert len(said) == 1 and said[0].startswith("Probe.control() returned q_target, tau_ff as "
+                                                 "integer arrays at tick 0"), said
+
+
 def test_a_technique_s_own_param_error_is_the_graph_s_error_at_its_line(tmp_path):
     """A joint pattern of the technique's own param that matches no joint: 'runtime fault ...
     failed to start', exit 1, from `secact check`, which starts nothing. It is the graph's

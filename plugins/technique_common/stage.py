@@ -555,9 +555,16 @@ class SimulatedRobotStage(Node):
             raise ControlOutputError(
                 f"{type(self).__name__}.control() returned {what}; it must return (q_target, "
                 f"qd_target, tau_ff), each one value per joint ({self.n})") from None
-        sim.set_targets(qt, qdt)
-        sim.set_feedforward(tau_ff)
+        try:
+            sim.set_targets(qt, qdt)
+            sim.set_feedforward(tau_ff)
+        except (ValueError, TypeError) as exc:   # a wrong length or a non-number
+            raise ControlOutputError(
+                f"{type(self).__name__}.control() at tick {k}: {exc} (it must return "
+                f"(q_target, qd_target, tau_ff), each one value per joint ({self.n}))") from None
         if first:
+            self._check_control_dtypes(k, (("q_target", qt), ("qd_target", qdt),
+                                           ("tau_ff", tau_ff)))
             # Set the start state again now that the commands are in: a backend that derives
             # its initial accelerations at set_state (exudyn's generalized-alpha) would
             # otherwise take them from zero commands and whip light joints on the first step.
@@ -599,6 +606,18 @@ class SimulatedRobotStage(Node):
         st.qd = cmd.qd[:]
         st.tau = sim.tau_applied.tolist()
         return {"command": cmd, "sim_state": st}
+
+    def _check_control_dtypes(self, k: int, arrays) -> None:
+        """Warn once when control() returns integer arrays: a float computation written into
+        one (``np.zeros_like`` of an integer array) has truncated its values already."""
+        ints = [what for what, v in arrays
+                if np.issubdtype(getattr(v, "dtype", np.dtype(float)), np.integer)]
+        if ints:
+            self.ctx.log.warning(
+                "%s.control() returned %s as integer arrays at tick %d: a float value written "
+                "into an integer array is truncated (np.zeros_like of an integer array?); "
+                "return float arrays", type(self).__name__, ", ".join(ints), k)
+            self.ctx.counters["integer_control_outputs"] += 1
 
     def _catch_up(self, k: int, behind: int) -> None:
         """Step the simulation over the ``behind`` ticks before ``k`` that did not run (the
