@@ -209,6 +209,9 @@ def parse_set(expr: str) -> tuple[list, Any]:
                           f"nodes.sil.params.mass_scale=2", "<command line>")
     path: list = []
     for part in m.group(1).split("."):
+        if not part:    # `nodes..type`: read as nodes.type, another key than was meant
+            raise ConfigError(f"bad override '{expr}': an empty key between two dots in "
+                              f"'{m.group(1)}'", "<command line>")
         for name, idx in re.findall(r"([^\[\]]+)|\[(\d+)\]", part):
             path.append(int(idx) if idx else name)
     try:
@@ -253,6 +256,11 @@ def apply_sets(data: dict, sets: Sequence[str], lines: LineMap) -> None:
         elif isinstance(target, dict):
             target[last] = value
         else:
+            if isinstance(target, list) and isinstance(last, str) and last.isdigit():
+                # `primary_joints.0=`: a list's item is written with brackets
+                raise lines.error(path, f"--set {expr}: '{format_path(path[:-1])}' is a list: "
+                                  f"its item {last} is written "
+                                  f"{format_path(path[:-1])}[{last}]=...")
             raise lines.error(path, f"--set {expr}: cannot set here ("
                               + (f"'{format_path(path[:-1])}' is a list of {len(target)}: "
                                  f"index 0 to {len(target) - 1}" if isinstance(target, list)
@@ -306,14 +314,37 @@ def unknown_keys(err) -> tuple[list, list]:
     return [k for k in err.instance if k not in allowed], allowed
 
 
+#: A value longer than this (as Python prints it) is said by its kind and size in an error.
+_SHOWN_CHARS = 120
+
+
 def _yaml_spelt(err) -> str:
     """jsonschema's message with the value in YAML's spelling where Python's differs
-    (``True is not of type 'number'`` for ``true``, ``None`` for ``null``)."""
+    (``True is not of type 'number'`` for ``true``, ``None`` for ``null``), a long value said
+    by its kind and size (a ``nodes:`` written as a list had been printed whole), and a yes/no
+    value where a word was wanted said to be quoted."""
     v = err.instance
     spelt = {True: "true", False: "false", None: "null"}
-    if (v is None or isinstance(v, bool)) and err.message.startswith(repr(v) + " "):
-        return spelt[v] + err.message[len(repr(v)):]
-    return err.message
+    msg = err.message
+    if (v is None or isinstance(v, bool)) and msg.startswith(repr(v) + " "):
+        msg = spelt[v] + msg[len(repr(v)):]
+        words = err.validator == "enum" and any(isinstance(x, str) for x in err.validator_value)
+        words = words or (err.validator == "type" and "string" in (
+            err.validator_value if isinstance(err.validator_value, list)
+            else [err.validator_value]))
+        if isinstance(v, bool) and words:
+            msg += (" (unquoted, YAML reads yes/no/on/off/true/false as a yes/no value, not a "
+                    "word: quote it)")
+        return msg
+    shown = repr(v)
+    if len(shown) > _SHOWN_CHARS and msg.startswith(shown):
+        kind = ("a list of %d item(s)" % len(v) if isinstance(v, list) else
+                "a mapping of %d key(s)" % len(v) if isinstance(v, dict) else
+                shown[:_SHOWN_CHARS // 2] + "...")
+        msg = kind + msg[len(shown):]
+        if isinstance(v, list) and err.validator == "type" and err.validator_value == "object":
+            msg += " (a mapping is written 'key: value' per line, without '- ')"
+    return msg
 
 
 def _as_name(text: str) -> str:

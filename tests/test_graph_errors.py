@@ -173,6 +173,8 @@ def test_a_long_chain_of_nodes_is_checked_and_its_cycle_found(tmp_path):
                         "--set clck.rate_hz=10)"),
     ("nodes.source.params.joints=[1,2", "<command line>: --set nodes.source.params.joints=[1,2: "
                                         "the value is not YAML"),
+    ("nodes..type=x", "<command line>: bad override 'nodes..type=x': an empty key between two "
+                      "dots"),
 ])
 def test_a_set_override_s_error_points_at_the_command_line(expr, words):
     """`--set duration=nan` was reported at the graph's line 2, which said 1.0; an unclosed
@@ -180,6 +182,14 @@ def test_a_set_override_s_error_points_at_the_command_line(expr, words):
     res = run_cli("check", str(CONFIGS / "demo_pipeline.yaml"), "--set", expr)
     assert res.code == 2 and res.err.strip() == res.err.strip().splitlines()[0]
     assert res.err.startswith(words), res.err
+
+
+def test_a_list_item_set_with_a_dot_is_told_its_brackets():
+    """`--set ...joints.0=a` said "index 0 to 1" for index 0, which is in range."""
+    res = run_cli("check", str(CONFIGS / "demo_pipeline.yaml"), "--set",
+                  "nodes.source.params.joints.0=q")
+    assert res.code == 2 and "'nodes.source.params.joints' is a list: its item 0 is written " \
+        "nodes.source.params.joints[0]=..." in res.err, res.err
 
 
 def test_a_merge_key_override_is_not_a_duplicate(tmp_path):
@@ -254,3 +264,23 @@ def test_an_empty_record_path_is_refused(tmp_path):
     """`--record ""` had silently recorded nothing."""
     res = run_cli_process("run", str(CONFIGS / "demo_pipeline.yaml"), "--record", "")
     assert res.returncode == 2 and "an empty path (--no-record records nothing)" in res.stderr
+
+
+def test_a_yes_no_word_is_told_to_be_quoted_and_a_long_value_is_said_by_its_size(tmp_path):
+    """`missing: no` read as false gave "false is not one of ['error', 'zero']" with no word
+    why; `nodes:` written as a list printed the whole parsed list (1.9 kB) in its one line."""
+    path = tmp_path / "g.yaml"
+    path.write_text("duration: 1\nnodes:\n  s:\n    type: trajectory_file\n"
+                    "    params: {path: m.csv, missing: no}\n    outputs: {motion: P}\n")
+    res = run_cli("check", str(path))
+    assert res.code == 2 and res.err.strip().endswith(
+        ":5: nodes.s.params.missing: false is not one of ['error', 'zero'] (unquoted, YAML reads "
+        "yes/no/on/off/true/false as a yes/no value, not a word: quote it)"), res.err
+    nodes = "".join(f"  - s{i}: {{type: sine, params: {{joints: [a{i}, b{i}, c{i}]}}, "
+                    f"outputs: {{motion: P{i}}}}}\n" for i in range(8))
+    path.write_text("duration: 1\nnodes:\n" + nodes)
+    res = run_cli("check", str(path))
+    line = res.err.strip().splitlines()[0]
+    assert res.code == 2 and len(line) < 250, line
+    assert line.endswith("nodes: a list of 8 item(s) is not of type 'object' (a mapping is "
+                         "written 'key: value' per line, without '- ')"), line
