@@ -8,6 +8,7 @@ checked against the schema its plugin declares.
 from __future__ import annotations
 
 import copy
+import difflib
 import inspect
 import ipaddress
 import math
@@ -661,11 +662,28 @@ def build_graph(data: Any, lines: LineMap, registry: Registry, file: str) -> Gra
         nodes[name] = NodeSpec(name, tname, nt, params, inputs, outputs)
 
     edges: dict[str, set[str]] = {}
+    read = {b.channel for node in nodes.values() for b in node.inputs.values()}
+    unread = [c for c in writers if c not in read]
     for node in nodes.values():
         for port, b in node.inputs.items():
             ipath = ("nodes", node.name, "inputs", port)
             if b.channel not in writers:
                 if b.channel in meant:
+                    continue
+                close = difflib.get_close_matches(b.channel, unread, n=1, cutoff=0.6)
+                if close:
+                    # a written channel nobody reads, spelt nearly alike: the typo may be on
+                    # the writer's side (a did-you-mean to it would spread it to the readers)
+                    w = writers[close[0]]
+                    wport = next((pt for pt, c in nodes[w].outputs.items() if c == close[0]),
+                                 None) if w in nodes else None
+                    wline = lines.line(("nodes", w, "outputs") + ((wport,) if wport else ()))
+                    errors.append(lines.error(ipath, (
+                        f"channel '{b.channel}' is read but no node writes it; did you mean "
+                        f"'{close[0]}'? (node '{w}' writes it"
+                        + (f" at line {wline}" if wline else "")
+                        + " and no node reads it: if that name is the misspelt one, mend it "
+                          "there)")))
                     continue
                 errors.append(lines.error(ipath, f"channel '{b.channel}' is read but no node "
                                           f"writes it{did_you_mean(b.channel, writers)}"))

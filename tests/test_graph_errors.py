@@ -284,3 +284,18 @@ def test_a_yes_no_word_is_told_to_be_quoted_and_a_long_value_is_said_by_its_size
     assert res.code == 2 and len(line) < 250, line
     assert line.endswith("nodes: a list of 8 item(s) is not of type 'object' (a mapping is "
                          "written 'key: value' per line, without '- ')"), line
+
+
+def test_a_channel_misspelt_where_it_is_written_is_said_so_not_spread_to_its_readers(tmp_path):
+    """The writer's channel misspelt: each reader was told "no node writes it; did you mean
+    <the typo>?", which, applied, spreads the typo. The unread written channel is named with
+    its line."""
+    path = tmp_path / "g.yaml"
+    path.write_text("duration: 1\nnodes:\n  s:\n    type: sine\n    params: {joints: [a]}\n"
+                    "    outputs:\n      motion: PRIMRY\n  k:\n    type: npz_sink\n"
+                    f"    params: {{path: {tmp_path}/o.npz}}\n    inputs: {{motion: PRIMARY}}\n")
+    res = run_cli("check", str(path))
+    assert res.code == 2 and res.err.strip().endswith(
+        ":11: nodes.k.inputs.motion: channel 'PRIMARY' is read but no node writes it; did you "
+        "mean 'PRIMRY'? (node 's' writes it at line 7 and no node reads it: if that name is the "
+        "misspelt one, mend it there)"), res.err
