@@ -147,6 +147,23 @@ class Peers:
                              f"type): run the same graph file on every side (`secact check` it "
                              f"on each machine and compare)")
 
+    def gone(self, node: str, now: float | None = None) -> str:
+        """Why the process running ``node`` will send nothing more, or "": it went silent for
+        :data:`PEER_SILENT_S` without ending its run (killed, crashed, stopped), or ended it on
+        a fault. (A process that ended well is the caller's own case: its last tick came.)"""
+        now = time.perf_counter() if now is None else now
+        for p in self.by_process.values():
+            if node not in p.nodes:
+                continue
+            if p.fault:
+                return (f"the process {p.process} running node(s) {', '.join(p.nodes)} ended on "
+                        f"a fault at its tick {p.tick}: {p.fault}")
+            if not p.ended and now - p.heard_at > PEER_SILENT_S:
+                return (f"the process {p.process} running node(s) {', '.join(p.nodes)} went "
+                        f"silent at its tick {p.tick}, {now - p.heard_at:.1f} s ago, without "
+                        f"ending its run: it was killed, crashed or stopped")
+        return ""
+
     def problem(self) -> str:
         """The fault to stop on now, while running: a disagreeing peer, or ""."""
         return self.mismatch

@@ -1289,6 +1289,14 @@ class Runner:
                     # the clock's process has ended its loop (it may have skipped some ticks)
                     self._cut_by_clock(channel, clock_writer, first, last_k)
                     return
+                gone = (self._peers.gone(clock_writer)
+                        if self._peers is not None and last_k >= 0 else "")
+                if gone:
+                    # its peer announcements stopped half a second ago: no clock will come,
+                    # and waiting out clock.timeout_s only delays the verdict
+                    raise RuntimeFault(f"the clock on channel '{channel}' stopped at tick "
+                                       f"{last_k}: {gone}; this side stopped (it commands "
+                                       f"nothing without its clock)")
                 remaining = deadline - perf()
                 if remaining <= 0:
                     raise RuntimeFault(f"no message on clock channel '{channel}' for "

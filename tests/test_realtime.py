@@ -192,6 +192,38 @@ def test_a_robot_clocked_process_whose_clock_stops_first_ends_as_a_fault(tmp_pat
     assert "of its 2000 ticks" in text and "--duration" in text
 
 
+def test_a_robot_clocked_process_whose_clock_is_killed_stops_within_a_second(tmp_path):
+    """The robot side (the clock) killed mid-run: the technique side waited out
+    clock.timeout_s (10 s) before its verdict, though the robot side's announcements had
+    stopped 0.5 s after the kill. It now stops when they do, naming the silent process."""
+    import signal
+    import time
+    prefix = f"rt_clock_killed_{os.getpid()}/"
+    common = ["--bus", UDPM_URL, "--set", f"channel_prefix={prefix}", "--no-progress",
+              "--no-record"]
+    robot = _popen("run", str(DEMO), "--only", "source", "filter", "--mode", "realtime",
+                   "--duration", "20", *common)
+    follower = _popen("run", str(DEMO), "--only", "sink", "--mode", "robot", "--clock-channel",
+                      "FILTERED", "--duration", "15",
+                      "--set", f"nodes.sink.params.path={tmp_path}/s.npz", *common)
+    try:
+        _wait_running(prefix)
+        time.sleep(1.0)       # the follower ticks on the clock by now
+        robot.send_signal(signal.SIGKILL)
+        t_kill = time.time()
+        out, err = follower.communicate(timeout=60)
+        waited = time.time() - t_kill
+    finally:
+        for p in (robot, follower):
+            if p.poll() is None:
+                p.kill()
+    text = out + err
+    assert follower.returncode == 1, text
+    assert "the clock on channel 'FILTERED' stopped at tick" in text, text
+    assert "went silent at its tick" in text and "killed, crashed or stopped" in text, text
+    assert waited < 5.0, waited      # clock.timeout_s is 10 s
+
+
 def test_a_process_joining_a_running_graph_plays_its_motion_from_the_start(tmp_path):
     """A source in a process that joins a running realtime graph a second late took the shared
     tick numbers as its time, and so started its motion a second in (a robot jumped there).
