@@ -178,8 +178,11 @@ def test_shipped_gains_are_the_design_rule(designer, tech):
     for got, want in ((got_kp, want_kp), (got_kd, want_kd)):
         assert np.all(got >= want * (1 - 1e-9)) and np.allclose(got, want, rtol=1e-2), \
             dict(zip(d.names, got / want))
-    sec = d.an.secondary
-    assert np.all(got_kp[~sec] == d.hw_kp[~sec]) and np.all(got_kp[sec] < d.hw_kp[sec])
+    # the low-gain joints: the secondary ones the motion reaches through the body (those it
+    # does not reach, SIMON's left shoulder Y and wrist Y, keep the hardware gains)
+    low = d.low_mask
+    assert low.any() and not np.array_equal(low, d.an.secondary)
+    assert np.all(got_kp[~low] == d.hw_kp[~low]) and np.all(got_kp[low] < d.hw_kp[low])
 
 
 def test_a_graph_run_before_is_not_run_again(designer, tmp_path):
@@ -735,6 +738,32 @@ TRI = """<robot name="tri">
     <origin xyz="0.1 0.2 0.5"/><axis xyz="1 0 0"/><limit lower="-1.5" upper="1.5" effort="40" velocity="4"/></joint>
 </robot>
 """
+
+
+def test_one_technique_at_a_time_keeps_the_summary_and_a_moved_joint_left_out_is_said(tmp_path):
+    """Two designs into one folder, one technique each (as the README suggests to save time):
+    the second's PREFIX_design.json had dropped the first's technique, and the report then
+    showed the last one alone. A moved joint --primary leaves out is now said: its recorded
+    motion is not followed (a clip's 180 deg wrist turn had been judged as secondary motion)."""
+    urdf, motion, out = tmp_path / "tri.urdf", tmp_path / "m.yaml", tmp_path / "out"
+    urdf.write_text(TRI)
+    motion.write_text("joints: [lift, bent_swing]\ntimes: [0, 0.3, 1.3, 2.3, 3.3, 4.5]\n"
+                      "frames: [[0, 0], [0, 0], [-1.2, 0.3], [0.6, -0.3], [0, 0], [0, 0]]\n")
+    common = ["--primary", "lift", "--amplification", "1", "-o", str(out)]
+    first = run_cli("design", str(urdf), str(motion), "--technique", "ff", *common)
+    assert first.code == 0, first.out[-2000:]
+    assert "note: the motion moves bent_swing 36 deg too, which --primary leaves secondary: " \
+        "their recorded motion is not followed" in first.out
+    second = run_cli("design", str(urdf), str(motion), "--technique", "eigen", *common)
+    assert second.code == 0, second.out[-2000:]
+    assert "the design summary keeps ff from the earlier design of the same inputs" in second.out
+    summary = json.loads((out / "m_design.json").read_text())
+    assert set(summary["techniques"]) == {"ff", "eigen"}
+    # another requirement: the earlier summary is of another design, and is not carried
+    third = run_cli("design", str(urdf), str(motion), "--technique", "eigen", "--bound", "0.04",
+                    *common)
+    assert third.code == 0 and "the design summary keeps" not in third.out
+    assert set(json.loads((out / "m_design.json").read_text())["techniques"]) == {"eigen"}
 
 
 def test_sil_keeps_actuated_a_free_joint_the_motion_starts_off_its_rest(registry, tmp_path):

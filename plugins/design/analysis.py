@@ -127,6 +127,20 @@ class MotionAnalysis:
             zip(self.names, self.range_rad, self.primary,
                 self.prismatic if self.prismatic is not None else [False] * len(self.names))
             if p)]
+        if self.primary_rule == "--primary":
+            pr_mask = (self.prismatic if self.prismatic is not None
+                       else np.zeros(len(self.names), dtype=bool))
+            left = self.secondary & (self.range_rad > np.where(pr_mask, MOVE_THRESHOLD_M,
+                                                               MOVE_THRESHOLD))
+            if left.any():
+                # (the techniques give them low gains or none: a clip's wrist turn of 180 deg
+                # had become "secondary motion" of 160-200 deg, the wrist ending 39 deg off)
+                out.append("note: the motion moves " + ", ".join(
+                    f"{n} {amount(r, pr, 0)}" for n, r, m, pr in
+                    zip(self.names, self.range_rad, left, pr_mask) if m)
+                    + " too, which --primary leaves secondary: their recorded motion is not "
+                      "followed, and what they do is judged as secondary motion (name them in "
+                      "--primary to have it followed)")
         # what the source will say when the graphs run (a mimic joint's column ignored, a
         # sample read past a limit), said once here too
         out += [f"motion: {n}" for n in getattr(self.traj, "notes", None) or ()]

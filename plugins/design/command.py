@@ -233,6 +233,29 @@ def _lower_derived(d, registry, urdf: Path, motion: Path, out: Path, prefix: str
                   f"use")
 
 
+def _earlier_techniques(path: Path, summary: dict, techs, out: Path, prefix: str) -> list:
+    """Designing one technique at a time into one folder: the earlier summary's techniques
+    that this design did not redo are kept in ``summary`` (and named), when that summary is of
+    the same inputs and requirements and their graphs are still there; a summary written by
+    one ``--technique`` had dropped the others (the report then showed the last one alone)."""
+    try:
+        earlier = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    same = all(earlier.get(k) == summary.get(k)
+               for k in ("inputs_digest", "primary", "bound", "zeta", "zeta_passive", "robot",
+                         "motion", "scenario"))
+    if not same or not isinstance(earlier.get("techniques"), dict):
+        return []
+    kept = []
+    for tech, info in sorted(earlier["techniques"].items()):
+        if tech not in techs and tech not in summary["techniques"] \
+                and (out / f"{prefix}_{tech}.yaml").exists():
+            summary["techniques"][tech] = info
+            kept.append(tech)
+    return kept
+
+
 def _package_environment(robot: Path) -> str | None:
     """A line for the graphs' headers when the robot file's ``urdf: package://...`` is found
     through an environment variable (not beside the robot file): where the graphs run, it must
@@ -604,6 +627,10 @@ def _design(args, registry, loaded: dict) -> int:
             "x1": None if c1 is None else {n: math.degrees(v) for n, v in zip(d.names, c1.figures.pp)},
             "chosen": {n: math.degrees(v) for n, v in zip(d.names, c.figures.pp)},
             "points": [p.point() for p in pts], "seconds": td.seconds, "notes": td.notes}
+    kept = _earlier_techniques(out / f"{prefix}_design.json", summary, techs, out, prefix)
+    if kept:
+        log(f"  the design summary keeps {', '.join(kept)} from the earlier design of the same "
+            f"inputs (its graphs are still there)")
     (out / f"{prefix}_design.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
     shutil.rmtree(d.work, ignore_errors=True)
     written = ("baseline", *(t for t in techs if t in summary["techniques"]))
