@@ -718,6 +718,40 @@ def test_derived_gains_short_of_phase_margin_get_more_damping_and_an_unreached_g
     assert run_cli("check", str(out / "bare.yaml")).code == 3
 
 
+def test_a_secondary_joint_held_on_its_stop_keeps_the_hardware_gains_and_gets_a_rest_hint(
+        tmp_path):
+    """The arm's clip lacks the gripper: the finger is held at its rest, 0, its lower limit.
+    At low gain it had sagged past the stop (the driver clamping it) in every candidate; it now
+    keeps the hardware gains (a joint the motion holds within its limit margin has no room for
+    secondary motion), and as any servo's sag there is past the stop, the design ends naming
+    the joint with the rest pose that lifts it off, which then designs."""
+    import yaml as _yaml
+    from secact.model import load_robot
+    from secact.plugins.design.search import held_at_limit
+    urdf = REPO / "tests" / "robots" / "arm7_gripper.urdf"
+    d = _yaml.safe_load((REPO / "tests" / "robots" / "arm7_swing.yaml").read_text())
+    d["joints"], d["frames"] = d["joints"][:-1], [f[:-1] for f in d["frames"]]
+    motion = tmp_path / "nofinger.yaml"
+    motion.write_text(_yaml.safe_dump(d))
+    model = load_robot(urdf, derive=True)
+    q = np.zeros((3, model.dof))
+    q[:, model.joint_names.index("joint4")] = -1.0        # (its zero is outside its range)
+    assert [n for n, h in zip(model.joint_names, held_at_limit(model, q)) if h] == \
+        ["joint6", "finger_joint1"]   # joint6's lower limit is -0.0175: within its margin too
+    out = tmp_path / "out"
+    common = ["--technique", "ff", "--amplification", "1", "--max-raises", "0", "-o", str(out)]
+    res = run_cli("design", str(urdf), str(motion), *common)
+    assert res.code == 1, res.out[-2000:]
+    rules = next(ln for ln in res.out.splitlines() if "rules:" in ln)
+    assert "at the hardware gains: finger_joint1)" in rules, rules
+    hint = "--motion-param rest='{\"finger_joint1\": 0.006}'"
+    assert f"the motion holds finger_joint1 (lower limit 0) on or beyond a joint limit" in res.out
+    assert hint in res.out
+    res = run_cli("design", str(urdf), str(motion), *common, "--motion-param",
+                  'rest={"finger_joint1": 0.006}')
+    assert res.code == 0, res.out[-2000:]
+
+
 TRI = """<robot name="tri">
   <link name="base"/>
   <link name="torso"><inertial><origin xyz="0 0 0.3"/><mass value="5.0"/>

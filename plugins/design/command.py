@@ -520,10 +520,9 @@ def _design(args, registry, loaded: dict) -> int:
            "under the push; the feedforward carries the motion) at the lowest gains"
            if pushed else
            "primary joints at the hardware gains, secondary joints at the lowest gains"
-           + (" (those the motion does not reach at the hardware gains: "
-              + ", ".join(an.select(an.secondary & ~an.reached)) + ")"
-              if (an.secondary & ~an.reached).any() and (an.secondary & an.reached).any()
-              else ""))
+           + (" (those the motion does not reach, or holds within their limit margin, at the "
+              "hardware gains: " + ", ".join(an.select(an.secondary & ~d.low_mask)) + ")"
+              if (an.secondary & ~d.low_mask).any() else ""))
     rules = [
         f"rules: primary = {an.primary_rule}; F&F/eigen: {who} that pass the stability check, then run: the "
         f"gains of a joint whose command comes nearer a limit than min(5 deg{', 1 cm prismatic' if any(j.is_prismatic for j in model.joints) else ''}, 10 % of range) or "
@@ -571,6 +570,7 @@ def _design(args, registry, loaded: dict) -> int:
                "primary": an.select(an.primary), "judged": an.select(d.judged),
                "bound": args.bound, "zeta": d.zeta, "zeta_passive": d.zeta_passive, "techniques": {}}
     status = 0
+    limit_hint_said = False
     for tech in techs:
         log(f"  {tech}:")
         td = d.design(tech)
@@ -580,6 +580,13 @@ def _design(args, registry, loaded: dict) -> int:
             log(f"    {tech}: no design meets every requirement ("
                 + ("see the candidates above)" if td.candidates else
                    f"no candidate could be made: {td.stop.get('reason') or 'see above'})"))
+            if not limit_hint_said and any(
+                    "limit margin" in f or "clamped" in f
+                    for c in td.candidates for f in (c.failures or ())):
+                # a joint held on its stop (a finger the clip lacks, at rest there): a servo's
+                # sag at any gain is past the stop, and the driver clamps it
+                limit_hint_said = True
+                _on_limit_hint(log, model, an, mparams)
             stale = out / f"{prefix}_{tech}.yaml"
             if stale.exists() and "written by `secact design" in stale.read_text()[:400]:
                 # an earlier design's graph would read as this one's: moved aside, not lost

@@ -6,8 +6,8 @@ Rules (each printed with the figures that verified it):
 
 - **gains** (F&F, eigen): primary joints keep the hardware gains (the task is tracked as the
   hardware tracks it), and so do the secondary joints the motion does not reach (no inertial
-  coupling to a primary joint: at low gain they could only sag by their weight); the reached
-  secondary joints get the lowest gains that pass the stability check
+  coupling to a primary joint: at low gain they could only sag by their weight) or holds within
+  their limit margin (any motion of theirs runs into the stop); the other secondary joints get the lowest gains that pass the stability check
   with its margins (``secact tune``'s search, primary fixed, Kd by the damping rule); then the
   graph is run and the gains of each joint whose command came too near a limit or too fast are
   doubled (all secondary joints' when the primary RMS is out of its bound), until the run keeps
@@ -180,6 +180,17 @@ class TechniqueDesign:
     stop: dict = field(default_factory=dict)
 
 
+def held_at_limit(model, q) -> np.ndarray:
+    """Mask of the joints the motion ``q`` (samples x joints, model order) takes within their
+    limit margin (:func:`.evaluate.limit_margins`) of a position limit."""
+    from .evaluate import limit_margins
+    q = np.asarray(q, float)
+    lo, hi = np.asarray(model.lower, float), np.asarray(model.upper, float)
+    with np.errstate(invalid="ignore"):
+        room = np.minimum(q.min(axis=0) - lo, hi - q.max(axis=0))
+    return room < limit_margins(model)
+
+
 class Designer:
     """Designs graphs for ``model`` (robot file ``robot``) and the primary motion ``motion``
     (analysed in ``analysis``), writing candidates into ``out_dir``."""
@@ -202,9 +213,12 @@ class Designer:
         #: them (a joint held at the hardware's gains cannot give under the push)
         # A secondary joint the motion does not reach (no inertial coupling to a primary one)
         # keeps them too: at low gain it could only move by its weight (a finger sliding in
-        # its hand as the wrist turns, driven to its stops), which is no secondary action;
-        # unless the motion reaches none, when the secondary joints are all there is to free.
-        reached = analysis.secondary & analysis.reached
+        # its hand as the wrist turns, driven to its stops), which is no secondary action; so
+        # does one the motion holds within its limit margin (a gripper finger a clip lacks,
+        # held closed at its stop): any motion of it runs into the stop. Unless that leaves
+        # none, when the secondary joints are all there is to free.
+        self.held_at_limit = held_at_limit(model, analysis.traj.q) & analysis.secondary
+        reached = analysis.secondary & analysis.reached & ~self.held_at_limit
         self.low_mask = (np.ones(model.dof, dtype=bool) if pushed
                          else reached if reached.any() else analysis.secondary.copy())
         #: what the amplification ladder scales: the simulated mass and inertia, or under a
