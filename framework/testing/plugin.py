@@ -44,7 +44,8 @@ def node_harness(secact_registry, tmp_path):
 
 @pytest.fixture
 def run_graph(secact_registry, tmp_path):
-    """A function ``run_graph(graph, sets=(), duration=None, check=True)`` that runs a graph
+    """A function ``run_graph(graph, sets=(), duration=None, check=True, faults_ok=False)``
+    that runs a graph
     file (or mapping) in lockstep with :func:`secact.testing.run_graph`, recording into
     ``tmp_path``, and returns the :class:`secact.testing.GraphRun` (summary, messages by
     channel, log digest)."""
