@@ -619,3 +619,49 @@ def test_a_clip_none_of_whose_columns_is_a_robot_joint_is_refused(tmp_path):
     clip.write_text(f"time,J1,{model.joint_names[0]}\n0,0.1,0.2\n1,0.3,0.4\n")
     traj = load_motion(clip, 100.0, missing="zero", extra="drop", **robot_motion_kwargs(model))
     assert traj.q[-1, 0] == pytest.approx(0.4)
+
+
+def test_a_text_stamp_column_and_a_second_time_column_are_left_out_with_a_note(tmp_path):
+    """A lab logger writes a readable stamp beside a numeric one: the text column had been
+    refused ("is not a number") with no way out but editing the file; with two time columns one
+    was used unsaid and the other taken for a joint (with a hint to map it to one). Now the
+    times come from the column whose name says its unit, the rest left out with a note; a
+    text column with no other time column is refused saying what to add."""
+    from secact.plugins.sources.recorded import read_recorded
+    clip = tmp_path / "lab.csv"
+    clip.write_text("timestamp,time_ms,elbow\n2025-03-04T10:00:00.000,0,0.1\n"
+                    "2025-03-04T10:00:00.010,10,0.2\n2025-03-04T10:00:00.020,20,0.3\n")
+    rec = read_recorded(clip)
+    assert rec.names == ["elbow"] and rec.t.tolist() == pytest.approx([0.0, 0.01, 0.02])
+    assert rec.notes == ["ignored column(s) 'timestamp': text ('2025-03-04T10:00:00.000'), "
+                         "not numbers; the times are read from 'time_ms'"]
+    clip.write_text("timestamp,time_ms,elbow\n1741082400.000,0,0.1\n1741082400.010,10,0.2\n"
+                    "1741082400.020,20,0.3\n")
+    rec = read_recorded(clip)
+    assert rec.names == ["elbow"] and rec.t.tolist() == [0.0, 0.01, 0.02]    # exact: from ms
+    assert rec.notes == ["two or more time columns (time_ms, timestamp): the times are read "
+                         "from time_ms, the other(s) ignored"]
+    clip.write_text("stamp,elbow\n10:00:00,0.1\n10:00:01,0.2\n10:00:02,0.3\n")
+    with pytest.raises(MotionFileError, match=r"lab.csv:2: column 'stamp' holds text "
+                                              r"\('10:00:00'\), not numbers, and no other column "
+                                              r"gives the sample times: add a numeric time"):
+        read_recorded(clip)
+
+
+def test_a_prismatic_joint_recorded_in_millimetres_gets_the_hint():
+    """A quill recorded in mm (150 for 0.15 m) beside joints in degrees: the degree hint needs
+    every column to fit as degrees, so nothing was said. The mm reading is named now."""
+    from secact.plugins.sources.motion import check_limits
+    names = ["shoulder", "quill"]
+    lo, hi = np.array([-2.0, 0.0]), np.array([2.0, 0.2])
+    vals = np.array([[30.0, 50.0], [60.0, 150.0]])           # degrees, millimetres
+    with pytest.raises(MotionFileError) as e:
+        check_limits("clip.csv", names, np.array([0.0, 1.0]), vals, None, names, (lo, hi), {},
+                     "rad", False, [], prismatic=["quill"])
+    assert ("the values fit the ranges with quill as millimetres and the other joints as "
+            "degrees: a prismatic joint is read in metres, so divide its column by 1000 in the "
+            "file (and give units: deg)") in str(e.value), str(e.value)
+    with pytest.raises(MotionFileError) as e:
+        check_limits("clip.csv", names, np.array([0.0, 1.0]), np.array([[0.5, 50.0], [0.6, 150.0]]),
+                     None, names, (lo, hi), {}, "rad", False, [], prismatic=["quill"])
+    assert "with quill as millimetres: a prismatic joint is read in metres" in str(e.value)

@@ -383,6 +383,27 @@ def check_limits(path, fnames, times, vals, rows, robot_joints, limits, rest, un
     elif fits_deg and units == "rad":
         message += ("; the values fit the ranges as degrees: a recorded motion holds radians "
                     "unless the source's params say units: deg")
+    else:
+        # millimetres read as metres (a controller's export, often with degrees for the rest):
+        # the prismatic columns that fit once divided, alone or with the others as degrees
+        slides = [k for k, n in enumerate(fnames) if n in prismatic
+                  and np.nanmax(np.abs(vals[:, k])) > 1.0]
+        if slides:
+            scaled = vals.copy()
+            scaled[:, slides] /= 1000.0
+            with np.errstate(invalid="ignore"):
+                both = np.where(turn, np.radians(scaled), scaled)
+                fits_mm = np.all(~(np.fmax(lo - scaled, scaled - hi) > tol))
+                fits_both = turn.any() and np.all(~(np.fmax(lo - both, both - hi) > tol))
+            cols = ", ".join(fnames[k] for k in slides)
+            if fits_mm or fits_both:
+                message += (f"; the values fit the ranges with {cols} as millimetres"
+                            + (" and the other joints as degrees" if not fits_mm else "")
+                            + f": a prismatic joint is read in metres, so divide its column by "
+                              f"1000 in the file"
+                            + ("" if fits_mm else
+                               " (and add units: deg)" if keyframes else
+                               " (and give units: deg)"))
     raise MotionFileError(message)
 
 

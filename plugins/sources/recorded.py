@@ -245,12 +245,19 @@ def _column_npz(path, z, frame_rate) -> Recording:
 
 def _from_columns(path, cols, frame_rate, floating_base=None, rows=None, fps=None,
                   dt=None) -> Recording:
-    tk = next((c for c in TIME_KEYS if c in cols), None)
+    tk = _time_key(cols)
     if tk is None:   # 'Time', 'TIME': the time column, whatever its case
         tk = next((c for c in cols if c.lower() in TIME_UNITS), None)
         if tk is not None:
             cols = {(tk.lower() if c == tk else c): v for c, v in cols.items()}
             tk = tk.lower()
+    notes: list = []
+    others = [c for c in cols if c != tk and c.lower() in TIME_UNITS] if tk else []
+    if others:
+        # (the other had been taken for a joint the robot lacks, with a hint to map it)
+        notes.append(f"two or more time columns ({tk}, {', '.join(others)}): the times are read "
+                     f"from {tk}, the other(s) ignored")
+        cols = {c: v for c, v in cols.items() if c not in others}
     names = [c for c in cols if c != tk]
     if not names:
         raise MotionFileError(f"{path}: no joint columns")
@@ -258,7 +265,6 @@ def _from_columns(path, cols, frame_rate, floating_base=None, rows=None, fps=Non
     if len(lens) != 1:
         raise MotionFileError(f"{path}: columns have different lengths {sorted(lens)}")
     q = np.stack([cols[c] for c in names], axis=1)
-    notes: list = []
     if floating_base:
         if len(names) <= BASE_POS:
             raise MotionFileError(f"{path}: floating_base: true needs {BASE_POS} base columns "
@@ -269,6 +275,13 @@ def _from_columns(path, cols, frame_rate, floating_base=None, rows=None, fps=Non
     t = _times(path, len(q), t=cols[tk] if tk else None, frame_rate=frame_rate, rows=rows,
                key=tk, fps=fps, dt=dt)
     return Recording(names, t, q, None, notes, rows)
+
+
+def _time_key(names) -> str | None:
+    """The time column among ``names``: of several, one whose name says its unit first (an
+    epoch 'timestamp' in seconds beside a 'time_ms' from 0 resolves 10 ms steps to 1e-7 s)."""
+    return next((c for c in TIME_KEYS if c in names and c not in AMBIGUOUS_TIME_KEYS),
+                next((c for c in TIME_KEYS if c in names), None))
 
 
 def _is_number(text: str) -> bool:
@@ -341,6 +354,7 @@ def _csv(path, frame_rate, floating_base) -> Recording:
             + ("; its values count the rows 0, 1, 2, ...: a pandas index (write the file with "
                "to_csv(index=False), or delete the column)" if index else
                ": give it the joint's name (or the time column's), or delete it"))
+    header, numbered, dropped = _text_columns(path, header, numbered, frame_rate)
     values = []
     for line, r in numbered[1:]:
         if len(r) != len(header):
@@ -357,7 +371,7 @@ def _csv(path, frame_rate, floating_base) -> Recording:
                                   f"is not a number (expected a header row of names, then "
                                   f"numbers)") from None
     data = np.array(values, dtype=float)
-    tk = next((c for c in TIME_KEYS if c in header), None)
+    tk = _time_key(header)
     if tk is not None:
         # integer stamps (epoch nanoseconds: 1.7e18 is a double only to 256 ns) counted from
         # the first exactly, then made doubles
@@ -368,8 +382,37 @@ def _csv(path, frame_rate, floating_base) -> Recording:
             pass
         else:
             data[:, c] = [v - stamps[0] for v in stamps]
-    return _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
-                         floating_base, [line for line, _ in numbered[1:]])
+    rec = _from_columns(path, {h: data[:, i] for i, h in enumerate(header)}, frame_rate,
+                        floating_base, [line for line, _ in numbered[1:]])
+    rec.notes[:0] = dropped
+    return rec
+
+
+def _text_columns(path, header: list, numbered: list, frame_rate) -> tuple:
+    """Columns whose every value is text (a logger's readable time stamp beside its numeric
+    one): left out, with a note, when the times come from another column (or ``frame_rate``);
+    else refused, saying what to add. Returns the header, the rows and the notes."""
+    rows = [r for _, r in numbered[1:]]
+    text = [i for i, h in enumerate(header)
+            if rows and all(len(r) == len(header) and r[i].strip() and not _is_number(r[i])
+                            for r in rows)]
+    if not text:
+        return header, numbered, []
+    timed = [h for i, h in enumerate(header) if i not in text and h.lower() in TIME_UNITS]
+    i = text[0]
+    sample = rows[0][i].strip()
+    if not timed and not frame_rate:
+        raise MotionFileError(
+            f"{path}:{numbered[1][0]}: column {header[i]!r} holds text ({sample!r}), not "
+            f"numbers, and no other column gives the sample times: add a numeric time column "
+            f"(time in seconds, or time_ms), or give frame_rate")
+    keep = [k for k in range(len(header)) if k not in text]
+    notes = [f"ignored column(s) {', '.join(repr(header[k]) for k in text)}: text "
+             f"({sample!r}), not numbers; the times are "
+             + (f"read from {timed[0]!r}" if timed else f"at frame_rate {frame_rate:g}")]
+    return ([header[k] for k in keep],
+            [(n, [r[k] for k in keep] if len(r) == len(header) else r) for n, r in numbered],
+            notes)
 
 
 def _joint_state_echo(path, header: list, numbered: list) -> Recording:
