@@ -187,10 +187,11 @@ def _cmd_plugins(host: Host, args) -> int:
 
 def _cmd_check(host: Host, args) -> int:
     graph = _load(host, args)
+    # (the check constructs every node: a param error it finds there comes before "valid")
+    check = precheck.stability_check(graph, host.registry)
     print(f"{graph.file}: valid graph '{graph.name}': {len(graph.nodes)} nodes, "
           f"{len(graph.writers)} channels, {graph.ticks} ticks at {graph.rate_hz:g} Hz "
           f"({graph.mode}); order: {' -> '.join(graph.order)}")
-    check = precheck.stability_check(graph, host.registry)
     for note in check.notes:
         print(f"note: {note}")
     if check.report is None:

@@ -484,8 +484,11 @@ class Runner:
                 located = self._param_error(name, exc)
                 if located is not None:
                     raise located from exc
-                raise RuntimeFault(f"node '{name}' ({self._origin(name)}) failed to start: "
-                                   f"{type(exc).__name__}: {exc}", node=name) from exc
+                # (constructing is what `secact check` does too: "failed to start" had read as
+                # if something had run)
+                raise RuntimeFault(f"node '{name}' ({self._origin(name)}) could not be "
+                                   f"constructed: {type(exc).__name__}: {exc}",
+                                   node=name) from exc
         first = _first_pose_provider(self.graph, nodes)
         for name, node in nodes.items():
             node.ctx.initial_pose_provider = first
