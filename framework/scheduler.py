@@ -1461,7 +1461,9 @@ class Runner:
         readers would take ``None`` for a motion of zeros)."""
         if channel in self._written_here:
             writer = self.graph.writers.get(channel)
-            if self._starved.get(writer) == want:
+            # (starved ticks come first: the delayed inputs' first ticks, a latest input
+            # before its first message; a delayed reader asks of one of them later)
+            if want <= self._starved.get(writer, -1):
                 return None
             ports = [p for p, c in self.graph.nodes[writer].outputs.items() if c == channel]
             raise RuntimeFault(
