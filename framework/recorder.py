@@ -85,6 +85,8 @@ class LogRecorder:
         #: channel -> (pack of the header and the channel name, the name, its length)
         self._channels: dict[str, tuple] = {}
         self._events = 0
+        #: bytes handed to the writer so far (the backlog included)
+        self.bytes_out = 0
         #: the time :meth:`tap` stamps events with (the runner sets it every tick)
         self.utime = 0
 
@@ -133,6 +135,7 @@ class LogRecorder:
 
     def _flush(self) -> None:
         if self._pending:
+            self.bytes_out += len(self._pending)
             self._backlog.append(bytes(self._pending))
             self._pending.clear()
         backlog = self._backlog
@@ -147,6 +150,27 @@ class LogRecorder:
             pass
         except OSError as exc:  # EPIPE: the writer exited
             raise RecordError(self._failure(exc)) from None
+
+    def room_warning(self, ticks_done: int, ticks_total: int) -> str | None:
+        """After ``ticks_done`` of ``ticks_total`` ticks: a line when the log, at the size per
+        tick so far, would not fit on its disk (a day's run at 12 MB/s had been started on 69
+        GB free without a word); else None."""
+        import shutil
+        size = self.bytes_out + len(self._pending)
+        if ticks_done <= 0 or size <= 0:
+            return None
+        total = size / ticks_done * ticks_total
+        try:
+            free = shutil.disk_usage(self.path.parent).free
+        except OSError:
+            return None
+        if total - size <= free:
+            return None
+        fills = ticks_done + (free / (size / ticks_done))
+        return (f"recording to {self.path}: at {size / ticks_done / 1e3:.1f} kB a tick the log "
+                f"would take {total / 1e9:.1f} GB, and its disk has {free / 1e9:.1f} GB free: "
+                f"it fills at about tick {int(fills)} of {ticks_total}, and the run then ends "
+                f"as a fault (record less: a shorter --duration, or --no-record)")
 
     def _failure(self, exc: BaseException | None = None) -> str:
         try:

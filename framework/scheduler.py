@@ -56,6 +56,8 @@ STATUS_CHANNEL = "SECACT_STATUS"
 #: First event of every recording: the graph it was recorded from (graph_info_t).
 GRAPH_CHANNEL = "SECACT_GRAPH"
 SYNC_CHANNEL = "SECACT_SYNC"
+#: After this many ticks, a recording run checks that its log will fit on its disk.
+ROOM_CHECK_TICKS = 1000
 #: How many ticks a lockstep process may run ahead of the slowest remote process.
 SYNC_WINDOW = 32
 #: How often a waiting lockstep process repeats its sync message, so late joiners see it.
@@ -1151,6 +1153,10 @@ class Runner:
                 self._end_tick()  # the tick's log events on to the recorder's writer
             except RecordError as exc:
                 raise RuntimeFault(str(exc)) from exc
+            if self._ticks_run == ROOM_CHECK_TICKS:   # once, on a second's worth of log
+                said = self._recorder.room_warning(self._ticks_run, self.ticks)
+                if said:
+                    log.warning("%s", said)
         if row is not None:
             trace.extra[local] |= extra
             trace.ran[local] = 1

@@ -139,3 +139,28 @@ def test_a_run_on_the_clock_writes_to_a_device_or_fifo_as_it_is(tmp_path):
                                              "nodes.sink.params.path=/dev/null"])
     res = Runner(graph, registry, record="/dev/null").run()
     assert res.record_kept is None and stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+def test_a_log_that_would_not_fit_its_disk_is_said_after_a_second(tmp_path):
+    """A day-long run recording ~5 kB a tick was started on a disk that could hold a fraction
+    of its log, without a word (it would end as a fault when the disk filled). After a
+    second's worth of ticks the recorder projects the log's size against the disk's free
+    space; one that fits is not said."""
+    import shutil
+    rec = LogRecorder(tmp_path / "r.lcmlog")
+    try:
+        for k in range(1000):
+            rec.utime = k
+            rec.tap("CH", bytes(5000))
+            rec.end_tick()
+        per_tick = (rec.bytes_out + len(rec._pending)) / 1000
+        free = shutil.disk_usage(tmp_path).free
+        assert rec.room_warning(1000, 2000) is None
+        too_long = int(2 * free / per_tick)
+        said = rec.room_warning(1000, too_long)
+        assert said is not None and said.startswith(f"recording to {tmp_path / 'r.lcmlog'}: at "
+                                                    f"5.0 kB a tick the log would take ")
+        fills = int(said.split("it fills at about tick ")[1].split()[0])
+        assert abs(fills - (1000 + free / per_tick)) < 0.01 * too_long
+    finally:
+        rec.close()
