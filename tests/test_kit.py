@@ -129,6 +129,32 @@ def test_the_harness_and_run_graph_fault_where_a_run_would(tmp_path):
         harness(make_registry(), "lowpass", {"cutof_hz": 3.0})
 
 
+def test_the_harness_refuses_a_node_that_changes_the_message_it_was_given():
+    """A technique that wrote into ``inputs["motion"].q`` changed what every other reader of
+    the channel in its process saw (an npz sink recorded 1.234 where the log had 0.0, exit 0);
+    the harness let it through. It now fails the tick, naming the port."""
+    class Mutates(Node):
+        """Writes into its input."""
+
+        def tick(self, k, inputs):
+            m = inputs["motion"]
+            if k >= 1:
+                m.q[0] = 1.234
+            return {"motion": motion_sample(m.names, list(m.q))}
+
+    @hookimpl
+    def secact_node_types():
+        port = PortSpec(motion_sample_t)
+        return [NodeType("mutates", Mutates, "filter", {"type": "object"},
+                         inputs={"motion": port}, outputs={"motion": port})]
+    reg = make_registry([("mutates", types.SimpleNamespace(secact_node_types=secact_node_types))])
+    h = harness(reg, "mutates")
+    h.tick(motion=motion_sample(["a"], [0.5]))          # tick 0 leaves it alone
+    with pytest.raises(AssertionError, match=r"node type 'mutates' changed its input 'motion' "
+                                             r"at tick 1: a message is shared by every reader"):
+        h.tick(motion=motion_sample(["a"], [0.5]))
+
+
 def test_extra_plugins_join_the_registry():
     class Twice(Node):
         """Twice the input."""

@@ -122,7 +122,17 @@ class NodeHarness:
                            f"{sorted(unknown)}; it has {sorted(self.node_type.inputs)}")
         full = {port: _stamp(inputs.get(port), self.k, self.rate_hz)
                 for port in self.node_type.inputs}
+        before = {port: _encoded(msg) for port, msg in full.items()}
         out = dict(self.node.tick(self.k, full) or {})
+        for port, msg in full.items():
+            # a message is shared by every reader in a process: one changed by a reader is
+            # what the others (and a sink) see, unlike the log (the framework cannot afford a
+            # copy per reader; the kit checks it)
+            if before[port] is not None and _encoded(msg) != before[port]:
+                raise AssertionError(f"node type '{self.node_type.name}' changed its input "
+                                     f"'{port}' at tick {self.k}: a message is shared by every "
+                                     f"reader of its channel; copy what you change "
+                                     f"(np.array(msg.q), not the list itself)")
         for port, msg in out.items():
             if port not in self.node_type.outputs:
                 raise KeyError(f"node type '{self.node_type.name}' returned undeclared output "
@@ -180,6 +190,16 @@ def harness(registry, node_type: str, params: Mapping[str, Any] | None = None,
 
 
 # ---------------------------------------------------------------- whole graphs
+
+def _encoded(msg) -> bytes | None:
+    """The bytes of an input message (to tell whether a node changed it), or None."""
+    if msg is None or not hasattr(msg, "encode"):
+        return None
+    try:
+        return msg.encode()
+    except Exception:   # (a message that does not encode: nothing to compare)
+        return None
+
 
 def read_log(path: str | Path, channel_types: Mapping[str, type] | None = None,
              prefix: str = "") -> dict[str, list]:
