@@ -95,7 +95,11 @@ def test_tune_keeps_the_primary_joints_and_writes_the_techniques_names():
     assert set(snippet) == {"kp", "kd"}
     assert not RIGHT_MOVED & set(snippet["kp"])          # primary gains are kept
     assert {"torso_pitch", "left_shoulder_x"} <= set(snippet["kp"])
-    assert "kept as declared (primary or at hardware gains): right_shoulder_x" in res.out
+    kept = re.search(r"kept as declared \(primary or at hardware gains\): (.*)", res.out)
+    kept = set(kept.group(1).split(", ")) if kept else set()
+    # the primary joints, and the secondary ones the design keeps at the hardware gains (the
+    # left shoulder Y and wrist Y the motion does not reach)
+    assert {"right_shoulder_x", "left_shoulder_y", "left_wrist_y"} <= kept, res.out
     # pasted back, the graph still passes
     sets = [a for k in ("kp", "kd") for a in ("--set", f"nodes.technique.params.{k}="
                                               f"{json.dumps({**_graph_gains('tennis_ff', k), **snippet[k]})}")]

@@ -757,5 +757,10 @@ def test_a_run_ending_on_a_source_raising_at_tick_0_does_not_blame_the_missing_c
     reg = _registry_with("silent", Silent, outputs={"command": joint_command_t})
     data["nodes"]["source"] = {"type": "silent", "outputs": {"command": "CMD"}}
     path.write_text(yaml.safe_dump(data))
-    result = Runner(load_graph(path, reg), reg, record="").run()
+    # (in realtime, as a robot side whose technique side never came: in lockstep a writer of
+    # this process that publishes nothing is a fault of its own, naming it)
+    result = Runner(load_graph(path, reg), reg, record="", mode="realtime").run()
     assert any("got no command in the whole run" in f for f in result.faults["driver"])
+    with pytest.raises(RuntimeFault, match=r"node 'source' .* published nothing on output "
+                                           r"'command' \(channel 'CMD'\) at tick 0"):
+        Runner(load_graph(path, reg), reg, record="").run()
