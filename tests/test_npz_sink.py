@@ -3,6 +3,7 @@ writes every row, in order, whatever the number of chunks."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from secact.msgtools import joint_state
 from secact.node import NodeContext
@@ -72,3 +73,21 @@ def test_no_pool_without_a_robot_or_a_known_length(tmp_path):
     sink.start()
     assert sink.pool == []
     assert _pooled_sink(tmp_path, None).pool == []
+
+
+def test_a_run_whose_rows_would_not_fit_in_memory_ends_at_its_first_tick(tmp_path):
+    """The sink keeps its rows in memory until the run ends: a day-long run of the tennis graph
+    (392 bytes a tick on one port) had grown towards tens of GB, on its way to the kernel's
+    OOM killer. Projected over the run's ticks at a port's first row, more than the machine has
+    available ends the run at once, cleanly, with the figures and the way out."""
+    import os
+    from conftest import CONFIGS, run_cli
+    avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    if 392 * 86400 * 1000 <= avail:
+        pytest.skip(f"this machine has {avail / 1e9:.0f} GB available: a day's rows fit")
+    res = run_cli("run", str(CONFIGS / "tennis_ff.yaml"), "--duration", "86400", "--no-record",
+                  "--no-progress", "--set", f"nodes.log.params.path={tmp_path}/r.npz")
+    assert res.code == 1, res.err[-800:]
+    assert "node 'log' (type npz_sink" in res.err and "failed at tick 0" in res.err
+    assert "GB for its rows over the run's 86400000 ticks" in res.err
+    assert "record a shorter --duration, or leave the npz out" in res.err

@@ -129,6 +129,30 @@ class NpzSink(Node):
         self.rows: dict[str, _PortRows] = {}
         self.pool = self._chunk_pool()
 
+    def _check_memory(self, k: int) -> None:
+        """With a port's first row: the rows are kept in memory until the run ends (the file
+        is written then), so project them over the run's ticks. More than the machine has
+        available ends the run now, cleanly, naming the figures (a day-long run had grown to
+        10 GB in 40 minutes, on its way to the kernel's OOM killer); more than half of it is
+        said."""
+        ticks = self.ctx.ticks or 0
+        per_tick = sum(r.size for r in self.rows.values())
+        need = per_tick * max(ticks - k, 0)
+        try:
+            avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        except (ValueError, OSError, AttributeError):
+            return
+        said = (f"{need / 1e9:.1f} GB for its rows over the run's {ticks} ticks "
+                f"({per_tick} bytes a tick so far, kept in memory until the run ends)")
+        if need > avail:
+            raise MemoryError(f"{said}; this machine has {avail / 1e9:.1f} GB available: record "
+                              f"a shorter --duration, or leave the npz out and keep the LCM log "
+                              f"(written as the run goes)")
+        if need > avail / 2 and not getattr(self, "_memory_said", False):
+            self._memory_said = True
+            self.ctx.log.warning("%s: %s, over half of the %.1f GB available", self.ctx.name,
+                                 said, avail / 1e9)
+
     def _chunk_pool(self) -> list[bytearray]:
         """Buffers for the run's rows, made now rather than in a tick: enough for
         ``_POOL_PORTS`` ports of the robot's joints over the run's ticks, at most
@@ -159,6 +183,7 @@ class NpzSink(Node):
             if r is None:
                 r = rows[port] = _PortRows(list(msg.names), 1 if f1 is None else 3,
                                            pool=self.pool)
+                self._check_memory(k)
             n = r.n
             a = getattr(msg, f0)
             # explicit lengths (the row would not notice one field short and another long)
