@@ -673,12 +673,17 @@ def test_derived_gains_that_fail_along_the_motion_are_lowered_into_a_robot_file(
     kp, kd = robot["joints"]["yaw"]["hardware"]["kp"], robot["joints"]["yaw"]["hardware"]["kd"]
     f = kd / bare.kd
     assert 0.05 < f < 0.5 and kp == pytest.approx(bare.kp * f * f, rel=1e-3)   # zeta kept
-    for name in ("raise_baseline.yaml", "raise_ff.yaml"):
+    _pass_on_the_robot_file_and_fail_on_the_bare_urdf(out, "raise", urdf)
+
+
+def _pass_on_the_robot_file_and_fail_on_the_bare_urdf(out, prefix: str, urdf) -> None:
+    """The designed baseline and F&F graphs use PREFIX_robot.yaml and pass their check; the
+    same baseline on the bare URDF is what the check refused."""
+    for name in (f"{prefix}_baseline.yaml", f"{prefix}_ff.yaml"):
         g = yaml.safe_load((out / name).read_text())
-        assert g["defaults"]["robot"] == "raise_robot.yaml"
+        assert g["defaults"]["robot"] == f"{prefix}_robot.yaml"
         assert run_cli("check", str(out / name)).code == 0
-    # the same baseline on the bare URDF is what the check refused
-    g = yaml.safe_load((out / "raise_baseline.yaml").read_text())
+    g = yaml.safe_load((out / f"{prefix}_baseline.yaml").read_text())
     g["defaults"]["robot"] = str(urdf)
     (out / "bare.yaml").write_text(yaml.safe_dump(g))
     assert run_cli("check", str(out / "bare.yaml")).code == 3
@@ -714,12 +719,7 @@ def test_derived_gains_short_of_phase_margin_get_more_damping_and_an_unreached_g
     ff = yaml.safe_load((out / "arm7_swing_ff.yaml").read_text())["nodes"]["technique"]["params"]
     assert ff["kp"]["finger_joint1"] == pytest.approx(bare["finger_joint1"].kp, rel=1e-2)
     assert ff["kp"]["joint7"] < 0.01 * bare["joint7"].kp      # a reached wrist at low gain
-    for name in ("arm7_swing_baseline.yaml", "arm7_swing_ff.yaml"):
-        assert run_cli("check", str(out / name)).code == 0
-    g = yaml.safe_load((out / "arm7_swing_baseline.yaml").read_text())
-    g["defaults"]["robot"] = str(urdf)
-    (out / "bare.yaml").write_text(yaml.safe_dump(g))
-    assert run_cli("check", str(out / "bare.yaml")).code == 3
+    _pass_on_the_robot_file_and_fail_on_the_bare_urdf(out, "arm7_swing", urdf)
 
 
 def test_a_secondary_joint_held_on_its_stop_keeps_the_hardware_gains_and_gets_a_rest_hint(

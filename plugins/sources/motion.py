@@ -246,19 +246,17 @@ def _map_names(path, names, name_map, robot_joints, extra, followers=None, notes
         raise MotionFileError(f"{path}: duplicate joint names {dup}")
     keep = np.ones(len(names), dtype=bool)
     followers = dict(followers or {})
+    # joints the robot moves itself, or not at all: their columns are dropped, said why
+    moved_by_robot = {**{n: f"the robot file holds it fixed at {v:g} (fixed:)"
+                         for n, v in held_fixed.items()},
+                      **{n: f"a mimic joint of the robot (it follows {m})"
+                         for n, m in followers.items()}}
     if robot_joints is not None:
         for i, n in enumerate(names):
-            if n in followers and n not in robot_joints:
+            if n in moved_by_robot and n not in robot_joints:
                 keep[i] = False
                 if notes is not None:
-                    notes.append(f"ignored {n}: a mimic joint of the robot (it follows "
-                                 f"{followers[n]})")
-                continue
-            if n in held_fixed and n not in robot_joints:
-                keep[i] = False
-                if notes is not None:
-                    notes.append(f"ignored {n}: the robot file holds it fixed at "
-                                 f"{held_fixed[n]:g} (fixed:)")
+                    notes.append(f"ignored {n}: {moved_by_robot[n]}")
                 continue
             if n not in robot_joints:
                 if extra == "drop":
