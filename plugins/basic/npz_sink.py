@@ -128,6 +128,7 @@ class NpzSink(Node):
         self.written = False
         self.rows: dict[str, _PortRows] = {}
         self.pool = self._chunk_pool()
+        self._memory_said = False   # (the half-of-memory warning, said once)
 
     def _check_memory(self, k: int) -> None:
         """With a port's first row: the rows are kept in memory until the run ends (the file
@@ -148,7 +149,7 @@ class NpzSink(Node):
             raise MemoryError(f"{said}; this machine has {avail / 1e9:.1f} GB available: record "
                               f"a shorter --duration, or leave the npz out and keep the LCM log "
                               f"(written as the run goes)")
-        if need > avail / 2 and not getattr(self, "_memory_said", False):
+        if need > avail / 2 and not self._memory_said:
             self._memory_said = True
             self.ctx.log.warning("%s: %s, over half of the %.1f GB available", self.ctx.name,
                                  said, avail / 1e9)
